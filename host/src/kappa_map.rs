@@ -15,7 +15,7 @@ use std::path::Path;
 
 /// One coordinate of the grid: fixed, or `steps` values from `from` to `to` inclusive.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "expected a number or a table { from, to, steps }")]
 pub enum Axis {
     Fixed(f64),
     Range(Range),
@@ -68,7 +68,8 @@ pub const MAX_POINTS: usize = 1_000_000;
 
 impl Config {
     pub fn parse(text: &str, file: &str) -> Result<Config> {
-        let c: Config = toml::from_str(text).with_context(|| format!("{file}: not a valid kappa config"))?;
+        let c: Config = crate::io::toml_located::from_str(text)
+            .with_context(|| format!("{file}: not a valid kappa config"))?;
         c.check()
             .with_context(|| format!("{file}: invalid kappa config"))?;
         Ok(c)

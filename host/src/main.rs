@@ -28,9 +28,27 @@ fn main() {
     match lighthouse::cli::run(cli) {
         Ok(code) => std::process::exit(code),
         Err(e) => {
-            let msg = format!("{e:#}").replace('\n', " ");
-            eprintln!("error: {msg}");
+            eprintln!("error: {}", one_line(&e));
             std::process::exit(2);
         }
     }
+}
+
+/// The error chain on one line, `outer: inner: cause`. A cause whose text is already in the
+/// message is left out: library errors often say their source in their own message (`{path}:
+/// {source}`), and `{:#}` would print it a second time.
+fn one_line(e: &anyhow::Error) -> String {
+    let mut msg = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        let text = text.split_whitespace().collect::<Vec<_>>().join(" ");
+        if text.is_empty() || msg.contains(&text) {
+            continue;
+        }
+        if !msg.is_empty() {
+            msg.push_str(": ");
+        }
+        msg.push_str(&text);
+    }
+    msg
 }

@@ -368,14 +368,27 @@ impl Experiment {
         for (leg, bytes) in &self.recordings {
             files.push((recording_name(leg), bytes));
         }
-        let mut staged = Vec::with_capacity(files.len());
+        let mut staged: Vec<(std::path::PathBuf, std::path::PathBuf)> = Vec::with_capacity(files.len());
+        // A failure (a full disk) takes every temporary file with it.
+        let cleanup = |staged: &[(std::path::PathBuf, std::path::PathBuf)]| {
+            for (tmp, _) in staged {
+                let _ = std::fs::remove_file(tmp);
+            }
+        };
         for (name, data) in &files {
             let tmp = dir.join(format!(".{name}.tmp"));
-            std::fs::write(&tmp, data).map_err(|e| SimError::io(&tmp, e))?;
+            if let Err(e) = std::fs::write(&tmp, data) {
+                let _ = std::fs::remove_file(&tmp);
+                cleanup(&staged);
+                return Err(SimError::io(&tmp, e));
+            }
             staged.push((tmp, dir.join(name)));
         }
-        for (tmp, path) in staged {
-            std::fs::rename(&tmp, &path).map_err(|e| SimError::io(&path, e))?;
+        for (i, (tmp, path)) in staged.iter().enumerate() {
+            if let Err(e) = std::fs::rename(tmp, path) {
+                cleanup(&staged[i..]);
+                return Err(SimError::io(path, e));
+            }
         }
         Ok(())
     }

@@ -338,7 +338,7 @@ impl Default for GatewareSpec {
 impl Scene {
     /// Parses and checks a scene file.
     pub fn from_toml_str(text: &str) -> Result<Scene, SimError> {
-        let scene: Scene = toml::from_str(text).map_err(|e| SimError::Scene(e.to_string()))?;
+        let scene: Scene = parse_located(text).map_err(SimError::Scene)?;
         scene.validate()?;
         Ok(scene)
     }
@@ -502,6 +502,9 @@ impl Scene {
         let w = &self.swivel;
         finite3("swivel.anchor", &w.anchor)?;
         positive("swivel.seconds_per_turn", w.seconds_per_turn)?;
+        if w.turns == 0 {
+            return bad("swivel.turns must be at least 1".into());
+        }
         if !(0.0..0.9).contains(&w.turn_time_variation) {
             return bad("swivel.turn_time_variation must be in [0, 0.9)".into());
         }
@@ -536,6 +539,29 @@ impl Scene {
         }
         Ok(())
     }
+}
+
+/// Deserializes a scene, or says on one line where it went wrong: `line 12: key
+/// `frame.sensor[2].position`: invalid type: …`. A scene is typed by hand, so the line and the
+/// key path matter more than the serde message (which alone names neither, and `toml`'s own
+/// display spreads over several lines).
+fn parse_located<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    let line_of = |span: Option<std::ops::Range<usize>>| {
+        let end = span.map_or(0, |s| s.start).min(text.len());
+        text.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count() + 1
+    };
+    let de = toml::Deserializer::parse(text)
+        .map_err(|e| format!("line {}: not valid TOML: {}", line_of(e.span()), e.message().trim()))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let key = if path == "." {
+            String::new()
+        } else {
+            format!("key `{path}`: ")
+        };
+        format!("line {}: {key}{}", line_of(inner.span()), inner.message().trim())
+    })
 }
 
 fn finite(what: &str, v: f64) -> Result<(), SimError> {

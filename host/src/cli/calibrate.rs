@@ -57,6 +57,14 @@ pub struct Args {
 pub fn run(args: Args) -> Result<i32> {
     let frame = frame_file::read(&args.frame)?;
     let parsed = swivel_args::parse(&args.swivel, &frame)?;
+    if parsed.len() < 3 {
+        let legs: Vec<&str> = parsed.iter().map(|a| a.leg.as_str()).collect();
+        anyhow::bail!(
+            "calibration needs the swivel runs of at least 3 legs; --swivel gives {} ({})",
+            parsed.len(),
+            legs.join(", ")
+        );
+    }
     for (name, v) in [
         ("--sigmas", args.sigmas),
         ("--distance-sigma", args.distance_sigma),
@@ -66,7 +74,6 @@ pub fn run(args: Args) -> Result<i32> {
             anyhow::bail!("{name} must be a positive number, not {v}");
         }
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
 
     let bar = ProgressBar::new(parsed.len() as u64 * 2 + 3);
     bar.set_style(
@@ -74,10 +81,18 @@ pub fn run(args: Args) -> Result<i32> {
     );
     bar.set_prefix("calibrate");
     let mut recs = Vec::with_capacity(parsed.len());
-    for a in &parsed {
-        bar.set_message(format!("decoding {}", a.path.display()));
-        recs.push(swivel_args::load_one(a)?);
-        bar.inc(1);
+    let loaded = (|| {
+        for a in &parsed {
+            bar.set_message(format!("decoding {}", a.path.display()));
+            recs.push(swivel_args::load_one(a)?);
+            bar.inc(1);
+        }
+        swivel_args::check_seen(&frame, &recs)
+    })();
+    if let Err(e) = loaded {
+        // The error line must not land behind a half-drawn bar.
+        bar.finish_and_clear();
+        return Err(e.into());
     }
     let mut opts = Options {
         pairing: if args.as_measured {
@@ -115,12 +130,20 @@ pub fn run(args: Args) -> Result<i32> {
         "Calibrated by `lighthouse calibrate` from {}.\nposition: measured; design: the original value.",
         args.frame.display()
     );
-    frame_file::write(&args.out.join("frame.toml"), &cal.frame, &header)?;
-    atomic::write_json(&args.out.join("report.json"), &cal.to_json())?;
-    let mut written = vec!["frame.toml".to_string(), "report.json".to_string()];
+    // Everything is rendered first and written as one set, and the directory is created only
+    // now: a failed calibration leaves neither an output directory nor a lone frame.toml.
+    let mut files = vec![
+        ("frame.toml".to_string(), frame_file::to_toml(&cal.frame, &header)?),
+        ("report.json".to_string(), format!("{:#}\n", cal.to_json())),
+    ];
     if !args.no_plots {
-        written.extend(crate::plot::calibration::write_all(&cal, &args.out)?);
+        files.extend(crate::plot::calibration::render_all(&cal)?);
     }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let staged: Vec<(PathBuf, &[u8])> =
+        files.iter().map(|(n, text)| (args.out.join(n), text.as_bytes())).collect();
+    atomic::write_set(&staged)?;
+    let written: Vec<String> = files.into_iter().map(|(n, _)| n).collect();
     bar.inc(1);
     bar.finish_and_clear();
 

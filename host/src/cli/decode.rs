@@ -24,16 +24,23 @@ pub struct Args {
 pub fn run(args: Args) -> Result<i32> {
     let bytes = std::fs::read(&args.file).with_context(|| format!("cannot read {}", args.file.display()))?;
     let decoded = decode_recording(&bytes);
+    if let Some(why) = crate::io::recording::unusable(&decoded) {
+        anyhow::bail!("{}: {why}", args.file.display());
+    }
     let s = summary::Summary::of(&decoded);
     print!("{}", s.text());
+    // All outputs or none: a second one that cannot be written takes the first one with it.
+    let mut files: Vec<(&PathBuf, String)> = Vec::new();
     if let Some(p) = &args.json {
-        atomic::write_json(p, &s)?;
+        files.push((p, format!("{}\n", serde_json::to_string_pretty(&s)?)));
     }
     if let Some(p) = &args.csv {
-        atomic::write_str(p, &summary::hits_csv(&decoded))?;
+        files.push((p, summary::hits_csv(&decoded)));
     }
     if let Some(p) = &args.pulses {
-        atomic::write_str(p, &summary::pulses_csv(&decoded))?;
+        files.push((p, summary::pulses_csv(&decoded)));
     }
+    let staged: Vec<(&PathBuf, &[u8])> = files.iter().map(|(p, t)| (*p, t.as_bytes())).collect();
+    atomic::write_set(&staged)?;
     Ok(0)
 }

@@ -32,6 +32,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<i32> {
+    if args.turns == Some(0) {
+        anyhow::bail!("--turns must be at least 1");
+    }
     let start = Instant::now();
     let tty = std::io::stderr().is_terminal();
     let out = &args.out;

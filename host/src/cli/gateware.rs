@@ -1,7 +1,7 @@
 //! `lighthouse gateware --sensors N [--baud B] [--active-high] [--out DIR]`.
 
 use anyhow::{Context, Result};
-use lighthouse_gateware::{write_project, GatewareParams};
+use lighthouse_gateware::{write_project, GatewareParams, ParamError};
 use std::path::PathBuf;
 
 /// Emit the capture gateware as Verilog plus a complete Quartus project (EP4CE22F17C6).
@@ -36,9 +36,19 @@ pub fn run(a: Args) -> Result<i32> {
         glitch_ticks: a.glitch_ticks,
         ..GatewareParams::default()
     };
-    params.validate()?;
+    params.validate().map_err(|e| {
+        // Name the flag to change; the parameter's own message says why.
+        let flag = match e {
+            ParamError::Sensors(_) => "--sensors",
+            ParamError::ZeroBaud | ParamError::DivisorRange { .. } | ParamError::BaudError { .. } => "--baud",
+            ParamError::FifoDepth(_) => "--fifo-depth-log2",
+            ParamError::Glitch(_) => "--glitch-ticks",
+            ParamError::Clock(_) => "clock",
+        };
+        anyhow::anyhow!("{flag}: {e}")
+    })?;
     let files =
-        write_project(&params, &a.out).with_context(|| format!("cannot write {}", a.out.display()))?;
+        write_project(&params, &a.out).context("cannot write the Quartus project")?;
     println!(
         "gateware for {} sensors at {} baud ({}), written to {}:",
         params.sensors,

@@ -36,12 +36,18 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     println!(
         "kappa = |S| |dC/dS| / |C| (stacked sensor positions, spectral norm; see lighthouse_geometry::kappa)"
     );
+    // Draw the plot before writing anything: a plot that cannot be drawn (κ undefined
+    // everywhere) must not leave the JSON behind as if the command had succeeded.
+    let svg = match &args.plot {
+        Some(_) => Some(crate::plot::kappa::map_svg(&config, &map)?),
+        None => None,
+    };
     if let Some(p) = &args.json {
         crate::io::atomic::write_json(p, &map)?;
         println!("wrote {}", p.display());
     }
-    if let Some(p) = &args.plot {
-        crate::plot::kappa::write(p, &config, &map)?;
+    if let (Some(p), Some(svg)) = (&args.plot, svg) {
+        crate::io::atomic::write_str(p, &svg)?;
         println!("wrote {}", p.display());
     }
     Ok(0)

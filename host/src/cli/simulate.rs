@@ -31,6 +31,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<i32> {
+    if args.turns == Some(0) {
+        anyhow::bail!("--turns must be at least 1");
+    }
     let scene = load_scene(&args.scene)?;
     let opts = SimOptions {
         seed: args.seed,
@@ -40,11 +43,10 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
         progress: std::io::stderr().is_terminal(),
     };
     let ex = simulate(&scene, &opts)?;
-    ex.write(&args.out)
-        .with_context(|| format!("writing {}", args.out.display()))?;
+    // The error names the path itself.
+    ex.write(&args.out).context("cannot write the experiment")?;
     if args.hits {
-        ex.write_hits(&args.out)
-            .with_context(|| format!("writing hits to {}", args.out.display()))?;
+        ex.write_hits(&args.out).context("cannot write the true hits")?;
     }
     let t = &ex.truth;
     println!(

@@ -58,21 +58,29 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     opts.path.max_rms = args.max_rms;
     opts.path.triplets = !args.no_triplets;
     let v = validate::validate_recordings(&frame, &recs, &opts)?;
-    print!("{}", v.table());
+    // Everything is drawn before anything is written, and written as one set: a failure leaves
+    // no JSON that looks like a finished validation.
+    let mut files: Vec<(std::path::PathBuf, String)> = Vec::new();
     if let Some(p) = &args.json {
-        crate::io::atomic::write_json(p, &v.to_json())?;
-        println!("wrote {}", p.display());
+        files.push((p.clone(), format!("{:#}\n", v.to_json())));
     }
-    let mut plots = Vec::new();
-    if let Some(p) = &args.plot {
-        plots.push(p.clone());
+    if args.plot.is_some() || args.plots.is_some() {
+        let svg = crate::plot::validation::deviation_svg(&v)?;
+        if let Some(p) = &args.plot {
+            files.push((p.clone(), svg.clone()));
+        }
+        if let Some(dir) = &args.plots {
+            files.push((dir.join("validation.svg"), svg));
+        }
     }
+    print!("{}", v.table());
     if let Some(dir) = &args.plots {
         std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
-        plots.push(dir.join("validation.svg"));
     }
-    for p in plots {
-        crate::plot::validation::write(&p, &v)?;
+    let staged: Vec<(&std::path::Path, &[u8])> =
+        files.iter().map(|(p, text)| (p.as_path(), text.as_bytes())).collect();
+    crate::io::atomic::write_set(&staged)?;
+    for (p, _) in &files {
         println!("wrote {}", p.display());
     }
     Ok(0)

@@ -20,6 +20,40 @@ pub fn write(path: &Path, contents: &[u8]) -> Result<()> {
     result.with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Writes several files so that either all of them appear or none does (as far as a rename can
+/// fail): every file is written to its temporary name first, and only when all are on disk are
+/// they renamed over their targets. On failure the temporary files are removed.
+pub fn write_set<P: AsRef<Path>>(files: &[(P, &[u8])]) -> Result<()> {
+    let mut staged: Vec<(PathBuf, &Path)> = Vec::with_capacity(files.len());
+    let cleanup = |staged: &[(PathBuf, &Path)]| {
+        for (tmp, _) in staged {
+            let _ = std::fs::remove_file(tmp);
+        }
+    };
+    for (path, contents) in files {
+        let path = path.as_ref();
+        let tmp = temp_name(path);
+        let result = (|| -> std::io::Result<()> {
+            let mut f = std::fs::File::create(&tmp)?;
+            f.write_all(contents)?;
+            f.sync_all()
+        })();
+        if let Err(e) = result {
+            let _ = std::fs::remove_file(&tmp);
+            cleanup(&staged);
+            return Err(e).with_context(|| format!("cannot write {}", path.display()));
+        }
+        staged.push((tmp, path));
+    }
+    for (i, (tmp, path)) in staged.iter().enumerate() {
+        if let Err(e) = std::fs::rename(tmp, path) {
+            cleanup(&staged[i..]);
+            return Err(e).with_context(|| format!("cannot write {}", path.display()));
+        }
+    }
+    Ok(())
+}
+
 /// Writes a string atomically.
 pub fn write_str(path: &Path, contents: &str) -> Result<()> {
     write(path, contents.as_bytes())

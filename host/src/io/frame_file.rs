@@ -35,6 +35,9 @@ pub enum FrameFileError {
         path: String,
         message: String,
     },
+    /// Nothing but whitespace and comments: usually a save that did not happen.
+    #[error("{file}: the frame file is empty")]
+    Empty { file: String },
     /// The schema is right but the frame makes no sense.
     #[error("{file}: {rule}")]
     Invalid { file: String, rule: RigError },
@@ -61,6 +64,9 @@ pub fn read(path: &Path) -> Result<FrameSpec, FrameFileError> {
 /// Parses and validates frame-file text; `file` names it in error messages.
 pub fn parse(text: &str, file: &str) -> Result<FrameSpec, FrameFileError> {
     let file = file.to_string();
+    if text.lines().all(|l| l.trim().is_empty() || l.trim_start().starts_with('#')) {
+        return Err(FrameFileError::Empty { file });
+    }
     let doc = DeTable::parse(text).map_err(|e| {
         let (line, column) = line_col(text, e.span().map(|s| s.start).unwrap_or(0));
         FrameFileError::Syntax {

@@ -2,5 +2,7 @@
 
 pub mod atomic;
 pub mod frame_file;
+pub mod recording;
 pub mod serial;
 pub mod swivel_args;
+pub mod toml_located;

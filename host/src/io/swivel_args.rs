@@ -47,6 +47,19 @@ pub enum SwivelArgError {
         path: String,
         message: String,
     },
+    /// The file holds no usable samples: empty, not a recording, or no base station in it.
+    #[error("--swivel {leg}={path}: no usable samples: {why}")]
+    Unusable { leg: String, path: String, why: String },
+    /// Sensors of the frame that no recording ever saw: usually a wrong channel number.
+    #[error(
+        "{sensors} of the frame {verb} seen in none of the recordings (channels seen: {seen}); \
+         check the channels in the frame file"
+    )]
+    NeverSeen {
+        sensors: String,
+        verb: &'static str,
+        seen: String,
+    },
 }
 
 /// Parses `LEG=FILE` arguments against `frame`: every leg must exist, at most once, and every
@@ -121,6 +134,21 @@ pub fn read_bytes(arg: &SwivelArg) -> Result<Vec<u8>, SwivelArgError> {
 pub fn load_one(arg: &SwivelArg) -> Result<SwivelRecording, SwivelArgError> {
     let bytes = read_bytes(arg)?;
     let decoded = crate::lh1::decode_recording(&bytes);
+    let why = crate::io::recording::unusable(&decoded).or_else(|| {
+        decoded.hits.is_empty().then(|| {
+            format!(
+                "no sweep hit in {} intact frames ({} pulses): no base station swept the sensors",
+                decoded.stats.frames, decoded.stats.pulses
+            )
+        })
+    });
+    if let Some(why) = why {
+        return Err(SwivelArgError::Unusable {
+            leg: arg.leg.clone(),
+            path: arg.path.display().to_string(),
+            why,
+        });
+    }
     Ok(SwivelRecording {
         leg: arg.leg.clone(),
         leg_index: arg.leg_index,
@@ -129,9 +157,36 @@ pub fn load_one(arg: &SwivelArg) -> Result<SwivelRecording, SwivelArgError> {
     })
 }
 
-/// Parses the arguments, then reads and decodes every recording (in argument order).
+/// Parses the arguments, then reads and decodes every recording (in argument order), and
+/// checks that every sensor of the frame is seen in at least one of them.
 pub fn load(args: &[String], frame: &FrameSpec) -> Result<Vec<SwivelRecording>, SwivelArgError> {
-    parse(args, frame)?.iter().map(load_one).collect()
+    let recs: Vec<SwivelRecording> = parse(args, frame)?.iter().map(load_one).collect::<Result<_, _>>()?;
+    check_seen(frame, &recs)?;
+    Ok(recs)
+}
+
+/// Refuses a frame with a sensor that no recording saw: it can be neither placed nor used for
+/// a pose, and the cause is nearly always a wrong `channel` (or a sensor that is not wired).
+pub fn check_seen(frame: &FrameSpec, recs: &[SwivelRecording]) -> Result<(), SwivelArgError> {
+    let seen: std::collections::BTreeSet<u8> =
+        recs.iter().flat_map(|r| r.decoded.hits.iter().map(|h| h.channel)).collect();
+    let missing: Vec<String> = frame
+        .sensors
+        .iter()
+        .filter(|s| !seen.contains(&s.channel))
+        .map(|s| match &s.name {
+            Some(n) => format!("sensor {n} (channel {})", s.channel),
+            None => format!("sensor channel {}", s.channel),
+        })
+        .collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    Err(SwivelArgError::NeverSeen {
+        verb: if missing.len() == 1 { "is" } else { "are" },
+        sensors: missing.join(", "),
+        seen: seen.iter().map(u8::to_string).collect::<Vec<_>>().join(", "),
+    })
 }
 
 #[cfg(test)]

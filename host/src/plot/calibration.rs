@@ -217,14 +217,22 @@ fn file_part(name: &str) -> String {
         .collect()
 }
 
-/// Writes `ellipses.svg` and one `angles-<leg>.svg` per run into `dir`; returns the file names.
-pub fn write_all(cal: &Calibration, dir: &Path) -> Result<Vec<String>> {
-    let mut names = vec!["ellipses.svg".to_string()];
-    crate::io::atomic::write_str(&dir.join(&names[0]), &ellipses_svg(cal)?)?;
+/// `ellipses.svg` and one `angles-<leg>.svg` per run, as (file name, SVG text), drawn in memory
+/// so that a caller can write them together with its other outputs or not at all.
+pub fn render_all(cal: &Calibration) -> Result<Vec<(String, String)>> {
+    let mut files = vec![("ellipses.svg".to_string(), ellipses_svg(cal)?)];
     for leg in run_legs(cal) {
         let n = format!("angles-{}.svg", file_part(&cal.leg_names[leg]));
-        crate::io::atomic::write_str(&dir.join(&n), &angles_svg(cal, leg)?)?;
-        names.push(n);
+        files.push((n, angles_svg(cal, leg)?));
     }
-    Ok(names)
+    Ok(files)
+}
+
+/// Writes `ellipses.svg` and one `angles-<leg>.svg` per run into `dir`; returns the file names.
+pub fn write_all(cal: &Calibration, dir: &Path) -> Result<Vec<String>> {
+    let files = render_all(cal)?;
+    let staged: Vec<(std::path::PathBuf, &[u8])> =
+        files.iter().map(|(n, svg)| (dir.join(n), svg.as_bytes())).collect();
+    crate::io::atomic::write_set(&staged)?;
+    Ok(files.into_iter().map(|(n, _)| n).collect())
 }
