@@ -84,7 +84,10 @@ fn cut_at(text: &str, start: &str) -> (String, usize) {
         .find(|(_, l)| l.starts_with(start))
         .unwrap_or_else(|| panic!("no line starting with {start:?}"));
     let before: Vec<&str> = text.lines().take(i).collect();
-    (format!("{}\n{}", before.join("\n"), &line[..line.len() / 2]), i + 1)
+    (
+        format!("{}\n{}", before.join("\n"), &line[..line.len() / 2]),
+        i + 1,
+    )
 }
 
 /// Deterministic bytes without structure (a seeded generator, so messages that count them are
@@ -114,50 +117,122 @@ fn frame_cases(cmd: &'static str, tail: &'static str) -> Vec<Case> {
         let end = good.find("[[leg]]").unwrap();
         format!("{}{}", &good[..start], &good[end..])
     };
-    let (bad_distance, _) = edit_line(&good, "between = [\"l1\", \"l2\"]", 0, "between = [\"l1\", \"l9\"]");
-    let (self_distance, _) = edit_line(&good, "between = [\"l1\", \"l2\"]", 0, "between = [\"l1\", \"l1\"]");
+    let (bad_distance, _) = edit_line(
+        &good,
+        "between = [\"l1\", \"l2\"]",
+        0,
+        "between = [\"l1\", \"l9\"]",
+    );
+    let (self_distance, _) = edit_line(
+        &good,
+        "between = [\"l1\", \"l2\"]",
+        0,
+        "between = [\"l1\", \"l1\"]",
+    );
     let (bad_length, _) = edit_line(&good, "length = ", 0, "length = -0.3");
     let (nan, _) = edit_line(&good, "position", 0, "position = [nan, 0.04, 0.035]");
     let (no_channel, _) = edit_line(&good, "channel = 2", 0, "");
     let a = |rest: &str| format!("{cmd} --frame {rest} {tail}");
     let leak = |s: String| -> &'static str { Box::leak(s.into_boxed_str()) };
     vec![
-        case("frame missing", leak(a("nope.toml")), &["cannot read frame file nope.toml", "No such file"]),
-        case("frame empty", leak(a("empty")), &["empty: the frame file is empty"]),
-        case("frame is a directory", leak(a("dir")), &["cannot read frame file dir"]),
-        case("frame random bytes", leak(a("random.bin")), &["cannot read frame file random.bin", "UTF-8"]),
-        case("frame truncated", leak(a("f.toml")), &[leak(format!("f.toml:{tline}:")), "not valid TOML"])
-            .with("f.toml", truncated),
+        case(
+            "frame missing",
+            leak(a("nope.toml")),
+            &["cannot read frame file nope.toml", "No such file"],
+        ),
+        case(
+            "frame empty",
+            leak(a("empty")),
+            &["empty: the frame file is empty"],
+        ),
+        case(
+            "frame is a directory",
+            leak(a("dir")),
+            &["cannot read frame file dir"],
+        ),
+        case(
+            "frame random bytes",
+            leak(a("random.bin")),
+            &["cannot read frame file random.bin", "UTF-8"],
+        ),
+        case(
+            "frame truncated",
+            leak(a("f.toml")),
+            &[leak(format!("f.toml:{tline}:")), "not valid TOML"],
+        )
+        .with("f.toml", truncated),
         case(
             "frame wrong type",
             leak(a("f.toml")),
-            &[leak(format!("f.toml:{wline}: key `sensor[2].position`")), "invalid type: string \"a\""],
+            &[
+                leak(format!("f.toml:{wline}: key `sensor[2].position`")),
+                "invalid type: string \"a\"",
+            ],
         )
         .with("f.toml", wtype),
         case(
             "frame unknown key",
             leak(a("f.toml")),
-            &[leak(format!("f.toml:{uline}: key `sensor[1].nmae`")), "unknown key"],
+            &[
+                leak(format!("f.toml:{uline}: key `sensor[1].nmae`")),
+                "unknown key",
+            ],
         )
         .with("f.toml", unknown),
-        case("frame duplicate channel", leak(a("f.toml")), &["f.toml: sensor channel 1 appears more than once"])
-            .with("f.toml", dup_channel),
-        case("frame duplicate name", leak(a("f.toml")), &["f.toml: name \"s1\" appears more than once"])
-            .with("f.toml", dup_name),
-        case("frame two legs", leak(a("f.toml")), &["the frame has 2 legs; at least 3 are needed"])
-            .with("f.toml", two_legs),
-        case("frame two sensors", leak(a("f.toml")), &["the frame has 2 sensors; at least 3 are needed"])
-            .with("f.toml", two_sensors),
-        case("frame distance to unknown leg", leak(a("f.toml")), &["distance names leg \"l9\""])
-            .with("f.toml", bad_distance),
-        case("frame distance of a leg to itself", leak(a("f.toml")), &["f.toml: distance between \"l1\" and itself"])
-            .with("f.toml", self_distance),
-        case("frame negative distance", leak(a("f.toml")), &["f.toml: distance between \"l1\" and \"l2\" is -0.3 m; it must be positive"])
-            .with("f.toml", bad_length),
-        case("frame NaN position", leak(a("f.toml")), &["f.toml: sensor 0 position is not a finite number"])
-            .with("f.toml", nan),
-        case("frame missing key", leak(a("f.toml")), &["key `sensor[2]`", "missing field `channel`"])
-            .with("f.toml", no_channel),
+        case(
+            "frame duplicate channel",
+            leak(a("f.toml")),
+            &["f.toml: sensor channel 1 appears more than once"],
+        )
+        .with("f.toml", dup_channel),
+        case(
+            "frame duplicate name",
+            leak(a("f.toml")),
+            &["f.toml: name \"s1\" appears more than once"],
+        )
+        .with("f.toml", dup_name),
+        case(
+            "frame two legs",
+            leak(a("f.toml")),
+            &["the frame has 2 legs; at least 3 are needed"],
+        )
+        .with("f.toml", two_legs),
+        case(
+            "frame two sensors",
+            leak(a("f.toml")),
+            &["the frame has 2 sensors; at least 3 are needed"],
+        )
+        .with("f.toml", two_sensors),
+        case(
+            "frame distance to unknown leg",
+            leak(a("f.toml")),
+            &["distance names leg \"l9\""],
+        )
+        .with("f.toml", bad_distance),
+        case(
+            "frame distance of a leg to itself",
+            leak(a("f.toml")),
+            &["f.toml: distance between \"l1\" and itself"],
+        )
+        .with("f.toml", self_distance),
+        case(
+            "frame negative distance",
+            leak(a("f.toml")),
+            &["f.toml: distance between \"l1\" and \"l2\" is -0.3 m; it must be positive"],
+        )
+        .with("f.toml", bad_length),
+        case(
+            "frame NaN position",
+            leak(a("f.toml")),
+            &["f.toml: sensor 0 position is not a finite number"],
+        )
+        .with("f.toml", nan),
+        case(
+            "frame missing key",
+            leak(a("f.toml")),
+            &["key `sensor[2]`", "missing field `channel`"],
+        )
+        .with("f.toml", no_channel),
     ]
 }
 
@@ -165,23 +240,40 @@ fn cases() -> Vec<Case> {
     let swivel4 = "--swivel l1=l1.lhs --swivel l2=l2.lhs --swivel l3=l3.lhs --swivel l4=l4.lhs";
     let mut all = Vec::new();
     for c in frame_cases("legs", "--json legs.json") {
-        all.push(Case { name: leak(format!("legs: {}", c.name)), ..c });
+        all.push(Case {
+            name: leak(format!("legs: {}", c.name)),
+            ..c
+        });
     }
-    for c in frame_cases("calibrate", "--swivel l1=l1.lhs --swivel l2=l2.lhs --swivel l3=l3.lhs --out cal") {
-        all.push(Case { name: leak(format!("calibrate: {}", c.name)), ..c });
+    for c in frame_cases(
+        "calibrate",
+        "--swivel l1=l1.lhs --swivel l2=l2.lhs --swivel l3=l3.lhs --out cal",
+    ) {
+        all.push(Case {
+            name: leak(format!("calibrate: {}", c.name)),
+            ..c
+        });
     }
     for c in frame_cases("validate", "--swivel l1=l1.lhs --json v.json") {
-        all.push(Case { name: leak(format!("validate: {}", c.name)), ..c });
+        all.push(Case {
+            name: leak(format!("validate: {}", c.name)),
+            ..c
+        });
     }
-    all.extend([
-        case("legs: json into a missing directory", "legs --frame good.toml --json nodir/l.json",
-            &["cannot write nodir/l.json", "No such file"]),
-    ]);
+    all.extend([case(
+        "legs: json into a missing directory",
+        "legs --frame good.toml --json nodir/l.json",
+        &["cannot write nodir/l.json", "No such file"],
+    )]);
 
     // calibrate and validate: the --swivel arguments and the recordings.
     let ghost = edit_line(&vector_frame(), "channel = 3", 0, "channel = 7").0;
-    for (cmd, tail) in [("calibrate", "--out cal"), ("validate", "--json v.json --no-triplets")] {
-        let c = |name: &str, args: String, expect: &[&str]| case(leak(format!("{cmd}: {name}")), &args, expect);
+    for (cmd, tail) in [
+        ("calibrate", "--out cal"),
+        ("validate", "--json v.json --no-triplets"),
+    ] {
+        let c =
+            |name: &str, args: String, expect: &[&str]| case(leak(format!("{cmd}: {name}")), &args, expect);
         all.extend([
             c("no --swivel", format!("{cmd} --frame good.toml {tail}"), &["no --swivel LEG=FILE arguments given"]),
             c("malformed --swivel", format!("{cmd} --frame good.toml --swivel l1 {tail}"),
@@ -211,11 +303,13 @@ fn cases() -> Vec<Case> {
                 &["sensor s4 (channel 7) of the frame is seen in none of the recordings (channels seen: 0, 1, 2, 3)"]),
         ]);
         let last = all.len() - 1;
-        all[last].files.push(("ghost.toml".into(), ghost.clone().into_bytes()));
+        all[last]
+            .files
+            .push(("ghost.toml".into(), ghost.clone().into_bytes()));
     }
     all.extend([
         case("calibrate: two legs only", "calibrate --frame good.toml --swivel l1=l1.lhs --swivel l2=l2.lhs --out cal",
-            &["calibration needs the swivel runs of at least 3 legs; --swivel gives 2 (l1, l2)"]),
+            &["calibration needs the swivel runs of at least 3 legs; --swivel gives 2 (l1, l2); no recording for leg(s) l3, l4"]),
         case("calibrate: --sigmas 0", leak(format!("calibrate --frame good.toml {swivel4} --sigmas 0 --out cal")),
             &["--sigmas must be a positive number, not 0"]),
         case("calibrate: --out is a file", leak(format!("calibrate --frame good.toml {swivel4} --no-plots --no-refine --out afile")),
@@ -234,15 +328,39 @@ fn cases() -> Vec<Case> {
 
     // decode.
     all.extend([
-        case("decode: missing", "decode nope.lhs --json d.json", &["cannot read nope.lhs", "No such file"]),
-        case("decode: directory", "decode dir --json d.json", &["cannot read dir"]),
-        case("decode: empty", "decode empty --json d.json --csv d.csv", &["empty: the file is empty"]),
-        case("decode: random bytes", "decode random.bin --json d.json",
-            &["random.bin: no intact frame in 3000 bytes", "not a recording of the capture board"]),
-        case("decode: truncated inside the first frame", "decode cut.lhs --json d.json",
-            &["cut.lhs: no intact frame in 6 bytes (1 bad frames)"]),
-        case("decode: second output not writable (first not left behind)",
-            "decode l1.lhs --json d.json --csv nodir/d.csv", &["cannot write nodir/d.csv"]),
+        case(
+            "decode: missing",
+            "decode nope.lhs --json d.json",
+            &["cannot read nope.lhs", "No such file"],
+        ),
+        case(
+            "decode: directory",
+            "decode dir --json d.json",
+            &["cannot read dir"],
+        ),
+        case(
+            "decode: empty",
+            "decode empty --json d.json --csv d.csv",
+            &["empty: the file is empty"],
+        ),
+        case(
+            "decode: random bytes",
+            "decode random.bin --json d.json",
+            &[
+                "random.bin: no intact frame in 3000 bytes",
+                "not a recording of the capture board",
+            ],
+        ),
+        case(
+            "decode: truncated inside the first frame",
+            "decode cut.lhs --json d.json",
+            &["cut.lhs: no intact frame in 6 bytes (1 bad frames)"],
+        ),
+        case(
+            "decode: second output not writable (first not left behind)",
+            "decode l1.lhs --json d.json --csv nodir/d.csv",
+            &["cannot write nodir/d.csv"],
+        ),
     ]);
 
     // kappa.
@@ -250,28 +368,91 @@ fn cases() -> Vec<Case> {
     let (k_wtype, k_wline) = edit_line(&k, "z = ", 0, "z = \"far\"");
     let (k_unknown, k_uline) = edit_line(&k, "y = ", 0, "yy = -1.0");
     let (k_cut, k_cline) = cut_at(&k, "sensors = ");
-    let (k_sensor, k_sline) = edit_line(&k, "sensors = ", 0, "sensors = [[0.1, 0.0, 0.0], [0.0, 0.1, \"a\"], [0.0, 0.0, 0.0]]");
-    let (k_two, _) = edit_line(&k, "sensors = ", 0, "sensors = [[0.1, 0.0, 0.0], [0.0, 0.1, 0.0]]");
-    let (k_rot, _) = edit_line(&k, "rotation = ", 0, "rotation = [[1, 0, 0], [0, 1, 0], [0, 1, 0]]");
+    let (k_sensor, k_sline) = edit_line(
+        &k,
+        "sensors = ",
+        0,
+        "sensors = [[0.1, 0.0, 0.0], [0.0, 0.1, \"a\"], [0.0, 0.0, 0.0]]",
+    );
+    let (k_two, _) = edit_line(
+        &k,
+        "sensors = ",
+        0,
+        "sensors = [[0.1, 0.0, 0.0], [0.0, 0.1, 0.0]]",
+    );
+    let (k_rot, _) = edit_line(
+        &k,
+        "rotation = ",
+        0,
+        "rotation = [[1, 0, 0], [0, 1, 0], [0, 1, 0]]",
+    );
     let (k_steps, _) = edit_line(&k, "z = ", 0, "z = { from = 0.5, to = 2.5, steps = 0 }");
     let (k_behind, _) = edit_line(&k, "z = ", 0, "z = { from = -2.5, to = -0.5, steps = 3 }");
     let (k_huge, _) = edit_line(&k, "z = ", 0, "z = { from = 0.5, to = 2.5, steps = 50000000 }");
     let (k_nan, _) = edit_line(&k, "y = ", 0, "y = nan");
-    let kc = |name: &'static str, expect: &[&str]| case(name, "kappa --config k.toml --json k.json --plot k.svg", expect);
+    let kc = |name: &'static str, expect: &[&str]| {
+        case(name, "kappa --config k.toml --json k.json --plot k.svg", expect)
+    };
     all.extend([
-        case("kappa: missing", "kappa --config nope.toml --json k.json", &["cannot read kappa config nope.toml"]),
-        case("kappa: empty", "kappa --config empty --json k.json", &["empty: not a valid kappa config: line 1: missing field `sensors`"]),
-        case("kappa: random bytes", "kappa --config random.bin --json k.json", &["cannot read kappa config random.bin", "UTF-8"]),
-        kc("kappa: truncated", &[leak(format!("k.toml: not a valid kappa config: line {k_cline}: not valid TOML"))]).with("k.toml", k_cut),
-        kc("kappa: wrong type", &[leak(format!("line {k_wline}: key `z`: expected a number or a table {{ from, to, steps }}"))]).with("k.toml", k_wtype),
-        kc("kappa: wrong type in a sensor", &[leak(format!("line {k_sline}: key `sensors[1][2]`: invalid type: string \"a\""))]).with("k.toml", k_sensor),
-        kc("kappa: unknown key", &[leak(format!("line {k_uline}: key `yy`: unknown field `yy`"))]).with("k.toml", k_unknown),
-        kc("kappa: two sensors", &["invalid kappa config: `sensors` has 2 entries; at least 3 are needed"]).with("k.toml", k_two),
+        case(
+            "kappa: missing",
+            "kappa --config nope.toml --json k.json",
+            &["cannot read kappa config nope.toml"],
+        ),
+        case(
+            "kappa: empty",
+            "kappa --config empty --json k.json",
+            &["empty: not a valid kappa config: line 1: missing field `sensors`"],
+        ),
+        case(
+            "kappa: random bytes",
+            "kappa --config random.bin --json k.json",
+            &["cannot read kappa config random.bin", "UTF-8"],
+        ),
+        kc(
+            "kappa: truncated",
+            &[leak(format!(
+                "k.toml: not a valid kappa config: line {k_cline}: not valid TOML"
+            ))],
+        )
+        .with("k.toml", k_cut),
+        kc(
+            "kappa: wrong type",
+            &[leak(format!(
+                "line {k_wline}: key `z`: expected a number or a table {{ from, to, steps }}"
+            ))],
+        )
+        .with("k.toml", k_wtype),
+        kc(
+            "kappa: wrong type in a sensor",
+            &[leak(format!(
+                "line {k_sline}: key `sensors[1][2]`: invalid type: string \"a\""
+            ))],
+        )
+        .with("k.toml", k_sensor),
+        kc(
+            "kappa: unknown key",
+            &[leak(format!("line {k_uline}: key `yy`: unknown field `yy`"))],
+        )
+        .with("k.toml", k_unknown),
+        kc(
+            "kappa: two sensors",
+            &["invalid kappa config: `sensors` has 2 entries; at least 3 are needed"],
+        )
+        .with("k.toml", k_two),
         kc("kappa: not a rotation", &["`rotation` is not a rotation matrix"]).with("k.toml", k_rot),
         kc("kappa: zero steps", &["`z.steps` must be at least 1"]).with("k.toml", k_steps),
-        kc("kappa: grid too large", &["invalid kappa config: the grid has 1050000000 points; at most 1000000 are allowed"]).with("k.toml", k_huge),
+        kc(
+            "kappa: grid too large",
+            &["invalid kappa config: the grid has 1050000000 points; at most 1000000 are allowed"],
+        )
+        .with("k.toml", k_huge),
         kc("kappa: not finite", &["invalid kappa config: `y` is not finite"]).with("k.toml", k_nan),
-        kc("kappa: undefined everywhere (no JSON left behind)", &["nothing to plot: κ is undefined at every grid point"]).with("k.toml", k_behind),
+        kc(
+            "kappa: undefined everywhere (no JSON left behind)",
+            &["nothing to plot: κ is undefined at every grid point"],
+        )
+        .with("k.toml", k_behind),
     ]);
 
     // simulate.
@@ -292,56 +473,201 @@ fn cases() -> Vec<Case> {
         let end = p.find("[manufacturing]").unwrap();
         format!("{}{}", &p[..start], &p[end..])
     };
-    let sc = |name: &'static str, expect: &[&str]| case(name, "simulate --scene s.toml --out sim --duration 0.05", expect);
+    let sc = |name: &'static str, expect: &[&str]| {
+        case(name, "simulate --scene s.toml --out sim --duration 0.05", expect)
+    };
     all.extend([
-        case("simulate: missing", "simulate --scene nope.toml --out sim", &["reading scene nope.toml", "No such file"]),
-        case("simulate: empty", "simulate --scene empty --out sim", &["scene empty: bad scene: line 1: missing field `frame`"]),
-        case("simulate: random bytes", "simulate --scene random.bin --out sim", &["reading scene random.bin", "UTF-8"]),
-        sc("simulate: truncated", &[leak(format!("scene s.toml: bad scene: line {s_cline}: not valid TOML"))]).with("s.toml", s_cut),
-        sc("simulate: wrong type", &[leak(format!("line {s_wline}: key `frame.sensor[2].position`: invalid type: string \"a\""))]).with("s.toml", s_wtype),
-        sc("simulate: unknown key", &[leak(format!("line {s_uline}: key `frame.sensor[2].chanel`: unknown field `chanel`"))]).with("s.toml", s_unknown),
-        sc("simulate: unknown key in a section", &[leak(format!("line {s_sline}: key `swivel.turn`: unknown field `turn`"))]).with("s.toml", s_section),
-        sc("simulate: missing key", &["key `station[0]`: missing field `height`"]).with("s.toml", s_missing),
-        sc("simulate: duplicate channel", &["bad scene: sensor channel 1 appears more than once"]).with("s.toml", s_dup),
-        sc("simulate: duplicate name", &["bad scene: name \"l1\" appears more than once"]).with("s.toml", s_dupname),
-        sc("simulate: two legs", &["bad scene: the frame has 2 legs; at least 3 are needed"]).with("s.toml", two_legs),
-        sc("simulate: swivel leg the frame does not have", &["bad scene: swivel leg \"l9\" is not a leg of the frame"]).with("s.toml", s_leg),
-        sc("simulate: 40 gateware sensors", &["bad scene: gateware parameters: sensor count 40 is outside 1..=32"]).with("s.toml", s_gw),
-        sc("simulate: baud with a 2 % divisor error", &["baud 3000000: divisor 17", "more than 1 %"]).with("s.toml", s_baud),
-        sc("simulate: zero turns in the scene", &["bad scene: swivel.turns must be at least 1"]).with("s.toml", s_turns),
-        case("simulate: --turns 0", "simulate --scene paper --out sim --turns 0", &["--turns must be at least 1"]),
-        case("simulate: negative --duration", "simulate --scene paper --out sim --duration=-1", &["bad options: duration -1 s must be in (0, 3600]"]),
-        case("simulate: --out inside a file", "simulate --scene paper --out afile/sim --duration 0.05",
-            &["cannot write the experiment: afile/sim: Not a directory"]),
+        case(
+            "simulate: missing",
+            "simulate --scene nope.toml --out sim",
+            &["reading scene nope.toml", "No such file"],
+        ),
+        case(
+            "simulate: empty",
+            "simulate --scene empty --out sim",
+            &["scene empty: bad scene: line 1: missing field `frame`"],
+        ),
+        case(
+            "simulate: random bytes",
+            "simulate --scene random.bin --out sim",
+            &["reading scene random.bin", "UTF-8"],
+        ),
+        sc(
+            "simulate: truncated",
+            &[leak(format!(
+                "scene s.toml: bad scene: line {s_cline}: not valid TOML"
+            ))],
+        )
+        .with("s.toml", s_cut),
+        sc(
+            "simulate: wrong type",
+            &[leak(format!(
+                "line {s_wline}: key `frame.sensor[2].position`: invalid type: string \"a\""
+            ))],
+        )
+        .with("s.toml", s_wtype),
+        sc(
+            "simulate: unknown key",
+            &[leak(format!(
+                "line {s_uline}: key `frame.sensor[2].chanel`: unknown field `chanel`"
+            ))],
+        )
+        .with("s.toml", s_unknown),
+        sc(
+            "simulate: unknown key in a section",
+            &[leak(format!(
+                "line {s_sline}: key `swivel.turn`: unknown field `turn`"
+            ))],
+        )
+        .with("s.toml", s_section),
+        sc(
+            "simulate: missing key",
+            &["key `station[0]`: missing field `height`"],
+        )
+        .with("s.toml", s_missing),
+        sc(
+            "simulate: duplicate channel",
+            &["bad scene: sensor channel 1 appears more than once"],
+        )
+        .with("s.toml", s_dup),
+        sc(
+            "simulate: duplicate name",
+            &["bad scene: name \"l1\" appears more than once"],
+        )
+        .with("s.toml", s_dupname),
+        sc(
+            "simulate: two legs",
+            &["bad scene: the frame has 2 legs; at least 3 are needed"],
+        )
+        .with("s.toml", two_legs),
+        sc(
+            "simulate: swivel leg the frame does not have",
+            &["bad scene: swivel leg \"l9\" is not a leg of the frame"],
+        )
+        .with("s.toml", s_leg),
+        sc(
+            "simulate: 40 gateware sensors",
+            &["bad scene: gateware parameters: sensor count 40 is outside 1..=32"],
+        )
+        .with("s.toml", s_gw),
+        sc(
+            "simulate: baud with a 2 % divisor error",
+            &["baud 3000000: divisor 17", "more than 1 %"],
+        )
+        .with("s.toml", s_baud),
+        sc(
+            "simulate: zero turns in the scene",
+            &["bad scene: swivel.turns must be at least 1"],
+        )
+        .with("s.toml", s_turns),
+        case(
+            "simulate: --turns 0",
+            "simulate --scene paper --out sim --turns 0",
+            &["--turns must be at least 1"],
+        ),
+        case(
+            "simulate: negative --duration",
+            "simulate --scene paper --out sim --duration=-1",
+            &["bad options: duration -1 s must be in (0, 3600]"],
+        ),
+        case(
+            "simulate: --out inside a file",
+            "simulate --scene paper --out afile/sim --duration 0.05",
+            &["cannot write the experiment: afile/sim: Not a directory"],
+        ),
     ]);
 
     // gateware.
     all.extend([
-        case("gateware: 0 sensors", "gateware --sensors 0 --out gw", &["--sensors: sensor count 0 is outside 1..=32"]),
-        case("gateware: 33 sensors", "gateware --sensors 33 --out gw", &["--sensors: sensor count 33 is outside 1..=32"]),
-        case("gateware: baud 1.01 % off", "gateware --sensors 4 --baud 1500000 --out gw",
-            &["--baud: baud 1500000: divisor 33 gives 1515151.5 baud, an error of 1.01 % (more than 1 %)"]),
-        case("gateware: baud 0", "gateware --sensors 4 --baud 0 --out gw", &["--baud: baud rate must be positive"]),
-        case("gateware: baud too high", "gateware --sensors 4 --baud 5000000 --out gw", &["--baud: baud 5000000 needs UART divisor 10"]),
-        case("gateware: fifo too small", "gateware --sensors 4 --fifo-depth-log2 3 --out gw", &["--fifo-depth-log2: fifo_depth_log2 3 is outside 4..=10"]),
-        case("gateware: glitch 0", "gateware --sensors 4 --glitch-ticks 0 --out gw", &["--glitch-ticks: glitch_ticks 0 is outside 1..=255"]),
-        case("gateware: no --sensors", "gateware --out gw", &["required arguments were not provided: --sensors"]),
-        case("gateware: negative sensors", "gateware --sensors=-1 --out gw", &["invalid value '-1' for '--sensors <SENSORS>'"]),
-        case("gateware: --out inside a file", "gateware --sensors 4 --out afile/gw",
-            &["cannot write the Quartus project: afile/gw: Not a directory"]),
+        case(
+            "gateware: 0 sensors",
+            "gateware --sensors 0 --out gw",
+            &["--sensors: sensor count 0 is outside 1..=32"],
+        ),
+        case(
+            "gateware: 33 sensors",
+            "gateware --sensors 33 --out gw",
+            &["--sensors: sensor count 33 is outside 1..=32"],
+        ),
+        case(
+            "gateware: baud 1.01 % off",
+            "gateware --sensors 4 --baud 1500000 --out gw",
+            &["--baud: baud 1500000: divisor 33 gives 1515151.5 baud, an error of 1.01 % (more than 1 %)"],
+        ),
+        case(
+            "gateware: baud 0",
+            "gateware --sensors 4 --baud 0 --out gw",
+            &["--baud: baud rate must be positive"],
+        ),
+        case(
+            "gateware: baud too high",
+            "gateware --sensors 4 --baud 5000000 --out gw",
+            &["--baud: baud 5000000 needs UART divisor 10"],
+        ),
+        case(
+            "gateware: fifo too small",
+            "gateware --sensors 4 --fifo-depth-log2 3 --out gw",
+            &["--fifo-depth-log2: fifo_depth_log2 3 is outside 4..=10"],
+        ),
+        case(
+            "gateware: glitch 0",
+            "gateware --sensors 4 --glitch-ticks 0 --out gw",
+            &["--glitch-ticks: glitch_ticks 0 is outside 1..=255"],
+        ),
+        case(
+            "gateware: no --sensors",
+            "gateware --out gw",
+            &["required arguments were not provided: --sensors"],
+        ),
+        case(
+            "gateware: negative sensors",
+            "gateware --sensors=-1 --out gw",
+            &["invalid value '-1' for '--sensors <SENSORS>'"],
+        ),
+        case(
+            "gateware: --out inside a file",
+            "gateware --sensors 4 --out afile/gw",
+            &["cannot write the Quartus project: afile/gw: Not a directory"],
+        ),
     ]);
 
     // record (no port needed to be refused) and demo.
     all.extend([
-        case("record: no such port", "record --port /dev/lighthouse-no-such-port --out r.lhs --seconds 1",
-            &["cannot open serial port /dev/lighthouse-no-such-port"]),
-        case("record: no --out", "record --port /dev/lighthouse-no-such-port", &["--out FILE.lhs is required"]),
-        case("record: negative --seconds", "record --port /dev/null --out r.lhs --seconds=-1",
-            &["--seconds must be a positive number of seconds, not -1"]),
-        case("record: --baud 0", "record --port /dev/null --out r.lhs --baud 0", &["--baud must be positive"]),
-        case("demo: --turns 0", "demo --turns 0 --out demo", &["--turns must be at least 1"]),
-        case("demo: --out is a file", "demo --out afile", &["cannot create afile"]),
-        case("no such command", "calibrat --frame good.toml", &["unrecognized subcommand 'calibrat'"]),
+        case(
+            "record: no such port",
+            "record --port /dev/lighthouse-no-such-port --out r.lhs --seconds 1",
+            &["cannot open serial port /dev/lighthouse-no-such-port"],
+        ),
+        case(
+            "record: no --out",
+            "record --port /dev/lighthouse-no-such-port",
+            &["--out FILE.lhs is required"],
+        ),
+        case(
+            "record: negative --seconds",
+            "record --port /dev/null --out r.lhs --seconds=-1",
+            &["--seconds must be a positive number of seconds, not -1"],
+        ),
+        case(
+            "record: --baud 0",
+            "record --port /dev/null --out r.lhs --baud 0",
+            &["--baud must be positive"],
+        ),
+        case(
+            "demo: --turns 0",
+            "demo --turns 0 --out demo",
+            &["--turns must be at least 1"],
+        ),
+        case(
+            "demo: --out is a file",
+            "demo --out afile",
+            &["cannot create afile"],
+        ),
+        case(
+            "no such command",
+            "calibrat --frame good.toml",
+            &["unrecognized subcommand 'calibrat'"],
+        ),
     ]);
     all
 }
@@ -355,7 +681,11 @@ fn fixtures(dir: &Path) {
     let v = common::vectors("swivel-paper");
     std::fs::write(dir.join("good.toml"), vector_frame()).unwrap();
     for leg in ["l1", "l2", "l3", "l4"] {
-        std::os::unix::fs::symlink(v.join(format!("swivel-{leg}.lhs")), dir.join(format!("{leg}.lhs"))).unwrap();
+        std::os::unix::fs::symlink(
+            v.join(format!("swivel-{leg}.lhs")),
+            dir.join(format!("{leg}.lhs")),
+        )
+        .unwrap();
     }
     std::fs::write(dir.join("empty"), b"").unwrap();
     std::fs::write(dir.join("afile"), b"a file, not a directory\n").unwrap();
@@ -429,7 +759,12 @@ fn check(c: &Case) -> Result<String, String> {
     if problems.is_empty() {
         Ok(stderr.trim_end().to_string())
     } else {
-        Err(format!("{} (`lighthouse {}`): {}\n    stderr: {stderr}", c.name, c.args.join(" "), problems.join("; ")))
+        Err(format!(
+            "{} (`lighthouse {}`): {}\n    stderr: {stderr}",
+            c.name,
+            c.args.join(" "),
+            problems.join("; ")
+        ))
     }
 }
 
@@ -441,7 +776,9 @@ fn documented() -> (Vec<String>, Vec<String>) {
     let (mut printed, mut data) = (Vec::new(), Vec::new());
     for line in text.lines().filter(|l| l.starts_with('|')) {
         let cells: Vec<&str> = line.split(" | ").collect();
-        let Some(cell) = cells.get(1).map(|c| c.trim()) else { continue };
+        let Some(cell) = cells.get(1).map(|c| c.trim()) else {
+            continue;
+        };
         if let Some(inner) = cell.strip_prefix("`` ").and_then(|c| c.strip_suffix(" ``")) {
             printed.push(inner.to_string());
         } else if let Some(inner) = cell.strip_prefix('`').and_then(|c| c.strip_suffix('`')) {
@@ -483,8 +820,17 @@ fn literal_parts(pattern: &str) -> Vec<String> {
 fn source_text() -> String {
     let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
     let mut text = String::new();
-    let mut stack: Vec<PathBuf> =
-        ["host/src", "geometry/src", "sim/src", "gateware/src", "lh1/src", "wire/src"].iter().map(|d| root.join(d)).collect();
+    let mut stack: Vec<PathBuf> = [
+        "host/src",
+        "geometry/src",
+        "sim/src",
+        "gateware/src",
+        "lh1/src",
+        "wire/src",
+    ]
+    .iter()
+    .map(|d| root.join(d))
+    .collect();
     while let Some(d) = stack.pop() {
         for e in std::fs::read_dir(&d).unwrap() {
             let p = e.unwrap().path();
@@ -544,7 +890,13 @@ fn every_bad_input_is_one_error_line_exit_2_and_no_output() {
             Err(e) => failures.push(e),
         }
     }
-    assert!(failures.is_empty(), "{} of {} cases failed:\n{}", failures.len(), cases.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
     eprintln!("{} bad inputs, each one `error:` line and exit 2", cases.len());
     if std::env::var_os("LIGHTHOUSE_PRINT_ERRORS").is_some() {
         // For keeping docs/errors.md up to date: every case and the line it printed.
@@ -556,31 +908,58 @@ fn every_bad_input_is_one_error_line_exit_2_and_no_output() {
     // Every message a user can get here is in docs/errors.md, and every documented message is
     // still printed by some case (so the table is neither incomplete nor stale).
     let (docs, data) = documented();
-    assert!(docs.len() >= 20, "docs/errors.md has only {} messages", docs.len());
+    assert!(
+        docs.len() >= 20,
+        "docs/errors.md has only {} messages",
+        docs.len()
+    );
     let undocumented: Vec<String> = printed
         .iter()
         .filter(|(_, line)| !docs.iter().any(|d| matches(d, line)))
         .map(|(name, line)| format!("{name}: {line}"))
         .collect();
-    assert!(undocumented.is_empty(), "not in docs/errors.md:\n{}", undocumented.join("\n"));
-    let stale: Vec<&String> =
-        docs.iter().filter(|d| !printed.iter().any(|(_, line)| matches(d, line))).collect();
-    assert!(stale.is_empty(), "documented but printed by no case in this test:\n{stale:#?}");
+    assert!(
+        undocumented.is_empty(),
+        "not in docs/errors.md:\n{}",
+        undocumented.join("\n")
+    );
+    let stale: Vec<&String> = docs
+        .iter()
+        .filter(|d| !printed.iter().any(|(_, line)| matches(d, line)))
+        .collect();
+    assert!(
+        stale.is_empty(),
+        "documented but printed by no case in this test:\n{stale:#?}"
+    );
 
     // The errors of the data: the longest fixed piece of each message is still in the code.
-    assert!(data.len() >= 5, "docs/errors.md lists only {} errors of the data", data.len());
+    assert!(
+        data.len() >= 5,
+        "docs/errors.md lists only {} errors of the data",
+        data.len()
+    );
     let source = source_text();
     let missing: Vec<&String> = data
         .iter()
         .filter(|d| {
             let parts = literal_parts(d.strip_prefix("error: ").unwrap_or(d));
             // Without the `: ` that joins a context to its cause (it is not in the format string).
-            let trim = |p: &str| p.trim_matches(|c: char| c.is_whitespace() || c == ':').to_string();
-            let longest = parts.iter().map(|p| trim(p)).max_by_key(|p| p.len()).unwrap_or_default();
+            let trim = |p: &str| {
+                p.trim_matches(|c: char| c.is_whitespace() || c == ':')
+                    .to_string()
+            };
+            let longest = parts
+                .iter()
+                .map(|p| trim(p))
+                .max_by_key(|p| p.len())
+                .unwrap_or_default();
             longest.len() < 8 || !source.contains(&longest)
         })
         .collect();
-    assert!(missing.is_empty(), "documented errors whose text is no longer in the code:\n{missing:#?}");
+    assert!(
+        missing.is_empty(),
+        "documented errors whose text is no longer in the code:\n{missing:#?}"
+    );
 }
 
 #[test]
@@ -590,7 +969,10 @@ fn the_checks_see_what_a_command_writes() {
     let dir = tempfile::tempdir().unwrap();
     fixtures(dir.path());
     let before = listing(dir.path());
-    let args: Vec<String> = "legs --frame good.toml --json legs.json".split(' ').map(String::from).collect();
+    let args: Vec<String> = "legs --frame good.toml --json legs.json"
+        .split(' ')
+        .map(String::from)
+        .collect();
     let o = run_in(dir.path(), &args);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let after = listing(dir.path());
@@ -599,7 +981,10 @@ fn the_checks_see_what_a_command_writes() {
     // A recording cut mid-file is not bad input: decode keeps what it holds.
     let l1 = std::fs::read(common::vectors("swivel-paper").join("swivel-l1.lhs")).unwrap();
     std::fs::write(dir.path().join("half.lhs"), &l1[..l1.len() / 2 + 3]).unwrap();
-    let args: Vec<String> = "decode half.lhs --json half.json".split(' ').map(String::from).collect();
+    let args: Vec<String> = "decode half.lhs --json half.json"
+        .split(' ')
+        .map(String::from)
+        .collect();
     let o = run_in(dir.path(), &args);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let j: serde_json::Value =
@@ -610,10 +995,22 @@ fn the_checks_see_what_a_command_writes() {
 
 #[test]
 fn pattern_matching_of_the_docs() {
-    assert!(matches("error: <file>: the file is empty", "error: x.lhs: the file is empty"));
-    assert!(matches("error: <file>:<line>: key `<path>`: <why>", "error: f.toml:12: key `a[1].b`: bad"));
-    assert!(!matches("error: <file>: the file is empty", "error: x.lhs: the file is empty!"));
+    assert!(matches(
+        "error: <file>: the file is empty",
+        "error: x.lhs: the file is empty"
+    ));
+    assert!(matches(
+        "error: <file>:<line>: key `<path>`: <why>",
+        "error: f.toml:12: key `a[1].b`: bad"
+    ));
+    assert!(!matches(
+        "error: <file>: the file is empty",
+        "error: x.lhs: the file is empty!"
+    ));
     assert!(!matches("error: --sensors: <why>", "error: --baud: x"));
     assert!(matches("error: a < b", "error: a < b"));
-    assert_eq!(literal_parts("leg <leg>: none of <n> samples (x …)"), vec!["leg ", ": none of ", " samples (x ", ")"]);
+    assert_eq!(
+        literal_parts("leg <leg>: none of <n> samples (x …)"),
+        vec!["leg ", ": none of ", " samples (x ", ")"]
+    );
 }

@@ -229,16 +229,36 @@ fn empty_truncated_and_random_files_decode_with_honest_counts() {
         std::fs::write(&path, &bytes).unwrap();
         let json = dir.path().join(format!("{name}.json"));
         let o = lighthouse(&["decode", path.to_str().unwrap(), "--json", json.to_str().unwrap()]);
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{name}: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-        assert_eq!(j["bytes"].as_u64().unwrap(), bytes.len() as u64, "{name}");
         let s = summary::Summary::of(&decode_recording(&bytes));
-        assert_eq!(j["frames"].as_u64().unwrap(), s.frames);
+        if name == "truncated" {
+            assert_eq!(
+                o.status.code(),
+                Some(0),
+                "{name}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let j: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+            assert_eq!(j["bytes"].as_u64().unwrap(), bytes.len() as u64, "{name}");
+            assert_eq!(j["frames"].as_u64().unwrap(), s.frames);
+        } else {
+            // Not a recording (no intact frame): one error line that still gives the counts,
+            // exit 2 and no JSON (host/tests/bad_input.rs has the whole table).
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+            assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+            let expect = if bytes.is_empty() {
+                "the file is empty".to_string()
+            } else {
+                format!(
+                    "no intact frame in {} bytes ({} bad frames)",
+                    bytes.len(),
+                    s.bad_frames
+                )
+            };
+            assert!(err.contains(&expect), "{name}: {err}");
+            assert!(!json.exists(), "{name}: JSON written");
+        }
         match name {
             "empty" => assert_eq!((s.frames, s.bad_frames), (0, 0)),
             "truncated" => assert_eq!(s.bad_frames_by_cause.truncated, 1),

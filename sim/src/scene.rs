@@ -550,8 +550,13 @@ fn parse_located<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String
         let end = span.map_or(0, |s| s.start).min(text.len());
         text.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count() + 1
     };
-    let de = toml::Deserializer::parse(text)
-        .map_err(|e| format!("line {}: not valid TOML: {}", line_of(e.span()), e.message().trim()))?;
+    let de = toml::Deserializer::parse(text).map_err(|e| {
+        format!(
+            "line {}: not valid TOML: {}",
+            line_of(e.span()),
+            e.message().trim()
+        )
+    })?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
@@ -654,5 +659,26 @@ mod tests {
         assert!(bad("anchor = [0.0, 0.0, 0.0]", "anchor = [0.0, 0.0, nan]").contains("swivel.anchor"));
         assert!(bad("[swivel]\n", "[swivel]\nlegs = [\"l9\"]\n").contains("l9"));
         assert!(bad("distance = 0.85", "distance = 0.0").contains("distance"));
+        assert!(bad("turns = 10", "turns = 0").contains("swivel.turns must be at least 1"));
+    }
+
+    #[test]
+    fn type_errors_name_the_line_and_key_path() {
+        let line = PAPER_TOML
+            .lines()
+            .position(|l| l.starts_with("position = [0.2725, 0.2725"))
+            .unwrap()
+            + 1;
+        let text = PAPER_TOML.replacen("position = [0.2725, 0.2725, 0.035]", "position = \"a\"", 1);
+        let err = Scene::from_toml_str(&text).unwrap_err().to_string();
+        assert!(
+            err.contains(&format!(
+                "line {line}: key `frame.sensor[2].position`: invalid type: string \"a\""
+            )),
+            "{err}"
+        );
+        assert!(!err.contains('\n'), "{err}");
+        let err = Scene::from_toml_str("name = [").unwrap_err().to_string();
+        assert!(err.starts_with("bad scene: line 1: not valid TOML"), "{err}");
     }
 }

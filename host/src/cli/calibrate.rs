@@ -59,10 +59,17 @@ pub fn run(args: Args) -> Result<i32> {
     let parsed = swivel_args::parse(&args.swivel, &frame)?;
     if parsed.len() < 3 {
         let legs: Vec<&str> = parsed.iter().map(|a| a.leg.as_str()).collect();
+        let missing: Vec<&str> = frame
+            .legs
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|n| !legs.contains(n))
+            .collect();
         anyhow::bail!(
-            "calibration needs the swivel runs of at least 3 legs; --swivel gives {} ({})",
+            "calibration needs the swivel runs of at least 3 legs; --swivel gives {} ({}); no recording for leg(s) {}",
             parsed.len(),
-            legs.join(", ")
+            legs.join(", "),
+            missing.join(", ")
         );
     }
     for (name, v) in [
@@ -133,15 +140,20 @@ pub fn run(args: Args) -> Result<i32> {
     // Everything is rendered first and written as one set, and the directory is created only
     // now: a failed calibration leaves neither an output directory nor a lone frame.toml.
     let mut files = vec![
-        ("frame.toml".to_string(), frame_file::to_toml(&cal.frame, &header)?),
+        (
+            "frame.toml".to_string(),
+            frame_file::to_toml(&cal.frame, &header)?,
+        ),
         ("report.json".to_string(), format!("{:#}\n", cal.to_json())),
     ];
     if !args.no_plots {
         files.extend(crate::plot::calibration::render_all(&cal)?);
     }
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    let staged: Vec<(PathBuf, &[u8])> =
-        files.iter().map(|(n, text)| (args.out.join(n), text.as_bytes())).collect();
+    let staged: Vec<(PathBuf, &[u8])> = files
+        .iter()
+        .map(|(n, text)| (args.out.join(n), text.as_bytes()))
+        .collect();
     atomic::write_set(&staged)?;
     let written: Vec<String> = files.into_iter().map(|(n, _)| n).collect();
     bar.inc(1);

@@ -47,8 +47,7 @@ pub fn run(a: Args) -> Result<i32> {
         };
         anyhow::anyhow!("{flag}: {e}")
     })?;
-    let files =
-        write_project(&params, &a.out).context("cannot write the Quartus project")?;
+    let files = write_project(&params, &a.out).context("cannot write the Quartus project")?;
     println!(
         "gateware for {} sensors at {} baud ({}), written to {}:",
         params.sensors,

@@ -77,8 +77,10 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     if let Some(dir) = &args.plots {
         std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
     }
-    let staged: Vec<(&std::path::Path, &[u8])> =
-        files.iter().map(|(p, text)| (p.as_path(), text.as_bytes())).collect();
+    let staged: Vec<(&std::path::Path, &[u8])> = files
+        .iter()
+        .map(|(p, text)| (p.as_path(), text.as_bytes()))
+        .collect();
     crate::io::atomic::write_set(&staged)?;
     for (p, _) in &files {
         println!("wrote {}", p.display());

@@ -64,7 +64,10 @@ pub fn read(path: &Path) -> Result<FrameSpec, FrameFileError> {
 /// Parses and validates frame-file text; `file` names it in error messages.
 pub fn parse(text: &str, file: &str) -> Result<FrameSpec, FrameFileError> {
     let file = file.to_string();
-    if text.lines().all(|l| l.trim().is_empty() || l.trim_start().starts_with('#')) {
+    if text
+        .lines()
+        .all(|l| l.trim().is_empty() || l.trim_start().starts_with('#'))
+    {
         return Err(FrameFileError::Empty { file });
     }
     let doc = DeTable::parse(text).map_err(|e| {

@@ -30,13 +30,21 @@ mod tests {
 
     #[test]
     fn empty_and_random_files_are_not_recordings() {
-        assert_eq!(unusable(&decode_recording(b"")).as_deref(), Some("the file is empty"));
+        assert_eq!(
+            unusable(&decode_recording(b"")).as_deref(),
+            Some("the file is empty")
+        );
         // Bytes without a single zero delimiter, and text: no intact frame either way.
-        let noise: Vec<u8> = (0..3000u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 7) as u8 | 1).collect();
+        let noise: Vec<u8> = (0..3000u32)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 7) as u8 | 1)
+            .collect();
         let why = unusable(&decode_recording(&noise)).unwrap();
         assert!(why.starts_with("no intact frame in 3000 bytes"), "{why}");
         assert!(unusable(&decode_recording(b"name = \"frame\"\n")).is_some());
-        let vector = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/vectors/swivel-paper/swivel-l1.lhs");
+        let vector = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../shared/vectors/swivel-paper/swivel-l1.lhs"
+        );
         if let Ok(bytes) = std::fs::read(vector) {
             assert_eq!(unusable(&decode_recording(&bytes[..2000])), None);
         }

@@ -160,7 +160,10 @@ pub fn load_one(arg: &SwivelArg) -> Result<SwivelRecording, SwivelArgError> {
 /// Parses the arguments, then reads and decodes every recording (in argument order), and
 /// checks that every sensor of the frame is seen in at least one of them.
 pub fn load(args: &[String], frame: &FrameSpec) -> Result<Vec<SwivelRecording>, SwivelArgError> {
-    let recs: Vec<SwivelRecording> = parse(args, frame)?.iter().map(load_one).collect::<Result<_, _>>()?;
+    let recs: Vec<SwivelRecording> = parse(args, frame)?
+        .iter()
+        .map(load_one)
+        .collect::<Result<_, _>>()?;
     check_seen(frame, &recs)?;
     Ok(recs)
 }
@@ -168,8 +171,10 @@ pub fn load(args: &[String], frame: &FrameSpec) -> Result<Vec<SwivelRecording>, 
 /// Refuses a frame with a sensor that no recording saw: it can be neither placed nor used for
 /// a pose, and the cause is nearly always a wrong `channel` (or a sensor that is not wired).
 pub fn check_seen(frame: &FrameSpec, recs: &[SwivelRecording]) -> Result<(), SwivelArgError> {
-    let seen: std::collections::BTreeSet<u8> =
-        recs.iter().flat_map(|r| r.decoded.hits.iter().map(|h| h.channel)).collect();
+    let seen: std::collections::BTreeSet<u8> = recs
+        .iter()
+        .flat_map(|r| r.decoded.hits.iter().map(|h| h.channel))
+        .collect();
     let missing: Vec<String> = frame
         .sensors
         .iter()

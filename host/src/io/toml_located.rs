@@ -73,7 +73,10 @@ mod tests {
         assert_eq!(ok.t[0].v, [1.0, 2.0]);
         let e = from_str::<Doc>("a = 1\n[[t]]\nv = [1, 2]\n[[t]]\nv = \"x\"\n").unwrap_err();
         assert_eq!((e.line, e.path.as_str()), (5, "t[1].v"), "{e}");
-        assert!(e.to_string().starts_with("line 5: key `t[1].v`: invalid type"), "{e}");
+        assert!(
+            e.to_string().starts_with("line 5: key `t[1].v`: invalid type"),
+            "{e}"
+        );
         let e = from_str::<Doc>("a = 1\n[[t]]\nv = [1, 2]\nw = 3\n").unwrap_err();
         assert_eq!(e.line, 4, "{e}");
         assert!(e.message.contains("unknown field `w`"), "{e}");

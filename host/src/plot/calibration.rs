@@ -231,8 +231,10 @@ pub fn render_all(cal: &Calibration) -> Result<Vec<(String, String)>> {
 /// Writes `ellipses.svg` and one `angles-<leg>.svg` per run into `dir`; returns the file names.
 pub fn write_all(cal: &Calibration, dir: &Path) -> Result<Vec<String>> {
     let files = render_all(cal)?;
-    let staged: Vec<(std::path::PathBuf, &[u8])> =
-        files.iter().map(|(n, svg)| (dir.join(n), svg.as_bytes())).collect();
+    let staged: Vec<(std::path::PathBuf, &[u8])> = files
+        .iter()
+        .map(|(n, svg)| (dir.join(n), svg.as_bytes()))
+        .collect();
     crate::io::atomic::write_set(&staged)?;
     Ok(files.into_iter().map(|(n, _)| n).collect())
 }
