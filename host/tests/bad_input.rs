@@ -746,6 +746,11 @@ fn check(c: &Case) -> Result<String, String> {
     if stderr.contains("panicked") || stdout.contains("panicked") || stderr.contains("RUST_BACKTRACE") {
         problems.push("a panic".into());
     }
+    // A cause said once: `{:#}` of an error that names its source in its own text would say
+    // it twice (`…: Not a directory (os error 20): Not a directory (os error 20)`).
+    if stderr.matches("(os error").count() > 1 {
+        problems.push("the cause is said twice".into());
+    }
     for e in &c.expect {
         if !stderr.contains(e.as_str()) {
             problems.push(format!("message lacks {e:?}"));
