@@ -14,11 +14,39 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// One coordinate of the grid: fixed, or `steps` values from `from` to `to` inclusive.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(untagged, expecting = "expected a number or a table { from, to, steps }")]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
 pub enum Axis {
     Fixed(f64),
     Range(Range),
+}
+
+/// A number is a fixed value, a table a range. Deserialised by hand rather than as an untagged
+/// enum so that a mistake inside the table (`steps = "x"`, `form = 0`) is reported at its own
+/// key, not as "data did not match any variant".
+impl<'de> Deserialize<'de> for Axis {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = Axis;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or a table { from, to, steps }")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> std::result::Result<Axis, E> {
+                Ok(Axis::Fixed(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<Axis, E> {
+                Ok(Axis::Fixed(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<Axis, E> {
+                Ok(Axis::Fixed(v as f64))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> std::result::Result<Axis, A::Error> {
+                Range::deserialize(serde::de::value::MapAccessDeserializer::new(map)).map(Axis::Range)
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]

@@ -313,9 +313,13 @@ fn cases() -> Vec<Case> {
         case("calibrate: --sigmas 0", leak(format!("calibrate --frame good.toml {swivel4} --sigmas 0 --out cal")),
             &["--sigmas must be a positive number, not 0"]),
         case("calibrate: --out is a file", leak(format!("calibrate --frame good.toml {swivel4} --no-plots --no-refine --out afile")),
-            &["cannot create afile"]),
+            &["cannot create directory afile: a file of that name exists"]),
         case("calibrate: unknown flag", "calibrate --frame good.toml --swivel l1=l1.lhs --out cal --colour",
             &["unexpected argument '--colour'", "(see --help)"]),
+        case("validate: --station the recording does not have", "validate --frame good.toml --swivel l1=l1.lhs --station 9",
+            &["--station 9: leg l1 has no sweep of base-station slot 9 (slots seen: 0)"]),
+        case("kappa: plot into a missing directory (no JSON left behind)", "kappa --config fig4.toml --json k.json --plot nodir/k.svg",
+            &["cannot write nodir/k.svg"]).with("fig4.toml", kappa_config()),
         case("validate: --max-rms 0", "validate --frame good.toml --swivel l1=l1.lhs --max-rms 0",
             &["--max-rms must be positive"]),
         case("validate: json into a missing directory",
@@ -323,7 +327,7 @@ fn cases() -> Vec<Case> {
             &["cannot write nodir/v.json"]),
         case("validate: plot directory is a file (no JSON left behind)",
             "validate --frame good.toml --swivel l1=l1.lhs --no-triplets --json v.json --plots afile",
-            &["cannot create afile"]),
+            &["cannot create directory afile: a file of that name exists"]),
     ]);
 
     // decode.
@@ -390,6 +394,7 @@ fn cases() -> Vec<Case> {
     let (k_behind, _) = edit_line(&k, "z = ", 0, "z = { from = -2.5, to = -0.5, steps = 3 }");
     let (k_huge, _) = edit_line(&k, "z = ", 0, "z = { from = 0.5, to = 2.5, steps = 50000000 }");
     let (k_nan, _) = edit_line(&k, "y = ", 0, "y = nan");
+    let (k_steps_type, k_tline) = edit_line(&k, "z = ", 0, "z = { from = 0.5, to = 2.5, steps = \"x\" }");
     let kc = |name: &'static str, expect: &[&str]| {
         case(name, "kappa --config k.toml --json k.json --plot k.svg", expect)
     };
@@ -419,7 +424,7 @@ fn cases() -> Vec<Case> {
         kc(
             "kappa: wrong type",
             &[leak(format!(
-                "line {k_wline}: key `z`: expected a number or a table {{ from, to, steps }}"
+                "line {k_wline}: key `z`: invalid type: string \"far\", expected a number or a table {{ from, to, steps }}"
             ))],
         )
         .with("k.toml", k_wtype),
@@ -442,6 +447,11 @@ fn cases() -> Vec<Case> {
         .with("k.toml", k_two),
         kc("kappa: not a rotation", &["`rotation` is not a rotation matrix"]).with("k.toml", k_rot),
         kc("kappa: zero steps", &["`z.steps` must be at least 1"]).with("k.toml", k_steps),
+        kc(
+            "kappa: wrong type inside a range",
+            &[leak(format!("line {k_tline}: key `z.steps`: invalid type: string \"x\""))],
+        )
+        .with("k.toml", k_steps_type),
         kc(
             "kappa: grid too large",
             &["invalid kappa config: the grid has 1050000000 points; at most 1000000 are allowed"],
@@ -661,7 +671,7 @@ fn cases() -> Vec<Case> {
         case(
             "demo: --out is a file",
             "demo --out afile",
-            &["cannot create afile"],
+            &["cannot create directory afile: a file of that name exists"],
         ),
         case(
             "no such command",

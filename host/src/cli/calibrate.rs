@@ -4,7 +4,7 @@
 use crate::calibrate::{calibrate_recordings, Options, Stage};
 use crate::io::{atomic, frame_file, swivel_args};
 use crate::lh1::Pairing;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -149,7 +149,7 @@ pub fn run(args: Args) -> Result<i32> {
     if !args.no_plots {
         files.extend(crate::plot::calibration::render_all(&cal)?);
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    atomic::create_dir(&args.out)?;
     let staged: Vec<(PathBuf, &[u8])> = files
         .iter()
         .map(|(n, text)| (args.out.join(n), text.as_bytes()))

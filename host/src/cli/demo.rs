@@ -38,7 +38,7 @@ pub fn run(args: Args) -> Result<i32> {
     let start = Instant::now();
     let tty = std::io::stderr().is_terminal();
     let out = &args.out;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    atomic::create_dir(out)?;
 
     // 1. The experiment.
     let scene = Scene::paper();
@@ -51,8 +51,8 @@ pub fn run(args: Args) -> Result<i32> {
     };
     let ex = simulate(&scene, &opts)?;
     let exp_dir = out.join("experiment");
-    ex.write(&exp_dir)
-        .with_context(|| format!("cannot write {}", exp_dir.display()))?;
+    // The error names the path itself.
+    ex.write(&exp_dir).context("cannot write the experiment")?;
     println!(
         "Simulated the seed paper's swivel experiment (scene \"{}\", seed {}): {} legs, {} sensors, \
          base station {} — files in {}",
@@ -108,7 +108,7 @@ pub fn run(args: Args) -> Result<i32> {
         &mut |_: Stage| {},
     )?;
     let cal_dir = out.join("calibrated");
-    std::fs::create_dir_all(&cal_dir).with_context(|| format!("cannot create {}", cal_dir.display()))?;
+    atomic::create_dir(&cal_dir)?;
     frame_file::write(
         &cal_dir.join("frame.toml"),
         &cal.frame,

@@ -36,18 +36,19 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     println!(
         "kappa = |S| |dC/dS| / |C| (stacked sensor positions, spectral norm; see lighthouse_geometry::kappa)"
     );
-    // Draw the plot before writing anything: a plot that cannot be drawn (κ undefined
-    // everywhere) must not leave the JSON behind as if the command had succeeded.
-    let svg = match &args.plot {
-        Some(_) => Some(crate::plot::kappa::map_svg(&config, &map)?),
-        None => None,
-    };
+    // Draw the plot before writing anything, and write both as one set: a plot that cannot be
+    // drawn (κ undefined everywhere) or written must not leave the JSON behind as if the
+    // command had succeeded.
+    let mut files: Vec<(&std::path::PathBuf, String)> = Vec::new();
     if let Some(p) = &args.json {
-        crate::io::atomic::write_json(p, &map)?;
-        println!("wrote {}", p.display());
+        files.push((p, format!("{}\n", serde_json::to_string_pretty(&map)?)));
     }
-    if let (Some(p), Some(svg)) = (&args.plot, svg) {
-        crate::io::atomic::write_str(p, &svg)?;
+    if let Some(p) = &args.plot {
+        files.push((p, crate::plot::kappa::map_svg(&config, &map)?));
+    }
+    let staged: Vec<(&std::path::PathBuf, &[u8])> = files.iter().map(|(p, t)| (*p, t.as_bytes())).collect();
+    crate::io::atomic::write_set(&staged)?;
+    for (p, _) in &files {
         println!("wrote {}", p.display());
     }
     Ok(0)

@@ -45,6 +45,19 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     }
     let frame = frame_file::read(&args.frame)?;
     let recs = swivel_args::load(&args.swivel, &frame)?;
+    if let Some(station) = args.station {
+        for r in &recs {
+            let seen: std::collections::BTreeSet<u8> = r.decoded.hits.iter().map(|h| h.station).collect();
+            if !seen.contains(&station) {
+                let seen: Vec<String> = seen.iter().map(u8::to_string).collect();
+                anyhow::bail!(
+                    "--station {station}: leg {} has no sweep of base-station slot {station} (slots seen: {})",
+                    r.leg,
+                    seen.join(", ")
+                );
+            }
+        }
+    }
     let mut opts = Options {
         pairing: if args.as_measured {
             Pairing::AsMeasured
@@ -75,7 +88,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     }
     print!("{}", v.table());
     if let Some(dir) = &args.plots {
-        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
+        crate::io::atomic::create_dir(dir)?;
     }
     let staged: Vec<(&std::path::Path, &[u8])> = files
         .iter()

@@ -54,6 +54,18 @@ pub fn write_set<P: AsRef<Path>>(files: &[(P, &[u8])]) -> Result<()> {
     Ok(())
 }
 
+/// Creates the output directory `path` (and its parents), saying plainly when a file of that
+/// name is in the way (the OS says only "File exists").
+pub fn create_dir(path: &Path) -> Result<()> {
+    if path.exists() && !path.is_dir() {
+        anyhow::bail!(
+            "cannot create directory {}: a file of that name exists",
+            path.display()
+        );
+    }
+    std::fs::create_dir_all(path).with_context(|| format!("cannot create directory {}", path.display()))
+}
+
 /// Writes a string atomically.
 pub fn write_str(path: &Path, contents: &str) -> Result<()> {
     write(path, contents.as_bytes())
