@@ -297,6 +297,11 @@ fn cases() -> Vec<Case> {
             c("recording truncated inside its first frame",
                 format!("{cmd} --frame good.toml --swivel l1=l1.lhs --swivel l2=l2.lhs --swivel l3=cut.lhs {tail}"),
                 &["--swivel l3=cut.lhs: no usable samples: no intact frame in 6 bytes"]),
+            c(
+                "recording without light",
+                format!("{cmd} --frame good.toml --swivel l1=l1.lhs --swivel l2=l2.lhs --swivel l3=dark.lhs {tail}"),
+                &["--swivel l3=dark.lhs: no usable samples: no sweep hit in 10 intact frames (0 pulses): no base station swept the sensors"],
+            ),
             c("recording of text", format!("{cmd} --frame good.toml --swivel l1=good.toml --swivel l2=l2.lhs --swivel l3=l3.lhs {tail}"),
                 &["--swivel l1=good.toml: no usable samples: no intact frame"]),
             c("sensor never seen", format!("{cmd} --frame ghost.toml {swivel4} {tail}"),
@@ -703,6 +708,24 @@ fn fixtures(dir: &Path) {
     let l1 = std::fs::read(v.join("swivel-l1.lhs")).unwrap();
     std::fs::write(dir.join("cut.lhs"), &l1[..6]).unwrap();
     std::fs::create_dir(dir.join("dir")).unwrap();
+    std::fs::write(dir.join("dark.lhs"), dark_recording()).unwrap();
+}
+
+/// A recording of a board that saw no light: STATUS frames only, 2^23 ticks apart.
+fn dark_recording() -> Vec<u8> {
+    use lighthouse_wire::{Frame, Status};
+    (0..10u32)
+        .flat_map(|i| {
+            Frame::Status(Status {
+                now: i << 23,
+                dropped: 0,
+                clock_hz: 50_000_000,
+                sensors: 4,
+                version: lighthouse_wire::VERSION,
+            })
+            .to_bytes()
+        })
+        .collect()
 }
 
 /// Every file and directory below `dir`, relative.
