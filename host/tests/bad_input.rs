@@ -315,6 +315,20 @@ fn cases() -> Vec<Case> {
     all.extend([
         case("calibrate: two legs only", "calibrate --frame good.toml --swivel l1=l1.lhs --swivel l2=l2.lhs --out cal",
             &["calibration needs the swivel runs of at least 3 legs; --swivel gives 2 (l1, l2); no recording for leg(s) l3, l4"]),
+        {
+            // Three runs cut to their first 3 kB: a handful of samples per leg.
+            let v = common::vectors("swivel-paper");
+            let mut c = case(
+                "calibrate: runs too short to fit an ellipse",
+                "calibrate --frame good.toml --swivel l1=s1.lhs --swivel l2=s2.lhs --swivel l3=s3.lhs --out cal",
+                &["cannot place 4 of 4 sensors: sensor s1 (channel 0): ", "samples; at least 20 are needed"],
+            );
+            for (i, leg) in ["l1", "l2", "l3"].iter().enumerate() {
+                let bytes = std::fs::read(v.join(format!("swivel-{leg}.lhs"))).unwrap();
+                c = c.with(&format!("s{}.lhs", i + 1), bytes[..3000].to_vec());
+            }
+            c
+        },
         case("calibrate: --sigmas 0", leak(format!("calibrate --frame good.toml {swivel4} --sigmas 0 --out cal")),
             &["--sigmas must be a positive number, not 0"]),
         case("calibrate: --out is a file", leak(format!("calibrate --frame good.toml {swivel4} --no-plots --no-refine --out afile")),
