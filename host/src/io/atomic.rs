@@ -86,3 +86,41 @@ pub fn temp_name(path: &Path) -> PathBuf {
         .unwrap_or_default();
     path.with_file_name(format!(".{name}.partial"))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_set_is_written_whole_or_not_at_all() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("a.json");
+        let b = dir.path().join("b.svg");
+        write_set(&[(&a, b"{}\n".as_slice()), (&b, b"<svg/>".as_slice())]).unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), b"{}\n");
+        assert_eq!(std::fs::read(&b).unwrap(), b"<svg/>");
+
+        // The second file cannot be written: the first is not left behind, nor any temporary.
+        let c = dir.path().join("c.json");
+        let d = dir.path().join("missing").join("d.svg");
+        let e = write_set(&[(&c, b"1".as_slice()), (&d, b"2".as_slice())]).unwrap_err();
+        assert!(format!("{e:#}").contains("cannot write"), "{e:#}");
+        let mut names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["a.json", "b.svg"]);
+    }
+
+    #[test]
+    fn a_file_in_the_way_of_a_directory_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("out");
+        std::fs::write(&f, b"x").unwrap();
+        let e = create_dir(&f).unwrap_err().to_string();
+        assert!(e.ends_with("a file of that name exists"), "{e}");
+        create_dir(&dir.path().join("new/deeper")).unwrap();
+        assert!(dir.path().join("new/deeper").is_dir());
+    }
+}
