@@ -97,6 +97,55 @@ pub struct RunSummary {
     pub duration: f64,
     pub station: u8,
     pub fcal_applied: bool,
+    /// The run whose factory calibration was applied, when this run's own OOTX frame was lost.
+    pub fcal_from: Option<String>,
+    /// Intact frames decoded (beside `bad_frames`, the link's side of the loss).
+    pub frames: u64,
+    /// Sample slots (θ window + φ window of the station used) from the first sample to the
+    /// last: what a loss-free link delivers for a sensor seen in every window.
+    pub sample_slots: usize,
+    /// Channel → samples with that sensor.
+    pub sensor_samples: BTreeMap<u8, usize>,
+    /// Fraction of the (frame sensor, slot) pairs with a sample: 1 on a loss-free link when
+    /// every sensor stays in view; lost frames, dropped pulses and occlusion lower it.
+    pub kept: f64,
+    /// The same fraction for the sensor that kept least.
+    pub kept_worst: f64,
+}
+
+/// How many sample slots a run spans and how many of them each sensor filled.
+fn sample_survival(samples: &[Sample], channels: &[u8]) -> (usize, BTreeMap<u8, usize>, f64, f64) {
+    let per: BTreeMap<u8, usize> = channels
+        .iter()
+        .map(|&c| (c, samples.iter().filter(|s| s.sensor(c).is_some()).count()))
+        .collect();
+    // Successive samples are one sample slot apart in window numbers (two windows with one
+    // base station, four with two); the commonest step is that slot, gaps are losses.
+    let mut steps = BTreeMap::<u64, usize>::new();
+    for w in samples.windows(2) {
+        *steps.entry(w[1].window.abs_diff(w[0].window)).or_default() += 1;
+    }
+    let step = steps
+        .into_iter()
+        .filter(|&(d, _)| d > 0)
+        .max_by_key(|&(d, n)| (n, std::cmp::Reverse(d)))
+        .map_or(2, |(d, _)| d);
+    let (lo, hi) = samples
+        .iter()
+        .fold((u64::MAX, 0), |(lo, hi), s| (lo.min(s.window), hi.max(s.window)));
+    let slots = if samples.is_empty() {
+        0
+    } else {
+        ((hi - lo) / step) as usize + 1
+    };
+    let frac = |n: usize| if slots == 0 { 0.0 } else { n as f64 / slots as f64 };
+    let kept = if per.is_empty() {
+        0.0
+    } else {
+        per.values().map(|&n| frac(n)).sum::<f64>() / per.len() as f64
+    };
+    let worst = per.values().map(|&n| frac(n)).fold(f64::INFINITY, f64::min);
+    (slots, per, kept, if worst.is_finite() { worst } else { 0.0 })
 }
 
 /// The ellipse of one sensor on one leg.
@@ -272,12 +321,27 @@ pub fn calibrate_decoded(
         let station = busiest_station(&samples);
         samples.retain(|s| s.station == station);
         let mut fcal_applied = false;
+        let mut fcal_from = None;
         if opts.fcal {
-            if let Some(info) = decoded.info() {
+            // A run whose OOTX frames were all lost on the link takes the factory calibration
+            // another run received (one base station per session): correcting some runs and
+            // not others bends the frame (0.35 mm instead of 0.09 mm on the paper scene at
+            // 57,600 baud, where three of four runs lost their OOTX frame).
+            let borrowed = || runs.iter().find_map(|(l, d, _)| d.info().map(|i| (*l, i)));
+            let info = match decoded.info() {
+                Some(i) => Some(i),
+                None => borrowed().map(|(l, i)| {
+                    fcal_from = Some(l.to_string());
+                    i
+                }),
+            };
+            if let Some(info) = info {
                 lh1::correct_fcal(&mut samples, &info.fcal);
                 fcal_applied = true;
             }
         }
+        let channels: Vec<u8> = frame.sensors.iter().map(|s| s.channel).collect();
+        let (sample_slots, sensor_samples, kept, kept_worst) = sample_survival(&samples, &channels);
         summaries.push(RunSummary {
             leg: leg.to_string(),
             file: file.map(str::to_string),
@@ -289,6 +353,12 @@ pub fn calibrate_decoded(
             duration: decoded.duration,
             station,
             fcal_applied,
+            fcal_from,
+            frames: decoded.stats.frames,
+            sample_slots,
+            sensor_samples,
+            kept,
+            kept_worst,
         });
         for s in &frame.sensors {
             let (mut times, mut theta, mut phi, mut points) = (vec![], vec![], vec![], vec![]);
@@ -316,6 +386,20 @@ pub fn calibrate_decoded(
         run_samples.push((li, samples));
     }
 
+    // Nothing survived the link (or no sensor saw the station): one message with what the
+    // decoder counted, rather than "0 samples" for every sensor on every leg.
+    if !summaries.is_empty() && summaries.iter().all(|r| r.samples == 0) {
+        let each: Vec<String> = summaries
+            .iter()
+            .map(|r| {
+                format!(
+                    "{}: {} intact frames, {} bad, {} pulses dropped, {} sweep hits",
+                    r.leg, r.frames, r.bad_frames, r.dropped, r.hits
+                )
+            })
+            .collect();
+        bail!("no recording has a usable sample ({})", each.join("; "));
+    }
     progress(Stage::Sensors);
     let mut sensors = Vec::with_capacity(frame.sensors.len());
     let mut failures = Vec::new();
@@ -494,6 +578,8 @@ mod refine {
     const REJECT_SIGMAS: f64 = 5.0;
     /// Neighbours further apart than this give no turning rate (a gap in the recording).
     const MAX_RATE_GAP: f64 = 0.1;
+    /// A run's posed samples must cover at least this much of its turn (rad, 30°).
+    const MIN_HEADING_SPAN: f64 = std::f64::consts::PI / 6.0;
 
     struct Posed {
         index: usize,
@@ -548,6 +634,17 @@ mod refine {
                 posed.iter().map(|p| (p.rotation, p.translation)).collect();
             let (tilt, anchor, headings) =
                 bundle_math::start_run(&poses, &legs.positions[*li]).map_err(|e| e.to_string())?;
+            // Poses that all sit at about one heading (on a saturated link only the rest before
+            // the first turn kept all four sensors) leave the run's swivel axis and point free:
+            // such a run bent the frame by 7.9 mm, so it stays out of the adjustment.
+            let (lo, hi) = headings
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &h| {
+                    (lo.min(h), hi.max(h))
+                });
+            if !(hi - lo >= MIN_HEADING_SPAN) {
+                continue;
+            }
             let rate = |n: usize| -> f64 {
                 let lo = if n > 0 && posed[n].time - posed[n - 1].time < MAX_RATE_GAP {
                     n - 1
@@ -602,7 +699,9 @@ mod refine {
             });
         }
         if bundle_runs.is_empty() {
-            return Err("no run has ten samples with a pose of four or more sensors".into());
+            return Err(
+                "no run has ten samples with a pose of four or more sensors over 30° of its turn".into(),
+            );
         }
         let distances: Vec<(usize, usize, f64)> = legs
             .distances
@@ -850,23 +949,34 @@ impl Calibration {
         let _ = writeln!(s, "\nRuns");
         let _ = writeln!(
             s,
-            "{:<6} {:>8} {:>8} {:>8} {:>10} {:>8} {:>8}  fcal",
-            "leg", "samples", "pulses", "hits", "bad frames", "dropped", "seconds"
+            "{:<6} {:>8} {:>8} {:>8} {:>10} {:>8} {:>7} {:>7} {:>8}  fcal",
+            "leg", "samples", "pulses", "hits", "bad frames", "dropped", "kept", "worst", "seconds"
         );
         for r in &self.runs {
             let _ = writeln!(
                 s,
-                "{:<6} {:>8} {:>8} {:>8} {:>10} {:>8} {:>8.1}  {}",
+                "{:<6} {:>8} {:>8} {:>8} {:>10} {:>8} {:>6.1}% {:>6.1}% {:>8.1}  {}",
                 r.leg,
                 r.samples,
                 r.pulses,
                 r.hits,
                 r.bad_frames,
                 r.dropped,
+                r.kept * 100.0,
+                r.kept_worst * 100.0,
                 r.duration,
-                if r.fcal_applied { "applied" } else { "no" }
+                match (&r.fcal_from, r.fcal_applied) {
+                    (Some(leg), _) => format!("from {leg}"),
+                    (None, true) => "applied".into(),
+                    (None, false) => "no".into(),
+                }
             );
         }
+        let _ = writeln!(
+            s,
+            "(kept: the sensors' share of the θ+φ sample slots from a run's first sample to its last, \
+             worst: the sensor that kept least; lost frames, dropped pulses and occlusion lower them)"
+        );
         let model = if self.refinement.refined {
             format!(
                 "radius about the vertical swivel axis, then the bundle adjustment (sensors' relative \

@@ -406,3 +406,62 @@ fn live_status_line_on_a_terminal() {
     );
     assert!(screen.contains("(time limit): 100000 bytes saved"), "{screen:?}");
 }
+
+/// Ctrl-C while the board is still sending (the other Ctrl-C test interrupts an idle port):
+/// whatever the recorder had read is on disk, nothing else, and the sidecar says how much.
+#[test]
+fn ctrl_c_while_bytes_flow_flushes_every_byte_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("rec.lhs");
+    let mut pty = pty();
+    let bytes = vector();
+    let child = record_cmd(&pty.path, &out, &[]);
+    let stop = AtomicBool::new(false);
+    let o = std::thread::scope(|scope| {
+        // The board: 512-byte chunks 2 ms apart (≥ 0.8 s for the whole vector), until told to
+        // stop; a full pty (the recorder gone) just waits.
+        let board = scope.spawn(|| {
+            let mut rest = &bytes[..];
+            while !rest.is_empty() && !stop.load(Ordering::SeqCst) {
+                let n = rest.len().min(512);
+                match pty.master.write(&rest[..n]) {
+                    Ok(k) => rest = &rest[k..],
+                    Err(e) if e.kind() == ErrorKind::WouldBlock => {}
+                    Err(e) => panic!("write to the pty master: {e}"),
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            bytes.len() - rest.len()
+        });
+        wait_until("the first bytes on disk", || file_len(&out) >= 20_000);
+        kill(Pid::from_raw(child.id() as i32), Signal::SIGINT).unwrap();
+        let o = finish(child);
+        stop.store(true, Ordering::SeqCst);
+        let sent = board.join().unwrap();
+        (o, sent)
+    });
+    let (o, sent) = o;
+    assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
+    assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
+    let got = std::fs::read(&out).unwrap();
+    assert!(
+        got.len() >= 20_000 && got.len() <= sent,
+        "{} of {sent}",
+        got.len()
+    );
+    assert!(
+        got[..] == bytes[..got.len()],
+        "the file is exactly the first bytes sent"
+    );
+    assert!(
+        got.len() < bytes.len(),
+        "interrupted while the board was still sending"
+    );
+    let s = sidecar(&out).latest;
+    assert_eq!((s.ended.as_str(), s.bytes), ("interrupted", got.len() as u64));
+    assert!(
+        stderr(&o).contains(&format!("{} bytes saved", got.len())),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -11,6 +11,7 @@
 //! * [`render`]: one run → pin pulses plus the truth of every flash and hit.
 //! * [`bytes`]: the seam to the gateware (software model or rust-hdl simulation).
 //! * [`experiment`]: [`simulate`] a scene and [`Experiment::write`] its files.
+//! * [`link`]: a lossy serial link (changed bytes, lost runs) between the board and the host.
 //!
 //! Conventions (`shared/spec/lighthouse-v1.md`): table frame W with the table top at z = 0 and
 //! z up; frame C of a station with +z out of its front face and +y up when it stands upright;
@@ -20,6 +21,7 @@
 pub mod body;
 pub mod bytes;
 pub mod experiment;
+pub mod link;
 pub mod motion;
 pub mod render;
 mod rng;
@@ -28,6 +30,7 @@ pub mod station;
 
 pub use bytes::{Backend, PinPulse};
 pub use experiment::{pin_pulses, recording_name, simulate, Experiment, SimOptions, Truth};
+pub use link::{damage, Damaged, LinkFaults};
 pub use render::{Hit, Run, WindowTruth};
 pub use scene::Scene;
 

@@ -1,7 +1,7 @@
 //! `lighthouse simulate`: a thin layer over `lighthouse_sim`.
 
 use anyhow::Context;
-use lighthouse_sim::{recording_name, simulate, Scene, SimOptions};
+use lighthouse_sim::{damage, recording_name, simulate, LinkFaults, Scene, SimOptions};
 use std::io::IsTerminal;
 
 #[derive(Debug, clap::Args)]
@@ -28,6 +28,76 @@ pub struct Args {
     /// Also write the true angle of every sweep hit as DIR/swivel-<leg>.hits.csv.
     #[arg(long)]
     pub hits: bool,
+    /// Pass the recordings through a lossy serial link that changes each byte with this
+    /// probability (e.g. 1e-4, 1e-3). What the link did goes to DIR/link.json.
+    #[arg(long, value_name = "RATE", default_value_t = 0.0)]
+    pub corrupt: f64,
+    /// Lose this fraction of the bytes (e.g. 0.01) in runs of 1..=200 bytes, as a USB adapter
+    /// that drops buffers would. Deterministic from the seed, like --corrupt.
+    #[arg(long, value_name = "RATE", default_value_t = 0.0)]
+    pub drop_runs: f64,
+}
+
+/// `link.json`: what the lossy link did to each recording.
+#[derive(serde::Serialize)]
+struct LinkReport {
+    corrupt: f64,
+    drop_runs: f64,
+    run_bytes: [usize; 2],
+    recordings: Vec<LinkRun>,
+}
+
+#[derive(serde::Serialize)]
+struct LinkRun {
+    file: String,
+    /// Bytes the board sent, and the host received.
+    sent: usize,
+    received: usize,
+    corrupted_bytes: usize,
+    lost_runs: usize,
+    lost_bytes: usize,
+    /// Frames sent, and frames that arrived intact (what a decoder must recover).
+    frames: usize,
+    intact_frames: usize,
+}
+
+/// Applies the link to every recording (one seed per recording, from the experiment's).
+fn apply_link(
+    ex: &mut lighthouse_sim::Experiment,
+    corrupt: f64,
+    drop_runs: f64,
+) -> anyhow::Result<LinkReport> {
+    let base = LinkFaults {
+        corrupt,
+        drop_fraction: drop_runs,
+        ..LinkFaults::default()
+    };
+    base.validate().context("--corrupt / --drop-runs")?;
+    let mut recordings = Vec::with_capacity(ex.recordings.len());
+    for (i, (leg, bytes)) in ex.recordings.iter_mut().enumerate() {
+        let f = LinkFaults {
+            seed: ex.truth.seed.wrapping_mul(1000).wrapping_add(i as u64),
+            ..base.clone()
+        };
+        let d = damage(bytes, &f)?;
+        recordings.push(LinkRun {
+            file: recording_name(leg),
+            sent: bytes.len(),
+            received: d.bytes.len(),
+            corrupted_bytes: d.corrupted.len(),
+            lost_runs: d.lost.len(),
+            lost_bytes: d.lost_bytes(),
+            frames: bytes.iter().filter(|&&b| b == lighthouse_wire::DELIMITER).count(),
+            intact_frames: d.intact_frames(bytes).len(),
+        });
+        *bytes = d.bytes;
+    }
+    Ok(LinkReport {
+        corrupt,
+        drop_runs,
+        run_bytes: [*base.run_len.start(), *base.run_len.end()],
+        recordings,
+    })
 }
 
 pub fn run(args: Args) -> anyhow::Result<i32> {
@@ -39,9 +109,17 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
         gateware: args.gateware,
         progress: std::io::stderr().is_terminal(),
     };
-    let ex = simulate(&scene, &opts)?;
+    let mut ex = simulate(&scene, &opts)?;
+    let link = if args.corrupt != 0.0 || args.drop_runs != 0.0 {
+        Some(apply_link(&mut ex, args.corrupt, args.drop_runs)?)
+    } else {
+        None
+    };
     ex.write(&args.out)
         .with_context(|| format!("writing {}", args.out.display()))?;
+    if let Some(link) = &link {
+        crate::io::atomic::write_json(&args.out.join("link.json"), link)?;
+    }
     if args.hits {
         ex.write_hits(&args.out)
             .with_context(|| format!("writing hits to {}", args.out.display()))?;
@@ -69,9 +147,18 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
             r.bytes
         );
     }
+    if let Some(link) = &link {
+        for r in &link.recordings {
+            println!(
+                "  {:<16} through the link: {} bytes changed, {} runs of {} bytes lost; {} of {} frames intact",
+                r.file, r.corrupted_bytes, r.lost_runs, r.lost_bytes, r.intact_frames, r.frames
+            );
+        }
+    }
     println!(
-        "wrote {}/{{frame.toml, truth.json, swivel-*.lhs}}",
-        args.out.display()
+        "wrote {}/{{frame.toml, truth.json, swivel-*.lhs{}}}",
+        args.out.display(),
+        if link.is_some() { ", link.json" } else { "" }
     );
     Ok(0)
 }
