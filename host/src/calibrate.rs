@@ -642,7 +642,8 @@ mod refine {
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &h| {
                     (lo.min(h), hi.max(h))
                 });
-            if !(hi - lo >= MIN_HEADING_SPAN) {
+            let span = hi - lo;
+            if span.is_nan() || span < MIN_HEADING_SPAN {
                 continue;
             }
             let rate = |n: usize| -> f64 {
