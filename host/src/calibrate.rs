@@ -5,9 +5,13 @@
 //! data, decides what to do when a piece is missing, and describes the result. Model choices
 //! (see `lighthouse_geometry::swivel`): the radius of a sensor's circle is its distance from the
 //! vertical swivel axis, so the ratio solution measures x and y and keeps z from the frame file;
-//! the bundle adjustment then also measures the sensors' relative heights (their mean height,
-//! and with [`Options::refine_frame_tilt`] their common slope, kept from the frame file) and
-//! the frame's tilt on the table.
+//! the bundle adjustment then also measures the sensors' relative heights (their mean height
+//! kept from the frame file). Frame B is the frame of the leg tips (the table plane through
+//! them is its xy plane), as in the paper: a plate tilted on legs of unequal length is then
+//! just a common slope of the sensor heights. The images cannot tell that slope from a tilt
+//! of the frame on the table, so [`Options::refine_frame_tilt`] (a tilt, with the frame
+//! file's height slope kept) is an opt-in for frames whose heights are known better than their
+//! legs.
 //!
 //! The ratios alone leave the frame's shape poorly conditioned (~20 µm off on the paper's frame,
 //! which the pose amplifies into a validation σ four times that of the true positions), so by
@@ -57,9 +61,9 @@ pub struct Options {
     /// The bundle adjustment is kept only if its RMS image residual ends below this (rad):
     /// above it the model does not describe the frame and would bend the positions.
     pub refine_max_rms: f64,
-    /// Let the bundle adjustment also estimate the frame's tilt on the table (a frame that
-    /// does not sit flat, so the swivel axis is not B's z); the sensors' heights then keep the
-    /// frame file's common slope.
+    /// Let the bundle adjustment also estimate a tilt of B on the table (the swivel axis not
+    /// B's z, as when B is the plate's frame and the legs differ in length); the sensors'
+    /// heights then keep the frame file's common slope, since the images cannot tell the two.
     pub refine_frame_tilt: bool,
 }
 
@@ -78,7 +82,7 @@ impl Default for Options {
             refine_samples: 300,
             sigma_image: 2e-5,
             refine_max_rms: 1e-4,
-            refine_frame_tilt: true,
+            refine_frame_tilt: false,
         }
     }
 }
@@ -169,8 +173,9 @@ pub struct Refinement {
     pub rejected: usize,
     /// Largest change of a sensor or leg position (3-D), metres.
     pub max_shift: f64,
-    /// Tilt of the swivel axis from B's z axis (the frame not sitting flat), degrees.
-    pub frame_tilt_deg: f64,
+    /// Tilt of the swivel axis from B's z axis, degrees, when it was estimated
+    /// ([`Options::refine_frame_tilt`]); by default B's z is the swivel axis.
+    pub frame_tilt_deg: Option<f64>,
     /// Per run: leg, samples used, RMS image residual after.
     pub runs: Vec<RefinedRun>,
 }
@@ -194,7 +199,7 @@ impl Refinement {
             iterations: 0,
             rejected: 0,
             max_shift: 0.0,
-            frame_tilt_deg: 0.0,
+            frame_tilt_deg: None,
             runs: vec![],
         }
     }
@@ -646,7 +651,9 @@ mod refine {
             .map(|(a, b)| shift3(a, b))
             .fold(0.0, f64::max);
         let axis = sol.frame_tilt.transpose() * Vector3::z();
-        let frame_tilt_deg = axis.z.clamp(-1.0, 1.0).acos().to_degrees();
+        let frame_tilt_deg = opts
+            .refine_frame_tilt
+            .then(|| axis.z.clamp(-1.0, 1.0).acos().to_degrees());
         for (s, p) in sensors.iter_mut().zip(&sol.sensors) {
             s.position = *p;
             // Radii about the refined legs, and the ratio residual they leave.
@@ -789,8 +796,10 @@ impl Calibration {
             "runs": self.runs,
             "pairing": pairing_name(self.pairing),
             "refinement": self.refinement,
-            "model": if self.refinement.refined {
-                "radius = distance from the vertical swivel axis through the leg tip, then a bundle adjustment of all swivel image points (frame turning about the table normal through the leg tip, the frame possibly tilted on the table); sensors' relative heights measured, mean height (and with the frame tilt, their common slope) kept from the frame file"
+            "model": if self.refinement.refined && self.refinement.frame_tilt_deg.is_some() {
+                "radius = distance from the vertical swivel axis through the leg tip, then a bundle adjustment of all swivel image points (frame turning about the table normal through the leg tip, the frame tilted on the table); sensors' relative heights measured, their mean height and common slope kept from the frame file"
+            } else if self.refinement.refined {
+                "radius = distance from the vertical swivel axis through the leg tip, then a bundle adjustment of all swivel image points (frame turning about the table normal through the leg tip, B's z the table normal); sensors' relative heights measured, mean height kept from the frame file"
             } else {
                 "radius = distance from the vertical swivel axis through the leg tip; sensor z kept from the frame file"
             },
@@ -868,10 +877,13 @@ impl Calibration {
             );
         }
         let model = if self.refinement.refined {
+            let tilt = match self.refinement.frame_tilt_deg {
+                Some(t) => format!("; frame tilted {t:.3}° on the table, height slope kept"),
+                None => String::new(),
+            };
             format!(
                 "radius about the vertical swivel axis, then the bundle adjustment (sensors' relative \
-                 heights measured, mean height kept from the frame file; frame tilted {:.3}° on the table)",
-                self.refinement.frame_tilt_deg
+                 heights measured, mean height kept from the frame file{tilt})"
             )
         } else {
             "radius about the vertical swivel axis; z kept from the frame file".to_string()

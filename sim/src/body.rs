@@ -37,9 +37,27 @@ pub struct TrueLeg {
 pub struct Body {
     pub sensors: Vec<TrueSensor>,
     pub legs: Vec<TrueLeg>,
-    /// Attitude of frame B relative to a level frame when it stands on the table: a frame that
-    /// does not sit flat (a short leg, a warped plate) is tilted by this rotation.
+    /// Attitude of frame B relative to a level frame when it stands on the table. A frame
+    /// stands on its leg tips, so it can only be tilted if the tips are not in B's xy plane
+    /// (legs of unequal length): the tips are built on the plane this rotation levels, which
+    /// keeps every tip on the table while the frame swivels.
     pub tilt: Rotation3<f64>,
+}
+
+/// Moves the leg tips along B's z onto the plane through the first tip that `tilt` makes level.
+///
+/// Why: a tilt with every tip still in B's xy plane would hold all but the pivot leg off the
+/// table; a real frame is tilted because its legs differ in length, and the truth must say so.
+fn level_tips_on(legs: &mut [TrueLeg], tilt: &Rotation3<f64>) {
+    let Some(first) = legs.first().map(|l| l.position) else {
+        return;
+    };
+    // The table's normal seen from B.
+    let n = tilt.inverse() * Vector3::z();
+    for leg in legs.iter_mut().skip(1) {
+        let d = leg.position - first;
+        leg.position.z = first.z - (n.x * d.x + n.y * d.y) / n.z;
+    }
 }
 
 impl Body {
@@ -68,7 +86,7 @@ impl Body {
                 }
             })
             .collect();
-        let legs = scene
+        let mut legs: Vec<TrueLeg> = scene
             .frame
             .legs
             .iter()
@@ -91,6 +109,7 @@ impl Body {
         let az: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
         let axis = Unit::new_normalize(Vector3::new(az.cos(), az.sin(), 0.0));
         let tilt = Rotation3::from_axis_angle(&axis, m.tilt_deg.to_radians());
+        level_tips_on(&mut legs, &tilt);
         Body { sensors, legs, tilt }
     }
 

@@ -26,7 +26,7 @@
 //! sensor_sigma = 0.001                # RMS error of each sensor's x and y
 //! sensor_height_sigma = 0.0           # RMS error of each sensor's z (unequal heights)
 //! leg_sigma = 0.001                   # RMS error of each leg's x and y
-//! tilt_deg = 0.0                      # the frame does not sit flat: tilt of frame B on the table
+//! tilt_deg = 0.0                      # legs of unequal length: tips on a plane this far off B's xy plane
 //! optical_depth = 0.0                 # optical centre this far below the design point, along the normal
 //!
 //! [sensors]                           # optics shared by all sensors

@@ -1,8 +1,8 @@
-//! End to end: simulated world → gateware model bytes → host LH1 decoder → calibration.
+//! End to end: simulated world → gateware model bytes → host LH1 decoder → angles (the calibration
+//! of whole scenes is `scenes_calibrate.rs`).
 
-use lighthouse::calibrate::{calibrate_decoded, Options, Stage};
-use lighthouse::lh1::{decode_recording, Decoded};
-use lighthouse_sim::{recording_name, simulate, Scene, SimOptions};
+use lighthouse::lh1::decode_recording;
+use lighthouse_sim::{simulate, Scene, SimOptions};
 use std::collections::HashMap;
 
 fn opts(duration: Option<f64>) -> SimOptions {
@@ -71,57 +71,4 @@ fn a_gateware_clock_100_ppm_off_is_tracked() {
             .fold(0.0f64, f64::max);
         assert!(worst < 10e-6, "{ppm} ppm: worst angle error {worst:e}");
     }
-}
-
-/// Distances from each sensor to each leg, calibrated frame against the simulator's truth.
-fn worst_distance_error(cal: &lighthouse_geometry::rig::FrameSpec, truth: &lighthouse_sim::Truth) -> f64 {
-    let d = |a: [f64; 3], b: [f64; 3]| {
-        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-    };
-    let mut worst = 0.0f64;
-    for s in &cal.sensors {
-        let ts = truth.sensors.iter().find(|t| t.channel == s.channel).unwrap();
-        for l in &cal.legs {
-            let tl = truth.legs.iter().find(|t| t.name == l.name).unwrap();
-            worst = worst.max((d(s.position, l.position) - d(ts.position, tl.position)).abs());
-        }
-    }
-    worst
-}
-
-#[test]
-fn the_paper_scene_calibrates_to_the_true_sensor_positions() {
-    let ex = simulate(&Scene::paper(), &opts(None)).unwrap();
-    let decoded: Vec<(String, Decoded, String)> = ex
-        .recordings
-        .iter()
-        .map(|(l, b)| (l.clone(), decode_recording(b), recording_name(l)))
-        .collect();
-    let runs: Vec<(&str, &Decoded, Option<&str>)> = decoded
-        .iter()
-        .map(|(l, d, f)| (l.as_str(), d, Some(f.as_str())))
-        .collect();
-    for (_, d, _) in &decoded {
-        assert_eq!(d.stats.bad_frames(), 0);
-    }
-    let cal = calibrate_decoded(&ex.frame, &runs, &Options::default(), &mut |_: Stage| {}).unwrap();
-    let worst = worst_distance_error(&cal.frame, &ex.truth);
-    // The bar for a recording of the paper scene: sensor positions within 0.3 mm.
-    assert!(
-        worst < 0.3e-3,
-        "worst sensor-to-leg distance error {:.3} mm",
-        worst * 1e3
-    );
-    // And the design positions are much worse: the calibration did something.
-    let design = worst_distance_error(
-        &{
-            let mut f = ex.frame.clone();
-            for s in &mut f.sensors {
-                s.position = s.design.unwrap_or(s.position);
-            }
-            f
-        },
-        &ex.truth,
-    );
-    assert!(design > 3.0 * worst, "design {design:e} vs calibrated {worst:e}");
 }

@@ -44,11 +44,12 @@ pub struct Args {
     /// Samples per run the bundle adjustment uses at most (evenly spaced).
     #[arg(long, default_value_t = 300)]
     pub refine_samples: usize,
-    /// The frame sits flat on its legs: let the bundle adjustment give a common slope of the
-    /// images to the sensor heights instead of a frame tilt (the images cannot tell the two
-    /// apart; the default measures a tilt and keeps the frame file's height slope).
+    /// Measure a tilt of the frame on the table and keep the frame file's common slope of the
+    /// sensor heights (for a frame file in the plate's coordinates whose heights are exact but
+    /// whose legs may differ in length). The images cannot tell the two apart; by default frame
+    /// B is the leg tips' frame and the slope goes to the sensor heights, as in the paper.
     #[arg(long)]
-    pub flat: bool,
+    pub tilted: bool,
     /// Do not draw the SVG figures.
     #[arg(long)]
     pub no_plots: bool,
@@ -91,7 +92,7 @@ pub fn run(args: Args) -> Result<i32> {
         sigma_radius: args.radius_sigma * 1e-3,
         refine: !args.no_refine,
         refine_samples: args.refine_samples,
-        refine_frame_tilt: !args.flat,
+        refine_frame_tilt: args.tilted,
         ..Options::default()
     };
     opts.robust.sigmas = args.sigmas;
