@@ -252,8 +252,8 @@ fn outcome(ex: &Experiment, clean: &Calibration, decoded: &[Decoded], name: &str
 
 // Measured here (3 turns per leg): clean 0.0706 mm; 1e-4, 1e-3, 1 % in runs and 1e-3 with 1 %
 // in runs all within 0.0002 mm of it, moving no sensor by more than 0.0006 mm from the clean
-// calibration; 1e-2 with 5 % in runs (30 % of the samples and every OOTX frame lost) 0.0773 mm,
-// moving a sensor by 0.0145 mm. The error is the hand-measured leg distances' scale, which no
+// calibration; 1e-2 with 5 % in runs (30 % of the samples and every OOTX frame lost) 0.0759 mm,
+// moving a sensor by 0.0155 mm. The error is the hand-measured leg distances' scale, which no
 // loss changes.
 #[test]
 fn calibration_through_a_lossy_link_degrades_gracefully() {
