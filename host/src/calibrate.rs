@@ -641,7 +641,8 @@ mod refine {
                 bundle_math::start_run(&poses, &legs.positions[*li]).map_err(|e| e.to_string())?;
             // Poses that all sit at about one heading (on a saturated link only the rest before
             // the first turn kept all four sensors) leave the run's swivel axis and point free:
-            // such a run bent the frame by 7.9 mm, so it stays out of the adjustment.
+            // such a run bent the frame by 0.84 mm (7.9 mm with the frame tilt estimated) on the
+            // paper scene at 57,600 baud with a 256-deep FIFO, so it stays out.
             let (lo, hi) = headings
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &h| {
