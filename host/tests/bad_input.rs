@@ -329,6 +329,21 @@ fn cases() -> Vec<Case> {
             }
             c
         },
+        case(
+            "calibrate: no recording usable at all",
+            "calibrate --frame good.toml --swivel l1=empty --swivel l2=random.bin --swivel l3=cut.lhs --out cal",
+            &["no recording has a usable sample (l1: 0 intact frames, 0 bad, 0 pulses dropped, 0 sweep hits; l2: 0 intact frames, 17 bad"],
+        ),
+        case(
+            "simulate: --corrupt outside [0, 1]",
+            "simulate --scene paper --out sim --duration 0.05 --corrupt 2",
+            &["--corrupt / --drop-runs: bad options: corruption rate 2 must be in [0, 1]"],
+        ),
+        case(
+            "simulate: negative --drop-runs",
+            "simulate --scene paper --out sim --duration 0.05 --drop-runs=-1",
+            &["--corrupt / --drop-runs: bad options: dropped fraction -1 must be in [0, 1)"],
+        ),
         case("calibrate: --sigmas 0", leak(format!("calibrate --frame good.toml {swivel4} --sigmas 0 --out cal")),
             &["--sigmas must be a positive number, not 0"]),
         case("calibrate: --out is a file", leak(format!("calibrate --frame good.toml {swivel4} --no-plots --no-refine --out afile")),
@@ -840,8 +855,10 @@ fn documented() -> (Vec<String>, Vec<String>) {
     (printed, data)
 }
 
-/// The literal pieces of a pattern, between its `<…>` placeholders and `…` ellipses.
-fn literal_parts(pattern: &str) -> Vec<String> {
+/// The literal pieces of a pattern around its `<name>` placeholders and `…` ellipses, empty
+/// pieces included (a pattern with n placeholders has n + 1 pieces). A `<` that opens no
+/// placeholder (`a < b`, `<two words>`) is literal text.
+fn split_pattern(pattern: &str) -> Vec<String> {
     let mut parts = Vec::new();
     let mut cur = String::new();
     let mut chars = pattern.chars().peekable();
@@ -865,7 +882,15 @@ fn literal_parts(pattern: &str) -> Vec<String> {
         cur.push(c);
     }
     parts.push(cur);
-    parts.into_iter().filter(|p| !p.trim().is_empty()).collect()
+    parts
+}
+
+/// The non-empty literal pieces of a pattern.
+fn literal_parts(pattern: &str) -> Vec<String> {
+    split_pattern(pattern)
+        .into_iter()
+        .filter(|p| !p.trim().is_empty())
+        .collect()
 }
 
 /// The text of every Rust source file of the workspace's libraries.
@@ -898,37 +923,22 @@ fn source_text() -> String {
 
 /// Whether `text` matches `pattern`, where each `<name>` in the pattern stands for any text.
 fn matches(pattern: &str, text: &str) -> bool {
-    let mut parts = Vec::new();
-    let mut rest = pattern;
-    while let Some(open) = rest.find('<') {
-        match rest[open..].find('>') {
-            Some(close) if !rest[open + 1..open + close].contains(' ') && close > 1 => {
-                parts.push(&rest[..open]);
-                rest = &rest[open + close + 1..];
-            }
-            _ => break,
+    let parts = split_pattern(pattern);
+    let (first, last) = (&parts[0], &parts[parts.len() - 1]);
+    if parts.len() == 1 {
+        return text == first;
+    }
+    if !text.starts_with(first.as_str()) {
+        return false;
+    }
+    let mut at = first.len();
+    for part in &parts[1..parts.len() - 1] {
+        match text[at..].find(part.as_str()) {
+            Some(p) => at += p + part.len(),
+            None => return false,
         }
     }
-    // A `<` that opens no placeholder stays literal text.
-    let literal_tail = rest;
-    parts.push(literal_tail);
-    let mut at = 0;
-    for (i, part) in parts.iter().enumerate() {
-        if i == 0 {
-            if !text.starts_with(part) {
-                return false;
-            }
-            at = part.len();
-        } else if i == parts.len() - 1 {
-            return text.len() >= at + part.len() && text[at..].ends_with(part);
-        } else {
-            match text[at..].find(part) {
-                Some(p) => at += p + part.len(),
-                None => return false,
-            }
-        }
-    }
-    at == text.len()
+    text.len() >= at + last.len() && text[at..].ends_with(last.as_str())
 }
 
 #[test]
@@ -1061,6 +1071,9 @@ fn pattern_matching_of_the_docs() {
     ));
     assert!(!matches("error: --sensors: <why>", "error: --baud: x"));
     assert!(matches("error: a < b", "error: a < b"));
+    assert!(matches("error: x (<a>; …)", "error: x (1; 2; 3)"));
+    assert!(matches("error: <a> and <b>", "error: 1 and 2"));
+    assert!(!matches("exact", "exact plus"));
     assert_eq!(
         literal_parts("leg <leg>: none of <n> samples (x …)"),
         vec!["leg ", ": none of ", " samples (x ", ")"]

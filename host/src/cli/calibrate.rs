@@ -95,7 +95,13 @@ pub fn run(args: Args) -> Result<i32> {
             recs.push(swivel_args::load_one(a)?);
             bar.inc(1);
         }
-        swivel_args::check_seen(&frame, &recs)
+        // When nothing at all is usable (a link that corrupted everything), the calibration's
+        // own message counts what every run lost; otherwise name the run that holds nothing.
+        if recs.iter().any(|r| swivel_args::unusable(r).is_none()) {
+            swivel_args::check_usable(&recs)?;
+            swivel_args::check_seen(&frame, &recs)?;
+        }
+        Ok::<(), swivel_args::SwivelArgError>(())
     })();
     if let Err(e) = loaded {
         // The error line must not land behind a half-drawn bar.

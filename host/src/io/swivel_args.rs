@@ -134,21 +134,6 @@ pub fn read_bytes(arg: &SwivelArg) -> Result<Vec<u8>, SwivelArgError> {
 pub fn load_one(arg: &SwivelArg) -> Result<SwivelRecording, SwivelArgError> {
     let bytes = read_bytes(arg)?;
     let decoded = crate::lh1::decode_recording(&bytes);
-    let why = crate::io::recording::unusable(&decoded).or_else(|| {
-        decoded.hits.is_empty().then(|| {
-            format!(
-                "no sweep hit in {} intact frames ({} pulses): no base station swept the sensors",
-                decoded.stats.frames, decoded.stats.pulses
-            )
-        })
-    });
-    if let Some(why) = why {
-        return Err(SwivelArgError::Unusable {
-            leg: arg.leg.clone(),
-            path: arg.path.display().to_string(),
-            why,
-        });
-    }
     Ok(SwivelRecording {
         leg: arg.leg.clone(),
         leg_index: arg.leg_index,
@@ -158,14 +143,44 @@ pub fn load_one(arg: &SwivelArg) -> Result<SwivelRecording, SwivelArgError> {
 }
 
 /// Parses the arguments, then reads and decodes every recording (in argument order), and
-/// checks that every sensor of the frame is seen in at least one of them.
+/// checks that each holds usable samples and every sensor of the frame is seen.
 pub fn load(args: &[String], frame: &FrameSpec) -> Result<Vec<SwivelRecording>, SwivelArgError> {
     let recs: Vec<SwivelRecording> = parse(args, frame)?
         .iter()
         .map(load_one)
         .collect::<Result<_, _>>()?;
+    check_usable(&recs)?;
     check_seen(frame, &recs)?;
     Ok(recs)
+}
+
+/// Why a decoded recording holds no usable sample: empty, not a recording, or no sweep hit.
+pub fn unusable(rec: &SwivelRecording) -> Option<String> {
+    let d = &rec.decoded;
+    crate::io::recording::unusable(d).or_else(|| {
+        d.hits.is_empty().then(|| {
+            format!(
+                "no sweep hit in {} intact frames ({} pulses): no base station swept the sensors",
+                d.stats.frames, d.stats.pulses
+            )
+        })
+    })
+}
+
+/// Refuses the first recording without a usable sample: a `--swivel` file that holds nothing
+/// is the wrong file (or a run at the wrong baud rate), and using the others without it would
+/// silently change the result.
+pub fn check_usable(recs: &[SwivelRecording]) -> Result<(), SwivelArgError> {
+    for r in recs {
+        if let Some(why) = unusable(r) {
+            return Err(SwivelArgError::Unusable {
+                leg: r.leg.clone(),
+                path: r.path.display().to_string(),
+                why,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Refuses a frame with a sensor that no recording saw: it can be neither placed nor used for
