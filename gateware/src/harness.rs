@@ -182,17 +182,11 @@ fn run_top<const F: usize, const FP1: usize>(
             // A FIFO write takes two cycles to show as not-empty: trust the idle state only
             // after it held for QUIET_TICKS ticks in a row.
             Ok(Some(to)) if quiet >= QUIET_TICKS => {
-                // Only the tick counter, the UART's baud counter and the width counters of
-                // lit channels move until `to`.
+                // Only the tick counter and the UART's baud counter move until `to`.
                 let moved = to - k;
                 top.counter.q.next = (to - 1).into();
                 if top.uart.busy.q.val() {
                     top.uart.baud.q.next = (top.uart.baud.q.val().to_u64() + moved).into();
-                }
-                for c in top.channels.iter_mut() {
-                    if c.state.q.val() && !c.count.q.val().all() {
-                        c.count.q.next = (c.count.q.val().to_u64() + moved).into();
-                    }
                 }
                 assert!(simulate(&mut top, MAX_SETTLE), "design did not settle");
                 k = to;
@@ -221,11 +215,11 @@ const QUIET_TICKS: u32 = 4;
 
 /// Where the stepping loop may jump to from tick `k` (the next edge to simulate) without
 /// changing what the design does, if anywhere. The design is quiet when every channel's
-/// input, synchroniser and filter agree and its slot is empty (its width counter frozen:
-/// dark, or saturated), and the framer either waits in Idle with nothing to send or waits in
-/// Emit for the busy UART. Then only the tick counter and the UART's baud counter move, until
-/// the next pin change, the next 2^21-tick milestone (LED period; STATUS rollovers are
-/// multiples of it), the UART's next bit boundary, or the receiver's next bit sample.
+/// input, synchroniser and filter agree and its slot is empty, and the framer either waits in
+/// Idle with nothing to send or waits in Emit for the busy UART. Then only the tick counter and
+/// the UART's baud counter move, until the next pin change, the next 2^21-tick milestone (LED
+/// period; STATUS rollovers are multiples of it), the UART's next bit boundary, the receiver's
+/// next bit sample, or (for a lit channel not yet saturated) the next 2^16-tick epoch.
 fn skip_target<const F: usize, const FP1: usize>(
     top: &Top<F, FP1>,
     raw: u64,
@@ -273,9 +267,10 @@ fn skip_target<const F: usize, const FP1: usize>(
         {
             return Err(NotQuiet);
         }
-        if s && !c.count.q.val().all() {
-            // A lit channel's width counter saturates at 0xFFFF: step that tick in full.
-            horizon = horizon.min(k + (0xFFFF - c.count.q.val().to_u64()));
+        if s && !c.epochs.q.val().get_bit(1) {
+            // A lit channel counts the cycles whose counter has bits [15:0] = 0 until it has
+            // seen two (its width saturates): step the edge after the next one in full.
+            horizon = horizon.min(k.saturating_sub(1).div_ceil(EPOCH) * EPOCH + 1);
         }
     }
     match horizon.checked_sub(SKIP_MARGIN) {
@@ -283,6 +278,9 @@ fn skip_target<const F: usize, const FP1: usize>(
         _ => Ok(None),
     }
 }
+
+/// Period of the channels' epoch strobe (counter bits [15:0] = 0).
+const EPOCH: u64 = 1 << 16;
 
 /// Some state other than the free-running counters is about to change.
 struct NotQuiet;

@@ -6,6 +6,8 @@
 
 use thiserror::Error;
 
+pub use crate::blocks::channel::MAX_GLITCH_TICKS;
+
 /// Parameters of one gateware build.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct GatewareParams {
@@ -17,7 +19,8 @@ pub struct GatewareParams {
     pub active_high: bool,
     /// log2 of the pulse FIFO depth, 4–10 (16–1024 pulses).
     pub fifo_depth_log2: usize,
-    /// Light (and dark) runs shorter than this many ticks are ignored, 1–255.
+    /// Light (and dark) runs shorter than this many ticks are ignored, 1–16 (the filter's run
+    /// counter has 4 bits: a narrow counter per channel is what keeps 32 channels small).
     pub glitch_ticks: u32,
     /// Tick rate of the clock input.
     pub clock_hz: u32,
@@ -69,7 +72,7 @@ pub enum ParamError {
     },
     #[error("fifo_depth_log2 {0} is outside 4..=10")]
     FifoDepth(usize),
-    #[error("glitch_ticks {0} is outside 1..=255")]
+    #[error("glitch_ticks {0} is outside 1..={MAX_GLITCH_TICKS} (the filter's run counter has 4 bits)")]
     Glitch(u32),
 }
 
@@ -114,7 +117,7 @@ impl GatewareParams {
         if !FIFO_DEPTH_LOG2_RANGE.contains(&self.fifo_depth_log2) {
             return Err(ParamError::FifoDepth(self.fifo_depth_log2));
         }
-        if !(1..=255).contains(&self.glitch_ticks) {
+        if !(1..=MAX_GLITCH_TICKS).contains(&self.glitch_ticks) {
             return Err(ParamError::Glitch(self.glitch_ticks));
         }
         Ok(())
@@ -170,6 +173,12 @@ mod tests {
         assert!(e.to_string().contains("more than 1 %"));
         assert_eq!(bad(|p| p.fifo_depth_log2 = 3), ParamError::FifoDepth(3));
         assert_eq!(bad(|p| p.glitch_ticks = 0), ParamError::Glitch(0));
+        let e = bad(|p| p.glitch_ticks = 17);
+        assert_eq!(e, ParamError::Glitch(17));
+        assert!(e.to_string().contains("outside 1..=16"), "{e}");
+        let mut p = GatewareParams::default();
+        p.glitch_ticks = 16;
+        p.validate().unwrap();
     }
 
     #[test]

@@ -4,8 +4,19 @@
 //! The glitch filter is a symmetric run-length filter: the filtered state changes only after
 //! the synchronised input has disagreed with it for `G` consecutive ticks. Both edges are
 //! therefore delayed by the same amount, which keeps widths and relative timing exact.
+//!
+//! A channel holds no adder of its own (LUTs are what a 32-channel build runs out of; flip-flops
+//! with a load enable cost none): it stamps the counter at the filter's rise (`start`) and the
+//! counter's low 17 bits at its fall, and the arbiter computes the width once, after its
+//! multiplexer. Only the saturation of the 16-bit width needs per-channel state: `epochs`
+//! counts the cycles since the rise at which the counter's low 16 bits read zero (at most 2).
+//! Two such cycles mean the pulse lasted more than 2^16 ticks (saturated, however long the
+//! input was stuck); fewer mean it lasted less than 2^17, so the 17-bit difference is exact.
 
 use rust_hdl::prelude::*;
+
+/// Largest glitch filter length: the run counter has 4 bits and counts to `G - 1`.
+pub const MAX_GLITCH_TICKS: u32 = 16;
 
 /// Per-channel conditioning and capture.
 #[derive(LogicBlock)]
@@ -17,63 +28,76 @@ pub struct Channel {
     pub pin: Signal<In, Bit>,
     /// Free-running tick counter.
     pub now: Signal<In, Bits<32>>,
+    /// The counter's low 16 bits are zero in this cycle.
+    pub epoch: Signal<In, Bit>,
     /// The arbiter takes the slot in this cycle.
     pub grant: Signal<In, Bit>,
     /// The slot holds a finished pulse.
     pub pending: Signal<Out, Bit>,
+    /// The slot will hold a pulse in the next cycle (the arbiter registers its grant).
+    pub pend_next: Signal<Out, Bit>,
+    /// Counter value at the filter's rise.
     pub rise: Signal<Out, Bits<32>>,
-    /// `index << 16 | width`: the FIFO's second word.
-    pub meta: Signal<Out, Bits<24>>,
+    /// Low 17 bits of the counter at the filter's fall.
+    pub fall: Signal<Out, Bits<17>>,
+    /// The pulse lasted more than 2^16 ticks: its width saturates.
+    pub sat: Signal<Out, Bit>,
     /// A pulse finished while the slot was still full: it is lost (strobe).
     pub lost: Signal<Out, Bit>,
     /// Filtered light state, for the activity LEDs.
     pub light: Signal<Out, Bit>,
-    /// Mask of the channels that win arbitration over this one (all lower indices).
-    pub below: Signal<Out, Bits<32>>,
     pub(crate) invert: Constant<Bit>,
-    glitch_last: Constant<Bits<8>>,
-    meta_base: Constant<Bits<24>>,
-    below_mask: Constant<Bits<32>>,
+    glitch_last: Constant<Bits<4>>,
     pub(crate) sync1: DFF<Bit>,
     pub(crate) sync2: DFF<Bit>,
     pub(crate) state: DFF<Bit>,
-    pub(crate) run: DFF<Bits<8>>,
+    pub(crate) run: DFF<Bits<4>>,
     start: DFF<Bits<32>>,
-    pub(crate) count: DFF<Bits<16>>,
+    pub(crate) epochs: DFF<Bits<2>>,
     pub(crate) slot_valid: DFF<Bit>,
     slot_rise: DFF<Bits<32>>,
-    slot_width: DFF<Bits<16>>,
+    slot_fall: DFF<Bits<17>>,
+    slot_sat: DFF<Bit>,
+    flip: Signal<Local, Bit>,
+    falls: Signal<Local, Bit>,
+    free: Signal<Local, Bit>,
+    full_next: Signal<Local, Bit>,
 }
 
 impl Channel {
-    /// `glitch_ticks` ≥ 1; `active_high == false` inverts the pin.
-    pub fn new(index: u8, active_high: bool, glitch_ticks: u32) -> Self {
-        assert!((1..=255).contains(&glitch_ticks));
+    /// `glitch_ticks` in 1..=[`MAX_GLITCH_TICKS`]; `active_high == false` inverts the pin.
+    pub fn new(active_high: bool, glitch_ticks: u32) -> Self {
+        assert!((1..=MAX_GLITCH_TICKS).contains(&glitch_ticks));
         Self {
             clock: Default::default(),
             rst: Default::default(),
             pin: Default::default(),
             now: Default::default(),
+            epoch: Default::default(),
             grant: Default::default(),
             pending: Default::default(),
+            pend_next: Default::default(),
             rise: Default::default(),
-            meta: Default::default(),
+            fall: Default::default(),
+            sat: Default::default(),
             lost: Default::default(),
             light: Default::default(),
-            below: Default::default(),
             invert: Constant::new(!active_high),
             glitch_last: Constant::new(((glitch_ticks - 1) as u64).into()),
-            meta_base: Constant::new(((index as u64) << 16).into()),
-            below_mask: Constant::new(((1u64 << index) - 1).into()),
             sync1: Default::default(),
             sync2: Default::default(),
             state: Default::default(),
             run: Default::default(),
             start: Default::default(),
-            count: Default::default(),
+            epochs: Default::default(),
             slot_valid: Default::default(),
             slot_rise: Default::default(),
-            slot_width: Default::default(),
+            slot_fall: Default::default(),
+            slot_sat: Default::default(),
+            flip: Default::default(),
+            falls: Default::default(),
+            free: Default::default(),
+            full_next: Default::default(),
         }
     }
 }
@@ -81,49 +105,53 @@ impl Channel {
 impl Logic for Channel {
     #[hdl_gen]
     fn update(&mut self) {
-        dff_setup!(self, clock, sync1, sync2, state, run, start, count, slot_valid, slot_rise, slot_width);
+        dff_setup!(
+            self, clock, sync1, sync2, state, run, start, epochs, slot_valid, slot_rise, slot_fall, slot_sat
+        );
         // Invert before the synchroniser: an active-low input must not show a power-up edge.
         self.sync1.d.next = self.pin.val() ^ self.invert.val();
         self.sync2.d.next = self.sync1.q.val();
-        self.lost.next = false;
         self.pending.next = self.slot_valid.q.val();
         self.rise.next = self.slot_rise.q.val();
+        self.fall.next = self.slot_fall.q.val();
+        self.sat.next = self.slot_sat.q.val();
         self.light.next = self.state.q.val();
-        self.meta.next = self.meta_base.val() | bit_cast::<24, 16>(self.slot_width.q.val());
-        self.below.next = self.below_mask.val();
-        if self.grant.val() {
-            self.slot_valid.d.next = false;
+        // The filter flips at the next edge; a falling flip fills the slot if it is free (or
+        // being granted in this cycle) and is lost otherwise.
+        self.flip.next = (self.sync2.q.val() != self.state.q.val()) & (self.run.q.val() == self.glitch_last.val());
+        self.falls.next = self.flip.val() & !self.sync2.q.val() & !self.rst.val();
+        self.free.next = !self.slot_valid.q.val() | self.grant.val();
+        self.lost.next = self.falls.val() & !self.free.val();
+        self.full_next.next =
+            !self.rst.val() & ((self.falls.val() & self.free.val()) | (self.slot_valid.q.val() & !self.grant.val()));
+        self.pend_next.next = self.full_next.val();
+        self.slot_valid.d.next = self.full_next.val();
+        // Epochs seen while lit, saturating at 2 (the flip below overrides it at a rise).
+        if self.state.q.val() & self.epoch.val() & !self.epochs.q.val().get_bit(1) {
+            self.epochs.d.next = self.epochs.q.val() + 1;
         }
         if self.sync2.q.val() == self.state.q.val() {
             self.run.d.next = 0.into();
-            if self.state.q.val() & !self.count.q.val().all() {
-                self.count.d.next = self.count.q.val() + 1;
-            }
-        } else if self.run.q.val() == self.glitch_last.val() {
-            // The filtered state flips at the next edge.
+        } else if self.flip.val() {
             self.run.d.next = 0.into();
             self.state.d.next = self.sync2.q.val();
             if self.sync2.q.val() {
                 self.start.d.next = self.now.val();
-                self.count.d.next = 1.into();
-            } else if self.slot_valid.q.val() & !self.grant.val() {
-                self.lost.next = true;
-            } else {
-                self.slot_valid.d.next = true;
+                self.epochs.d.next = 0.into();
+                if self.epoch.val() {
+                    self.epochs.d.next = 1.into();
+                }
+            } else if self.free.val() {
                 self.slot_rise.d.next = self.start.q.val();
-                self.slot_width.d.next = self.count.q.val();
+                self.slot_fall.d.next = bit_cast::<17, 32>(self.now.val());
+                self.slot_sat.d.next = self.epochs.q.val().get_bit(1);
             }
         } else {
             self.run.d.next = self.run.q.val() + 1;
-            if self.state.q.val() & !self.count.q.val().all() {
-                self.count.d.next = self.count.q.val() + 1;
-            }
         }
         if self.rst.val() {
             self.state.d.next = false;
             self.run.d.next = 0.into();
-            self.slot_valid.d.next = false;
-            self.lost.next = false;
         }
     }
 }
@@ -131,12 +159,14 @@ impl Logic for Channel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::blocks::arbiter::width;
 
     /// One clock period with `light` on the pin (before polarity) at this edge and the counter
     /// at `now` in the cycle before it.
     fn tick(c: &mut Channel, light: bool, now: u64, grant: bool) {
         c.pin.next = !light; // active-low
         c.now.next = now.into();
+        c.epoch.next = now & 0xFFFF == 0;
         c.grant.next = grant;
         c.clock.next = Clock { clk: false };
         assert!(simulate(c, 100));
@@ -164,23 +194,29 @@ mod tests {
         out
     }
 
+    /// (stamp at the filter's rise, width) of the pulse in the slot.
+    fn slot(c: &Channel) -> (u64, u64) {
+        let rise = c.rise.val().to_u64();
+        (rise, width(rise, c.fall.val().to_u64(), c.sat.val()))
+    }
+
     #[test]
     fn rise_and_width_are_exact_and_glitches_vanish() {
-        let mut c = Channel::new(5, false, 3);
+        let mut c = Channel::new(false, 3);
         // Light at edges 10..40 with a 2-tick dropout at 20..22, then a 2-tick glitch at 60.
         let light = |k: u64| (10..40).contains(&k) && !(20..22).contains(&k) || (60..62).contains(&k);
         let trace = run(&mut c, light, 100, &[]);
         // The filter falls in cycle 40 + 3; the slot is full from the next cycle on.
         let first = trace.iter().position(|t| t.0).unwrap();
         assert_eq!(first, 44);
-        assert_eq!(c.rise.val().to_u64(), 13);
-        assert_eq!(c.meta.val().to_u64(), (5 << 16) | 30);
+        // Stamped at the filter's decision (cycle 10 + 1 + G - 1); the arbiter subtracts G - 1.
+        assert_eq!(slot(&c), (13, 30));
         assert!(trace.iter().all(|t| !t.1));
     }
 
     #[test]
     fn full_slot_loses_the_next_pulse_and_a_grant_frees_it() {
-        let mut c = Channel::new(0, false, 1);
+        let mut c = Channel::new(false, 1);
         let light = |k: u64| (10..15).contains(&k) || (20..25).contains(&k) || (30..35).contains(&k);
         // Grant in cycle 27 only: the second pulse (falls in cycle 26) is lost, the third kept.
         let trace = run(&mut c, light, 50, &[27]);
@@ -191,16 +227,20 @@ mod tests {
             .map(|(k, _)| k)
             .collect();
         assert_eq!(lost, vec![26]);
-        assert_eq!(c.rise.val().to_u64(), 31);
-        assert_eq!(c.meta.val().to_u64(), 5);
+        assert_eq!(slot(&c), (31, 5));
     }
 
     #[test]
-    fn stuck_input_saturates_once() {
-        let mut c = Channel::new(1, false, 3);
+    fn stuck_input_saturates_once_and_the_boundary_is_exact() {
+        let mut c = Channel::new(false, 3);
         let trace = run(&mut c, |k| (5..70_005).contains(&k), 70_020, &[]);
         assert_eq!(trace.iter().filter(|t| t.0).count(), 70_020 - 70_009);
-        assert_eq!(c.meta.val().to_u64(), (1 << 16) | 0xFFFF);
-        assert_eq!(c.rise.val().to_u64(), 8);
+        assert_eq!(slot(&c), (8, 0xFFFF));
+        // Widths around 2^16 with the epoch boundary inside the pulse.
+        for len in [65_534u64, 65_535, 65_536, 65_537] {
+            let mut c = Channel::new(false, 3);
+            run(&mut c, |k| (100..100 + len).contains(&k), 100 + len + 10, &[]);
+            assert_eq!(slot(&c), (103, len.min(0xFFFF)), "len {len}");
+        }
     }
 }

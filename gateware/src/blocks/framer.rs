@@ -80,8 +80,6 @@ pub struct Framer {
     a3: DFF<Bits<8>>,
     b0: DFF<Bits<8>>,
     b1: DFF<Bits<8>>,
-    b2: DFF<Bits<8>>,
-    b3: DFF<Bits<8>>,
     c0: Constant<Bits<8>>,
     c1: Constant<Bits<8>>,
     c2: Constant<Bits<8>>,
@@ -147,8 +145,6 @@ impl Framer {
             a3: Default::default(),
             b0: Default::default(),
             b1: Default::default(),
-            b2: Default::default(),
-            b3: Default::default(),
             c0: Constant::new((clock_hz as u64 & 0xFF).into()),
             c1: Constant::new((clock_hz as u64 >> 8 & 0xFF).into()),
             c2: Constant::new((clock_hz as u64 >> 16 & 0xFF).into()),
@@ -176,7 +172,7 @@ impl Framer {
 impl Logic for Framer {
     #[hdl_gen]
     fn update(&mut self) {
-        dff_setup!(self, clock, state, is_status, a0, a1, a2, a3, b0, b1, b2, b3, ch, idx, crc, zm, zrest, o);
+        dff_setup!(self, clock, state, is_status, a0, a1, a2, a3, b0, b1, ch, idx, crc, zm, zrest, o);
         self.status_take.next = false;
         self.fifo_read.next = false;
         self.uart_start.next = false;
@@ -194,14 +190,14 @@ impl Logic for Framer {
         if self.is_status.q.val() {
             match self.sel.val().index() {
                 0 => self.pb.next = 2.into(),
-                1 => self.pb.next = self.a0.q.val(),
-                2 => self.pb.next = self.a1.q.val(),
-                3 => self.pb.next = self.a2.q.val(),
-                4 => self.pb.next = self.a3.q.val(),
-                5 => self.pb.next = self.b0.q.val(),
-                6 => self.pb.next = self.b1.q.val(),
-                7 => self.pb.next = self.b2.q.val(),
-                8 => self.pb.next = self.b3.q.val(),
+                1 => self.pb.next = self.status_now.val().get_bits::<8>(0),
+                2 => self.pb.next = self.status_now.val().get_bits::<8>(8),
+                3 => self.pb.next = self.status_now.val().get_bits::<8>(16),
+                4 => self.pb.next = self.status_now.val().get_bits::<8>(24),
+                5 => self.pb.next = self.status_dropped.val().get_bits::<8>(0),
+                6 => self.pb.next = self.status_dropped.val().get_bits::<8>(8),
+                7 => self.pb.next = self.status_dropped.val().get_bits::<8>(16),
+                8 => self.pb.next = self.status_dropped.val().get_bits::<8>(24),
                 9 => self.pb.next = self.c0.val(),
                 10 => self.pb.next = self.c1.val(),
                 11 => self.pb.next = self.c2.val(),
@@ -263,15 +259,10 @@ impl Logic for Framer {
                 self.o.d.next = 0.into();
                 if self.status_pending.val() {
                     self.status_take.next = true;
+                    // The STATUS fields are read from the top level's request registers
+                    // while the frame is built and sent: they hold still until the next request
+                    // 2^23 ticks later, and MAX_DIVISOR keeps a STATUS well inside that.
                     self.is_status.d.next = true;
-                    self.a0.d.next = self.status_now.val().get_bits::<8>(0);
-                    self.a1.d.next = self.status_now.val().get_bits::<8>(8);
-                    self.a2.d.next = self.status_now.val().get_bits::<8>(16);
-                    self.a3.d.next = self.status_now.val().get_bits::<8>(24);
-                    self.b0.d.next = self.status_dropped.val().get_bits::<8>(0);
-                    self.b1.d.next = self.status_dropped.val().get_bits::<8>(8);
-                    self.b2.d.next = self.status_dropped.val().get_bits::<8>(16);
-                    self.b3.d.next = self.status_dropped.val().get_bits::<8>(24);
                     self.state.d.next = FramerState::Crc;
                 } else if !self.fifo_empty.val() {
                     self.fifo_read.next = true;

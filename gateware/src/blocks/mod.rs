@@ -1,5 +1,6 @@
 //! The rust-hdl blocks of the capture gateware, one job each; [`top::Top`] only wires them.
 
+pub mod arbiter;
 pub mod channel;
 pub mod framer;
 pub mod gather;

@@ -1,14 +1,14 @@
 //! Top level for the DE0-Nano: reset synchroniser, tick counter, channels, arbiter, FIFO,
 //! STATUS scheduling, framer, UART and LEDs.
 //!
-//! The arbiter is a loop over the channels (unrolled in the emitted Verilog): each cycle the
-//! lowest-numbered channel with a finished pulse is granted and its pulse written to the FIFO,
-//! or counted as dropped when the FIFO is full. A sync flash that ends on every channel in the
+//! Each cycle the arbiter grants the lowest-numbered channel with a finished pulse; its pulse
+//! is written to the FIFO, or counted as dropped when the FIFO is full. A sync flash that ends on every channel in the
 //! same tick therefore leaves in channel order, one pulse per tick, and the per-channel slots
 //! hold the others meanwhile.
 
 use rust_hdl::prelude::*;
 
+use super::arbiter::Arbiter;
 use super::channel::Channel;
 use super::framer::Framer;
 use super::gather::Gather;
@@ -41,7 +41,8 @@ pub struct Top<const F: usize, const FP1: usize> {
     pub uart_tx: Signal<Out, Bit>,
     pub led: Signal<Out, Bits<8>>,
     pub channels: Vec<Channel>,
-    gather_pend: Gather,
+    arbiter: Arbiter,
+    gather_next: Gather,
     gather_lost: Gather,
     gather_light: Gather,
     pub fifo_rise: SynchronousFIFO<Bits<32>, F, FP1, 1>,
@@ -50,6 +51,7 @@ pub struct Top<const F: usize, const FP1: usize> {
     pub uart: UartTx,
     status_mask: Constant<Bits<32>>,
     led_mask: Constant<Bits<32>>,
+    epoch_mask: Constant<Bits<32>>,
     all_ones: Constant<Bits<32>>,
     zero7: Constant<Bits<7>>,
     rise_offset: Constant<Bits<32>>,
@@ -66,13 +68,15 @@ pub struct Top<const F: usize, const FP1: usize> {
     pub dropped: DFF<Bits<32>>,
     overflow: DFF<Bit>,
     pub(crate) status_pending: DFF<Bit>,
+    /// One-hot grant of this cycle, decided in the previous one.
+    pub(crate) grant: DFF<Bits<32>>,
     status_now: DFF<Bits<32>>,
     status_dropped: DFF<Bits<32>>,
     led_recent: DFF<Bits<7>>,
     led_prev: DFF<Bits<7>>,
     rst: Signal<Local, Bit>,
     full_drop: Signal<Local, Bit>,
-    granted_rise: Signal<Local, Bits<32>>,
+    epoch: Signal<Local, Bit>,
     drops: Signal<Local, Bits<32>>,
     sum: Signal<Local, Bits<32>>,
     act: Signal<Local, Bits<7>>,
@@ -83,7 +87,7 @@ impl<const F: usize, const FP1: usize> Top<F, FP1> {
     pub fn new(params: &GatewareParams) -> Self {
         assert_eq!(params.fifo_depth_log2, F);
         let channels = (0..params.sensors)
-            .map(|c| Channel::new(c as u8, params.active_high, params.glitch_ticks))
+            .map(|_| Channel::new(params.active_high, params.glitch_ticks))
             .collect();
         Self {
             clock: Default::default(),
@@ -98,6 +102,7 @@ impl<const F: usize, const FP1: usize> Top<F, FP1> {
             uart: UartTx::new(params.divisor()),
             status_mask: Constant::new(((1u64 << STATUS_BITS) - 1).into()),
             led_mask: Constant::new(((1u64 << LED_BITS) - 1).into()),
+            epoch_mask: Constant::new(0xFFFFu64.into()),
             all_ones: Constant::new(0xFFFF_FFFFu64.into()),
             zero7: Constant::new(0u64.into()),
             rise_offset: Constant::new(((params.glitch_ticks - 1) as u64).into()),
@@ -119,11 +124,13 @@ impl<const F: usize, const FP1: usize> Top<F, FP1> {
             led_recent: Default::default(),
             led_prev: Default::default(),
             rst: Default::default(),
-            gather_pend: Gather::new(params.sensors),
+            arbiter: Arbiter::new(params.sensors),
+            gather_next: Gather::new(params.sensors),
+            grant: Default::default(),
             gather_lost: Gather::new(params.sensors),
             gather_light: Gather::new(params.sensors),
             full_drop: Default::default(),
-            granted_rise: Default::default(),
+            epoch: Default::default(),
             drops: Default::default(),
             sum: Default::default(),
             act: Default::default(),
@@ -143,6 +150,7 @@ impl<const F: usize, const FP1: usize> Logic for Top<F, FP1> {
             dropped,
             overflow,
             status_pending,
+            grant,
             status_now,
             status_dropped,
             led_recent,
@@ -158,32 +166,33 @@ impl<const F: usize, const FP1: usize> Logic for Top<F, FP1> {
             self.counter.d.next = 0.into();
         }
         // Channels and the arbiter: the lowest-numbered pending channel is granted.
-        self.fifo_rise.write.next = false;
-        self.fifo_meta.write.next = false;
-        self.granted_rise.next = 0.into();
-        self.fifo_meta.data_in.next = 0.into();
+        self.epoch.next = !(self.counter.q.val() & self.epoch_mask.val()).any();
         for i in 0..self.channels.len() {
             self.channels[i].clock.next = self.clock.val();
             self.channels[i].rst.next = self.rst.val();
             self.channels[i].pin.next = self.sensors.val().get_bit(i);
             self.channels[i].now.next = self.counter.q.val();
-            self.gather_pend.bits[i].next = self.channels[i].pending.val();
+            self.channels[i].epoch.next = self.epoch.val();
+            self.gather_next.bits[i].next = self.channels[i].pend_next.val();
+            self.arbiter.rise[i].next = self.channels[i].rise.val();
+            self.arbiter.fall[i].next = self.channels[i].fall.val();
+            self.arbiter.sat[i].next = self.channels[i].sat.val();
+            self.channels[i].grant.next = self.grant.q.val().get_bit(i);
             self.gather_lost.bits[i].next = self.channels[i].lost.val();
             self.gather_light.bits[i].next = self.channels[i].light.val();
-            self.channels[i].grant.next = false;
-            if self.channels[i].pending.val()
-                & !(self.gather_pend.out.val() & self.channels[i].below.val()).any()
-            {
-                self.channels[i].grant.next = true;
-                self.granted_rise.next = self.channels[i].rise.val();
-                self.fifo_meta.data_in.next = self.channels[i].meta.val();
-            }
         }
+        // Next cycle's grant: the lowest set bit of the slots full in the next cycle. Registering
+        // it keeps the priority chain off the multiplexer's select lines (arbiter.rs).
+        self.grant.d.next = self.gather_next.out.val() & (!self.gather_next.out.val() + 1);
+        self.arbiter.grant.next = self.grant.q.val();
         // The filter decides G - 1 ticks after the synchronised input first showed light; one
         // subtractor after the multiplexer, not one per channel.
-        self.fifo_rise.data_in.next = self.granted_rise.val() - self.rise_offset.val();
+        self.fifo_rise.data_in.next = self.arbiter.rise_out.val() - self.rise_offset.val();
+        self.fifo_meta.data_in.next = self.arbiter.meta.val();
+        self.fifo_rise.write.next = false;
+        self.fifo_meta.write.next = false;
         self.full_drop.next = false;
-        if self.gather_pend.out.val().any() {
+        if self.arbiter.any.val() {
             if self.fifo_rise.full.val() {
                 self.full_drop.next = true;
             } else {
