@@ -249,7 +249,9 @@ fn skip_target<const F: usize, const FP1: usize>(
         horizon = horizon.min(k + left.ok_or(NotQuiet)?);
     }
     let framer_waits = match top.framer.state.q.val() {
-        FramerState::Idle => top.fifo_rise.empty.val() && !top.status_pending.q.val(),
+        FramerState::Idle => {
+            top.fifo.empty.val() && !top.status_pending.q.val() && !top.framer.lead.q.val()
+        }
         FramerState::Emit => busy,
         _ => false,
     };
@@ -257,10 +259,11 @@ fn skip_target<const F: usize, const FP1: usize>(
         return Err(NotQuiet);
     }
     for (i, c) in top.channels.iter().enumerate() {
-        let light = ((raw >> i) & 1 == 1) ^ c.invert.val();
+        let pin = (raw >> i) & 1 == 1;
+        let light = pin ^ c.invert.val();
         let s = c.state.q.val();
-        if c.sync1.q.val() != light
-            || c.sync2.q.val() != light
+        if c.sync1.q.val() != pin
+            || c.sync2.q.val() != pin
             || s != light
             || c.run.q.val().any()
             || c.slot_valid.q.val()

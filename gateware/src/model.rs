@@ -190,6 +190,11 @@ fn run_model(params: &GatewareParams, pulses: &[PinPulse], until: u64) -> Vec<u8
         out: Vec::new(),
         scratch: Vec::with_capacity(32),
     };
+    // The framer's first act after reset: one delimiter, accepted in cycle 0.
+    if m.byte_ticks <= until {
+        m.out.push(0);
+    }
+    m.uart_free = m.byte_ticks;
     // Per-channel holding slots, valid from the cycle after the falling flip.
     let mut slots: Vec<Option<Pulse>> = vec![None; params.sensors];
     let mut occupied = 0u64;

@@ -58,6 +58,8 @@ pub struct Channel {
     slot_rise: DFF<Bits<32>>,
     slot_fall: DFF<Bits<17>>,
     slot_sat: DFF<Bit>,
+    /// Synchronised input after polarity: light.
+    seen: Signal<Local, Bit>,
     flip: Signal<Local, Bit>,
     falls: Signal<Local, Bit>,
     free: Signal<Local, Bit>,
@@ -94,6 +96,7 @@ impl Channel {
             slot_rise: Default::default(),
             slot_fall: Default::default(),
             slot_sat: Default::default(),
+            seen: Default::default(),
             flip: Default::default(),
             falls: Default::default(),
             free: Default::default(),
@@ -108,9 +111,12 @@ impl Logic for Channel {
         dff_setup!(
             self, clock, sync1, sync2, state, run, start, epochs, slot_valid, slot_rise, slot_fall, slot_sat
         );
-        // Invert before the synchroniser: an active-low input must not show a power-up edge.
-        self.sync1.d.next = self.pin.val() ^ self.invert.val();
+        // The polarity is applied after the synchroniser, inside the filter's compare (free in
+        // its LUT). The flops power up at 0, which reads as light on an active-low input, but
+        // the top level holds reset for the two edges that load them with the real pin.
+        self.sync1.d.next = self.pin.val();
         self.sync2.d.next = self.sync1.q.val();
+        self.seen.next = self.sync2.q.val() ^ self.invert.val();
         self.pending.next = self.slot_valid.q.val();
         self.rise.next = self.slot_rise.q.val();
         self.fall.next = self.slot_fall.q.val();
@@ -118,8 +124,8 @@ impl Logic for Channel {
         self.light.next = self.state.q.val();
         // The filter flips at the next edge; a falling flip fills the slot if it is free (or
         // being granted in this cycle) and is lost otherwise.
-        self.flip.next = (self.sync2.q.val() != self.state.q.val()) & (self.run.q.val() == self.glitch_last.val());
-        self.falls.next = self.flip.val() & !self.sync2.q.val() & !self.rst.val();
+        self.flip.next = (self.seen.val() != self.state.q.val()) & (self.run.q.val() == self.glitch_last.val());
+        self.falls.next = self.flip.val() & !self.seen.val() & !self.rst.val();
         self.free.next = !self.slot_valid.q.val() | self.grant.val();
         self.lost.next = self.falls.val() & !self.free.val();
         self.full_next.next =
@@ -130,12 +136,12 @@ impl Logic for Channel {
         if self.state.q.val() & self.epoch.val() & !self.epochs.q.val().get_bit(1) {
             self.epochs.d.next = self.epochs.q.val() + 1;
         }
-        if self.sync2.q.val() == self.state.q.val() {
+        if self.seen.val() == self.state.q.val() {
             self.run.d.next = 0.into();
         } else if self.flip.val() {
             self.run.d.next = 0.into();
-            self.state.d.next = self.sync2.q.val();
-            if self.sync2.q.val() {
+            self.state.d.next = self.seen.val();
+            if self.seen.val() {
                 self.start.d.next = self.now.val();
                 self.epochs.d.next = 0.into();
                 if self.epoch.val() {
@@ -177,7 +183,9 @@ mod tests {
     /// Runs ticks 0..n with the counter reading k in cycle k; returns per cycle (pending, lost).
     fn run(c: &mut Channel, light: impl Fn(u64) -> bool, n: u64, grant_at: &[u64]) -> Vec<(bool, bool)> {
         c.connect_all();
+        // Two reset edges, as in the top level: they load the synchroniser with the pin.
         c.rst.next = true;
+        tick(c, false, 0, false);
         tick(c, false, 0, false);
         c.rst.next = false;
         let mut out = Vec::new();

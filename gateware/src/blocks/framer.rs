@@ -73,6 +73,8 @@ pub struct Framer {
     ix_m3: Constant<Bits<17>>,
     ix_m4: Constant<Bits<17>>,
     pub(crate) state: DFF<FramerState>,
+    /// A delimiter is owed: set by reset, cleared when the UART takes it.
+    pub(crate) lead: DFF<Bit>,
     is_status: DFF<Bit>,
     a0: DFF<Bits<8>>,
     a1: DFF<Bits<8>>,
@@ -138,6 +140,7 @@ impl Framer {
             ix_m3: c17(index_mask(3)),
             ix_m4: c17(index_mask(4)),
             state: Default::default(),
+            lead: Default::default(),
             is_status: Default::default(),
             a0: Default::default(),
             a1: Default::default(),
@@ -172,7 +175,7 @@ impl Framer {
 impl Logic for Framer {
     #[hdl_gen]
     fn update(&mut self) {
-        dff_setup!(self, clock, state, is_status, a0, a1, a2, a3, b0, b1, ch, idx, crc, zm, zrest, o);
+        dff_setup!(self, clock, state, is_status, lead, a0, a1, a2, a3, b0, b1, ch, idx, crc, zm, zrest, o);
         self.status_take.next = false;
         self.fifo_read.next = false;
         self.uart_start.next = false;
@@ -257,7 +260,14 @@ impl Logic for Framer {
                 self.crc.d.next = 0.into();
                 self.zm.d.next = 0.into();
                 self.o.d.next = 0.into();
-                if self.status_pending.val() {
+                if self.lead.q.val() {
+                    // First after reset: a lone delimiter ends whatever frame the reset cut.
+                    self.uart_start.next = true;
+                    self.uart_data.next = 0.into();
+                    if self.uart_ready.val() {
+                        self.lead.d.next = false;
+                    }
+                } else if self.status_pending.val() {
                     self.status_take.next = true;
                     // The STATUS fields are read from the top level's request registers
                     // while the frame is built and sent: they hold still until the next request
@@ -328,6 +338,7 @@ impl Logic for Framer {
         }
         if self.rst.val() {
             self.state.d.next = FramerState::Idle;
+            self.lead.d.next = true;
         }
     }
 }
@@ -374,6 +385,9 @@ mod emit_tests {
         tick(&mut f);
         f.rst.next = false;
         f.uart_ready.next = true;
+        // The delimiter owed after reset goes out in the first cycle.
+        assert!(f.uart_start.val() && f.uart_data.val().to_u64() == 0);
+        tick(&mut f);
         f.status_pending.next = status;
         f.status_now.next = rise.into();
         f.status_dropped.next = 7u64.into();

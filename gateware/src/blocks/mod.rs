@@ -2,6 +2,7 @@
 
 pub mod arbiter;
 pub mod channel;
+pub mod fifo;
 pub mod framer;
 pub mod gather;
 pub mod top;

@@ -10,6 +10,7 @@ use rust_hdl::prelude::*;
 
 use super::arbiter::Arbiter;
 use super::channel::Channel;
+use super::fifo::PulseFifo;
 use super::framer::Framer;
 use super::gather::Gather;
 use super::uart::UartTx;
@@ -45,8 +46,7 @@ pub struct Top<const F: usize, const FP1: usize> {
     gather_next: Gather,
     gather_lost: Gather,
     gather_light: Gather,
-    pub fifo_rise: SynchronousFIFO<Bits<32>, F, FP1, 1>,
-    pub fifo_meta: SynchronousFIFO<Bits<24>, F, FP1, 1>,
+    pub fifo: PulseFifo<F, FP1>,
     pub framer: Framer,
     pub uart: UartTx,
     status_mask: Constant<Bits<32>>,
@@ -77,6 +77,8 @@ pub struct Top<const F: usize, const FP1: usize> {
     rst: Signal<Local, Bit>,
     full_drop: Signal<Local, Bit>,
     epoch: Signal<Local, Bit>,
+    led_tick: Signal<Local, Bit>,
+    status_tick: Signal<Local, Bit>,
     drops: Signal<Local, Bits<32>>,
     sum: Signal<Local, Bits<32>>,
     act: Signal<Local, Bits<7>>,
@@ -96,12 +98,11 @@ impl<const F: usize, const FP1: usize> Top<F, FP1> {
             uart_tx: Default::default(),
             led: Default::default(),
             channels,
-            fifo_rise: Default::default(),
-            fifo_meta: Default::default(),
+            fifo: Default::default(),
             framer: Framer::new(params.clock_hz, params.sensors as u8),
             uart: UartTx::new(params.divisor()),
-            status_mask: Constant::new(((1u64 << STATUS_BITS) - 1).into()),
-            led_mask: Constant::new(((1u64 << LED_BITS) - 1).into()),
+            status_mask: Constant::new(((1u64 << STATUS_BITS) - (1 << LED_BITS)).into()),
+            led_mask: Constant::new(((1u64 << LED_BITS) - (1 << 16)).into()),
             epoch_mask: Constant::new(0xFFFFu64.into()),
             all_ones: Constant::new(0xFFFF_FFFFu64.into()),
             zero7: Constant::new(0u64.into()),
@@ -131,6 +132,8 @@ impl<const F: usize, const FP1: usize> Top<F, FP1> {
             gather_light: Gather::new(params.sensors),
             full_drop: Default::default(),
             epoch: Default::default(),
+            led_tick: Default::default(),
+            status_tick: Default::default(),
             drops: Default::default(),
             sum: Default::default(),
             act: Default::default(),
@@ -156,7 +159,7 @@ impl<const F: usize, const FP1: usize> Logic for Top<F, FP1> {
             led_recent,
             led_prev
         );
-        clock!(self, clock, fifo_rise, fifo_meta, framer, uart);
+        clock!(self, clock, fifo, framer, uart);
         // Reset: KEY0 through two flops; the flops power up at 0, so the FPGA starts in reset.
         self.reset1.d.next = self.reset_n.val();
         self.reset2.d.next = self.reset1.q.val();
@@ -166,7 +169,11 @@ impl<const F: usize, const FP1: usize> Logic for Top<F, FP1> {
             self.counter.d.next = 0.into();
         }
         // Channels and the arbiter: the lowest-numbered pending channel is granted.
+        // Milestones of the counter, nested so they share their zero tests: epoch (bits [15:0]
+        // zero) ⊃ LED period (bits [20:0]) ⊃ STATUS period (bits [22:0]).
         self.epoch.next = !(self.counter.q.val() & self.epoch_mask.val()).any();
+        self.led_tick.next = self.epoch.val() & !(self.counter.q.val() & self.led_mask.val()).any();
+        self.status_tick.next = self.led_tick.val() & !(self.counter.q.val() & self.status_mask.val()).any();
         for i in 0..self.channels.len() {
             self.channels[i].clock.next = self.clock.val();
             self.channels[i].rst.next = self.rst.val();
@@ -187,17 +194,15 @@ impl<const F: usize, const FP1: usize> Logic for Top<F, FP1> {
         self.arbiter.grant.next = self.grant.q.val();
         // The filter decides G - 1 ticks after the synchronised input first showed light; one
         // subtractor after the multiplexer, not one per channel.
-        self.fifo_rise.data_in.next = self.arbiter.rise_out.val() - self.rise_offset.val();
-        self.fifo_meta.data_in.next = self.arbiter.meta.val();
-        self.fifo_rise.write.next = false;
-        self.fifo_meta.write.next = false;
+        self.fifo.rise_in.next = self.arbiter.rise_out.val() - self.rise_offset.val();
+        self.fifo.meta_in.next = self.arbiter.meta.val();
+        self.fifo.write.next = false;
         self.full_drop.next = false;
         if self.arbiter.any.val() {
-            if self.fifo_rise.full.val() {
+            if self.fifo.full.val() {
                 self.full_drop.next = true;
             } else {
-                self.fifo_rise.write.next = true;
-                self.fifo_meta.write.next = true;
+                self.fifo.write.next = true;
             }
         }
         // Lost strobes plus the FIFO-full drop.
@@ -216,7 +221,9 @@ impl<const F: usize, const FP1: usize> Logic for Top<F, FP1> {
         // Dropped pulses, saturating; the overflow LED latches on the first.
         self.sum.next = self.dropped.q.val() + self.drops.val();
         self.dropped.d.next = self.sum.val();
-        if self.sum.val() < self.dropped.q.val() {
+        // The addend is at most N + 1, so the sum wrapped iff bit 31 fell (one LUT, not a
+        // second 32-bit comparator).
+        if self.dropped.q.val().get_bit(31) & !self.sum.val().get_bit(31) {
             self.dropped.d.next = self.all_ones.val();
         }
         if self.drops.val().any() {
@@ -226,21 +233,20 @@ impl<const F: usize, const FP1: usize> Logic for Top<F, FP1> {
         if self.framer.status_take.val() {
             self.status_pending.d.next = false;
         }
-        if !(self.counter.q.val() & self.status_mask.val()).any() & !self.rst.val() {
+        if self.status_tick.val() & !self.rst.val() {
             self.status_pending.d.next = true;
             self.status_now.d.next = self.counter.q.val();
             self.status_dropped.d.next = self.dropped.q.val();
         }
         // FIFO → framer → UART.
-        self.fifo_rise.read.next = self.framer.fifo_read.val();
-        self.fifo_meta.read.next = self.framer.fifo_read.val();
+        self.fifo.read.next = self.framer.fifo_read.val();
         self.framer.rst.next = self.rst.val();
         self.framer.status_pending.next = self.status_pending.q.val();
         self.framer.status_now.next = self.status_now.q.val();
         self.framer.status_dropped.next = self.status_dropped.q.val();
-        self.framer.fifo_empty.next = self.fifo_rise.empty.val();
-        self.framer.fifo_rise.next = self.fifo_rise.data_out.val();
-        self.framer.fifo_meta.next = self.fifo_meta.data_out.val();
+        self.framer.fifo_empty.next = self.fifo.empty.val();
+        self.framer.fifo_rise.next = self.fifo.rise_out.val();
+        self.framer.fifo_meta.next = self.fifo.meta_out.val();
         self.framer.uart_ready.next = self.uart.ready.val();
         self.uart.rst.next = self.rst.val();
         self.uart.start.next = self.framer.uart_start.val();
@@ -248,7 +254,7 @@ impl<const F: usize, const FP1: usize> Logic for Top<F, FP1> {
         self.uart_tx.next = self.uart.tx.val();
         // LEDs: activity seen in this or the previous 42 ms period; LED 7 = overflow.
         self.led_recent.d.next = self.led_recent.q.val() | self.act.val();
-        if !(self.counter.q.val() & self.led_mask.val()).any() {
+        if self.led_tick.val() {
             self.led_prev.d.next = self.led_recent.q.val() | self.act.val();
             self.led_recent.d.next = 0.into();
         }
