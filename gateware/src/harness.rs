@@ -158,12 +158,28 @@ pub fn try_simulate_top(
     until: u64,
 ) -> Result<Vec<u8>, ParamError> {
     params.validate()?;
-    Ok(with_top!(params, run_top, pulses, until))
+    Ok(with_top!(params, run_top, pulses, None, until))
+}
+
+/// [`simulate_top`] with `reset_n` (KEY0) held low at the edges `reset` (ticks of the run, as
+/// the pulses): the stream a user sees when pressing the reset key mid-run. After the reset the
+/// gateware's counter restarts: it reads 0 in cycle `reset.end + 1`. The line idles high while
+/// reset is held; hold it at least one byte time (10 bit times) so a receiver finishes the byte
+/// it was in (a key press lasts milliseconds).
+pub fn try_simulate_top_with_reset(
+    params: &GatewareParams,
+    pulses: &[PinPulse],
+    reset: std::ops::Range<u64>,
+    until: u64,
+) -> Result<Vec<u8>, ParamError> {
+    params.validate()?;
+    Ok(with_top!(params, run_top, pulses, Some(reset), until))
 }
 
 fn run_top<const F: usize, const FP1: usize>(
     params: &GatewareParams,
     pulses: &[PinPulse],
+    reset: Option<std::ops::Range<u64>>,
     until: u64,
 ) -> Vec<u8> {
     let mut top = Top::<F, FP1>::new(params);
@@ -178,13 +194,28 @@ fn run_top<const F: usize, const FP1: usize>(
     while k <= until {
         let raw = pins.at(k);
         let sample = rx.start.map(|_| rx.next_sample);
-        match skip_target(&top, raw, pins.next_change(), sample, k, until) {
+        let mut next_change = pins.next_change();
+        let mut in_reset = false;
+        if let Some(r) = &reset {
+            top.reset_n.next = !r.contains(&k);
+            // Step in full from just before the reset until the design has left it.
+            in_reset = k + SKIP_MARGIN + 1 >= r.start && k <= r.end + QUIET_TICKS as u64;
+            if r.start > k {
+                next_change = Some(next_change.map_or(r.start, |c| c.min(r.start)));
+            }
+        }
+        let target = if in_reset {
+            Err(NotQuiet)
+        } else {
+            skip_target(&top, params.glitch_ticks as usize, raw, next_change, sample, k, until)
+        };
+        match target {
             // A FIFO write takes two cycles to show as not-empty: trust the idle state only
             // after it held for QUIET_TICKS ticks in a row.
             Ok(Some(to)) if quiet >= QUIET_TICKS => {
                 // Only the tick counter and the UART's baud counter move until `to`.
                 let moved = to - k;
-                top.counter.q.next = (to - 1).into();
+                top.counter.q.next = ((top.counter.q.val().to_u64() + moved) & 0xFFFF_FFFF).into();
                 if top.uart.busy.q.val() {
                     top.uart.baud.q.next = (top.uart.baud.q.val().to_u64() + moved).into();
                 }
@@ -222,6 +253,7 @@ const QUIET_TICKS: u32 = 4;
 /// next bit sample, or (for a lit channel not yet saturated) the next 2^16-tick epoch.
 fn skip_target<const F: usize, const FP1: usize>(
     top: &Top<F, FP1>,
+    params_glitch: usize,
     raw: u64,
     next_change: Option<u64>,
     next_sample: Option<u64>,
@@ -230,9 +262,12 @@ fn skip_target<const F: usize, const FP1: usize>(
 ) -> Result<Option<u64>, NotQuiet> {
     use crate::blocks::framer::FramerState;
     let led_period = 1u64 << crate::blocks::top::LED_BITS;
-    // A milestone in cycle m (counter m) latches at edge m + 1, which must be stepped; the
-    // state at hand is that of cycle k - 1.
-    let milestone = k.saturating_sub(1).div_ceil(led_period) * led_period + 1;
+    // A milestone in the cycle whose counter reads m latches at the edge after it, which must
+    // be stepped; the state at hand is that of cycle k - 1, whose counter reads `now` (k - 1
+    // unless a reset restarted it).
+    let now = top.counter.q.val().to_u64();
+    let edge_after = |period: u64| k + (now.div_ceil(period) * period - now);
+    let milestone = edge_after(led_period);
     let mut horizon = next_change.unwrap_or(u64::MAX).min(milestone).min(until + 1);
     if let Some(s) = next_sample {
         horizon = horizon.min(s);
@@ -262,10 +297,11 @@ fn skip_target<const F: usize, const FP1: usize>(
         let pin = (raw >> i) & 1 == 1;
         let light = pin ^ c.invert.val();
         let s = c.state.q.val();
-        if c.sync1.q.val() != pin
-            || c.sync2.q.val() != pin
+        // Synchroniser and every remembered sample equal to the pin, filter settled on it.
+        let filled = (1u64 << (params_glitch + 1)) - 1;
+        let chain = c.hist.chain.val().to_u64();
+        if chain != if pin { filled } else { 0 }
             || s != light
-            || c.run.q.val().any()
             || c.slot_valid.q.val()
         {
             return Err(NotQuiet);
@@ -273,7 +309,7 @@ fn skip_target<const F: usize, const FP1: usize>(
         if s && !c.epochs.q.val().get_bit(1) {
             // A lit channel counts the cycles whose counter has bits [15:0] = 0 until it has
             // seen two (its width saturates): step the edge after the next one in full.
-            horizon = horizon.min(k.saturating_sub(1).div_ceil(EPOCH) * EPOCH + 1);
+            horizon = horizon.min(edge_after(EPOCH));
         }
     }
     match horizon.checked_sub(SKIP_MARGIN) {

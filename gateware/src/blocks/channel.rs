@@ -2,7 +2,7 @@
 //! one-pulse holding slot that the arbiter empties.
 //!
 //! The glitch filter is a symmetric run-length filter: the filtered state changes only after
-//! the synchronised input has disagreed with it for `G` consecutive ticks. Both edges are
+//! the synchronised input has disagreed with it for `G` consecutive ticks (history.rs). Both edges are
 //! therefore delayed by the same amount, which keeps widths and relative timing exact.
 //!
 //! A channel holds no adder of its own (LUTs are what a 32-channel build runs out of; flip-flops
@@ -15,7 +15,10 @@
 
 use rust_hdl::prelude::*;
 
-/// Largest glitch filter length: the run counter has 4 bits and counts to `G - 1`.
+use super::history::History;
+
+/// Largest glitch filter length: the filter keeps the last `G` samples in flip-flops and ANDs
+/// them (one LUT for the default 3, six for 16); a longer filter would be a design change.
 pub const MAX_GLITCH_TICKS: u32 = 16;
 
 /// Per-channel conditioning and capture.
@@ -47,11 +50,8 @@ pub struct Channel {
     /// Filtered light state, for the activity LEDs.
     pub light: Signal<Out, Bit>,
     pub(crate) invert: Constant<Bit>,
-    glitch_last: Constant<Bits<4>>,
-    pub(crate) sync1: DFF<Bit>,
-    pub(crate) sync2: DFF<Bit>,
+    pub(crate) hist: History,
     pub(crate) state: DFF<Bit>,
-    pub(crate) run: DFF<Bits<4>>,
     start: DFF<Bits<32>>,
     pub(crate) epochs: DFF<Bits<2>>,
     pub(crate) slot_valid: DFF<Bit>,
@@ -85,11 +85,8 @@ impl Channel {
             lost: Default::default(),
             light: Default::default(),
             invert: Constant::new(!active_high),
-            glitch_last: Constant::new(((glitch_ticks - 1) as u64).into()),
-            sync1: Default::default(),
-            sync2: Default::default(),
+            hist: History::new(glitch_ticks as usize, active_high),
             state: Default::default(),
-            run: Default::default(),
             start: Default::default(),
             epochs: Default::default(),
             slot_valid: Default::default(),
@@ -109,14 +106,15 @@ impl Logic for Channel {
     #[hdl_gen]
     fn update(&mut self) {
         dff_setup!(
-            self, clock, sync1, sync2, state, run, start, epochs, slot_valid, slot_rise, slot_fall, slot_sat
+            self, clock, state, start, epochs, slot_valid, slot_rise, slot_fall, slot_sat
         );
-        // The polarity is applied after the synchroniser, inside the filter's compare (free in
-        // its LUT). The flops power up at 0, which reads as light on an active-low input, but
-        // the top level holds reset for the two edges that load them with the real pin.
-        self.sync1.d.next = self.pin.val();
-        self.sync2.d.next = self.sync1.q.val();
-        self.seen.next = self.sync2.q.val() ^ self.invert.val();
+        clock!(self, clock, hist);
+        // The synchroniser and the filter's sample memory (history.rs); polarity is applied
+        // there, after the synchroniser (free in the filter's LUT). The flops power up at 0,
+        // which reads as light on an active-low input, but the top level holds reset for the
+        // two edges that load the synchroniser with the real pin.
+        self.hist.pin.next = self.pin.val();
+        self.seen.next = self.hist.seen.val();
         self.pending.next = self.slot_valid.q.val();
         self.rise.next = self.slot_rise.q.val();
         self.fall.next = self.slot_fall.q.val();
@@ -124,7 +122,10 @@ impl Logic for Channel {
         self.light.next = self.state.q.val();
         // The filter flips at the next edge; a falling flip fills the slot if it is free (or
         // being granted in this cycle) and is lost otherwise.
-        self.flip.next = (self.seen.val() != self.state.q.val()) & (self.run.q.val() == self.glitch_last.val());
+        self.flip.next = self.hist.all_light.val();
+        if self.state.q.val() {
+            self.flip.next = self.hist.all_dark.val();
+        }
         self.falls.next = self.flip.val() & !self.seen.val() & !self.rst.val();
         self.free.next = !self.slot_valid.q.val() | self.grant.val();
         self.lost.next = self.falls.val() & !self.free.val();
@@ -136,10 +137,7 @@ impl Logic for Channel {
         if self.state.q.val() & self.epoch.val() & !self.epochs.q.val().get_bit(1) {
             self.epochs.d.next = self.epochs.q.val() + 1;
         }
-        if self.seen.val() == self.state.q.val() {
-            self.run.d.next = 0.into();
-        } else if self.flip.val() {
-            self.run.d.next = 0.into();
+        if self.flip.val() {
             self.state.d.next = self.seen.val();
             if self.seen.val() {
                 self.start.d.next = self.now.val();
@@ -152,12 +150,9 @@ impl Logic for Channel {
                 self.slot_fall.d.next = bit_cast::<17, 32>(self.now.val());
                 self.slot_sat.d.next = self.epochs.q.val().get_bit(1);
             }
-        } else {
-            self.run.d.next = self.run.q.val() + 1;
         }
         if self.rst.val() {
             self.state.d.next = false;
-            self.run.d.next = 0.into();
         }
     }
 }

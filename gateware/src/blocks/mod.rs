@@ -5,5 +5,6 @@ pub mod channel;
 pub mod fifo;
 pub mod framer;
 pub mod gather;
+pub mod history;
 pub mod top;
 pub mod uart;
