@@ -135,7 +135,7 @@ fn reset_mid_frame_recovers_with_a_status_first() {
     // A flash keeps the UART busy for ~9,000 ticks from tick ~3,000; reset_n is pressed in the
     // middle of it for 600 ticks (three byte times), and pulses follow after the reset.
     let flash: Vec<PinPulse> = (0..4).map(|c| pulse(c, 1_000, 3_000)).collect();
-    let reset = 6_100..6_700;
+    let reset = 7_100..7_700;
     let after = [pulse(2, 9_000, 9_300), pulse(0, 9_100, 9_150)];
     // The reset does cut a frame: the bytes finished by then do not end with a delimiter.
     let before = simulate_top(&p, &flash, reset.start);

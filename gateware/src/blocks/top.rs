@@ -239,7 +239,10 @@ impl<const F: usize, const FP1: usize> Logic for Top<F, FP1> {
             self.status_dropped.d.next = self.dropped.q.val();
         }
         // FIFO → framer → UART.
-        self.fifo.read.next = self.framer.fifo_read.val();
+        // Reset flushes the queue (rust-hdl's FIFO logic has no reset), one pulse per cycle: a
+        // press of KEY0 lasts far longer than the deepest FIFO. Stamps from before a reset
+        // belong to the old counter and must not follow the new STATUS.
+        self.fifo.read.next = self.framer.fifo_read.val() | (self.rst.val() & !self.fifo.empty.val());
         self.framer.rst.next = self.rst.val();
         self.framer.status_pending.next = self.status_pending.q.val();
         self.framer.status_now.next = self.status_now.q.val();
