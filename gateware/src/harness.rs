@@ -207,7 +207,15 @@ fn run_top<const F: usize, const FP1: usize>(
         let target = if in_reset {
             Err(NotQuiet)
         } else {
-            skip_target(&top, params.glitch_ticks as usize, raw, next_change, sample, k, until)
+            skip_target(
+                &top,
+                params.glitch_ticks as usize,
+                raw,
+                next_change,
+                sample,
+                k,
+                until,
+            )
         };
         match target {
             // A FIFO write takes two cycles to show as not-empty: trust the idle state only
@@ -284,9 +292,7 @@ fn skip_target<const F: usize, const FP1: usize>(
         horizon = horizon.min(k + left.ok_or(NotQuiet)?);
     }
     let framer_waits = match top.framer.state.q.val() {
-        FramerState::Idle => {
-            top.fifo.empty.val() && !top.status_pending.q.val() && !top.framer.lead.q.val()
-        }
+        FramerState::Idle => top.fifo.empty.val() && !top.status_pending.q.val() && !top.framer.lead.q.val(),
         FramerState::Emit => busy,
         _ => false,
     };
@@ -300,10 +306,7 @@ fn skip_target<const F: usize, const FP1: usize>(
         // Synchroniser and every remembered sample equal to the pin, filter settled on it.
         let filled = (1u64 << (params_glitch + 1)) - 1;
         let chain = c.hist.chain.val().to_u64();
-        if chain != if pin { filled } else { 0 }
-            || s != light
-            || c.slot_valid.q.val()
-        {
+        if chain != if pin { filled } else { 0 } || s != light || c.slot_valid.q.val() {
             return Err(NotQuiet);
         }
         if s && !c.epochs.q.val().get_bit(1) {

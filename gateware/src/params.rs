@@ -176,8 +176,10 @@ mod tests {
         let e = bad(|p| p.glitch_ticks = 17);
         assert_eq!(e, ParamError::Glitch(17));
         assert!(e.to_string().contains("outside 1..=16"), "{e}");
-        let mut p = GatewareParams::default();
-        p.glitch_ticks = 16;
+        let p = GatewareParams {
+            glitch_ticks: 16,
+            ..Default::default()
+        };
         p.validate().unwrap();
     }
 

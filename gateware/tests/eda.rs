@@ -66,9 +66,7 @@ fn synth(dir: &Path, p: &GatewareParams) -> (usize, usize, usize, String) {
     (luts, ffs, latches, log)
 }
 
-/// The default suite synthesises the smallest tested build: no latches, real cells. The full
-/// N = 4, 8, 16, 32 table (and the 2,500-LUT goal for N = 32, which this design misses: see
-/// gateware/README.md) is the ignored test below.
+/// The default suite synthesises the smallest tested build: no latches, real cells.
 #[test]
 fn yosys_synthesises_the_four_sensor_build_without_latches() {
     if !tool("yosys") {
@@ -81,20 +79,44 @@ fn yosys_synthesises_the_four_sensor_build_without_latches() {
     assert!(luts > 100 && ffs > 100, "{log}");
 }
 
+/// Issue 3's acceptance: the 32-channel build fits in 2,500 LUT cells (about 40 s of Yosys).
 #[test]
-#[ignore = "several minutes of Yosys; run with --ignored"]
+fn yosys_fits_32_channels_in_2500_luts() {
+    if !tool("yosys") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let t = std::time::Instant::now();
+    let (luts, ffs, latches, log) = synth(dir.path(), &GatewareParams::with_sensors(32));
+    eprintln!(
+        "N=32: {luts} LUT cells, {ffs} flip-flops, {latches} latches ({:?})",
+        t.elapsed()
+    );
+    assert_eq!(latches, 0, "{log}");
+    assert!(luts > 1_000, "implausibly few cells: {log}");
+    assert!(luts <= 2_500, "32-channel build uses {luts} LUT cells");
+}
+
+/// The table of gateware/README.md ("Resources"):
+/// `cargo test -p lighthouse-gateware --test eda -- --ignored --nocapture`.
+#[test]
+#[ignore = "a few minutes of Yosys; run with --ignored"]
 fn yosys_cell_counts() {
     if !tool("yosys") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let mut luts32 = 0;
     for n in [4, 8, 16, 32] {
         let (luts, ffs, latches, log) = synth(dir.path(), &GatewareParams::with_sensors(n));
-        eprintln!("N={n}: {luts} LUT cells, {ffs} flip-flops, {latches} latches");
+        let rams = log
+            .lines()
+            .filter(|l| l.trim_start().starts_with("altsyncram"))
+            .filter_map(|l| l.split_whitespace().nth(1).and_then(|n| n.parse::<usize>().ok()))
+            .next_back()
+            .unwrap_or(0);
+        eprintln!("| {n} | {luts} | {ffs} | {rams} |");
         assert_eq!(latches, 0, "{log}");
+        assert_eq!(rams, 2, "the FIFO is not on block RAM: {log}");
         assert!(luts > 0, "{log}");
-        luts32 = luts;
     }
-    assert!(luts32 <= 2_500, "32-channel build uses {luts32} LUT cells");
 }

@@ -12,7 +12,11 @@ fn pulse(channel: u8, start: u64, end: u64) -> PinPulse {
 
 /// What the host should see for a pulse on the pin (ticks from reset).
 fn reported(p: &PinPulse) -> (u8, u32, u16) {
-    (p.channel, (p.start + 1) as u32, (p.end - p.start).min(0xFFFF) as u16)
+    (
+        p.channel,
+        (p.start + 1) as u32,
+        (p.end - p.start).min(0xFFFF) as u16,
+    )
 }
 
 fn split(frames: &[Frame]) -> (Vec<(u8, u32, u16)>, Vec<Status>) {
@@ -89,7 +93,10 @@ fn sustained_overload_drops_whole_pulses_and_counts_each() {
     // Whole pulses only: each one sent is one of the stimulus' pulses, exactly as it was,
     // none twice, and each channel's in time order.
     let sent: HashSet<_> = s.iter().map(reported).collect();
-    assert!(got.iter().all(|q| sent.contains(q)), "a pulse that was not in the stimulus");
+    assert!(
+        got.iter().all(|q| sent.contains(q)),
+        "a pulse that was not in the stimulus"
+    );
     assert_eq!(got.iter().copied().collect::<HashSet<_>>().len(), got.len());
     for c in 0..4 {
         let rises: Vec<u32> = got.iter().filter(|q| q.0 == c).map(|q| q.1).collect();
@@ -97,7 +104,11 @@ fn sustained_overload_drops_whole_pulses_and_counts_each() {
     }
     // Every pulse is accounted for: out + dropped = in.
     let dropped = statuses[1].dropped as usize;
-    assert!(got.len() > 16 && dropped > 2_000, "{} out, {dropped} dropped", got.len());
+    assert!(
+        got.len() > 16 && dropped > 2_000,
+        "{} out, {dropped} dropped",
+        got.len()
+    );
     assert_eq!(got.len() + dropped, s.len());
 }
 
@@ -123,7 +134,11 @@ fn stuck_inputs_give_one_saturated_pulse_or_none_and_recover() {
         assert_eq!(stats.bad_frames(), 0);
         assert_eq!(statuses.iter().map(|s| s.dropped).max(), Some(0));
         let on = |c: u8| got.iter().filter(|q| q.0 == c).copied().collect::<Vec<_>>();
-        assert_eq!(on(1), vec![(1, 1_001, 0xFFFF), (1, 310_001, 500)], "active_high {active_high}");
+        assert_eq!(
+            on(1),
+            vec![(1, 1_001, 0xFFFF), (1, 310_001, 500)],
+            "active_high {active_high}"
+        );
         assert_eq!(on(2), vec![(2, 312_001, 250)]);
         assert_eq!(on(0).len(), 15);
     }
@@ -156,7 +171,10 @@ fn reset_mid_frame_recovers_with_a_status_first() {
     assert_eq!(&got[..whole.len()], &whole[..]);
     // After it: a STATUS first (counter restarted, nothing dropped), then the new pulses with
     // stamps from the restarted counter (0 in cycle reset.end + 1).
-    let restart = frames.iter().rposition(|f| matches!(f, Frame::Status(_))).unwrap();
+    let restart = frames
+        .iter()
+        .rposition(|f| matches!(f, Frame::Status(_)))
+        .unwrap();
     assert!(matches!(frames[restart], Frame::Status(s) if s.now == 0 && s.dropped == 0));
     let zero = reset.end + 1;
     let want: Vec<_> = after

@@ -105,9 +105,7 @@ impl Channel {
 impl Logic for Channel {
     #[hdl_gen]
     fn update(&mut self) {
-        dff_setup!(
-            self, clock, state, start, epochs, slot_valid, slot_rise, slot_fall, slot_sat
-        );
+        dff_setup!(self, clock, state, start, epochs, slot_valid, slot_rise, slot_fall, slot_sat);
         clock!(self, clock, hist);
         // The synchroniser and the filter's sample memory (history.rs); polarity is applied
         // there, after the synchroniser (free in the filter's LUT). The flops power up at 0,
@@ -129,8 +127,8 @@ impl Logic for Channel {
         self.falls.next = self.flip.val() & !self.seen.val() & !self.rst.val();
         self.free.next = !self.slot_valid.q.val() | self.grant.val();
         self.lost.next = self.falls.val() & !self.free.val();
-        self.full_next.next =
-            !self.rst.val() & ((self.falls.val() & self.free.val()) | (self.slot_valid.q.val() & !self.grant.val()));
+        self.full_next.next = !self.rst.val()
+            & ((self.falls.val() & self.free.val()) | (self.slot_valid.q.val() & !self.grant.val()));
         self.pend_next.next = self.full_next.val();
         self.slot_valid.d.next = self.full_next.val();
         // Epochs seen while lit, saturating at 2 (the flip below overrides it at a rise).
