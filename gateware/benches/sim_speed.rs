@@ -1,14 +1,15 @@
 //! Simulation speed of the full top level (N = 4): the rust-hdl stepping loop in cycles/s,
-//! and the same stimulus under Verilator (when installed) for the ratio.
+//! effective (with its exact jumps over quiet time) and stepped (every tick), and the same
+//! stimulus under Verilator (when installed) for the ratios, all in one run.
 //!
 //! The stimulus keeps the design busy (a pulse on some channel every 2,000 ticks, so the
-//! UART never idles) so the figure is the per-cycle cost, not the idle skipping.
+//! UART never idles); the jumps are then only those between UART bit boundaries.
 
 use std::process::Command;
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use lighthouse_gateware::{simulate_top, verilog, GatewareParams, PinPulse, PROJECT};
+use lighthouse_gateware::{simulate_top, simulate_top_stepped, verilog, GatewareParams, PinPulse, PROJECT};
 
 const TICKS: u64 = 200_000;
 
@@ -99,17 +100,23 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("200k_busy_ticks", |b| b.iter(|| simulate_top(&p, &s, TICKS)));
     g.finish();
+    // Effective rate (jumps over quiet time) and the per-cycle rate (every tick stepped).
     let t = Instant::now();
     let bytes = simulate_top(&p, &s, TICKS);
-    let rust = TICKS as f64 / t.elapsed().as_secs_f64();
+    let effective = TICKS as f64 / t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let stepped_bytes = simulate_top_stepped(&p, &s, TICKS);
+    let stepped = TICKS as f64 / t.elapsed().as_secs_f64();
+    assert!(bytes == stepped_bytes, "the jumps changed the bytes");
     println!(
-        "rust-hdl stepping loop, N=4: {rust:.0} cycles/s ({} bytes)",
+        "rust-hdl, N=4: {effective:.0} cycles/s effective, {stepped:.0} cycles/s stepped ({} bytes)",
         bytes.len()
     );
     if let Some(v) = verilator_rate(&p) {
         println!(
-            "Verilator, same stimulus: {v:.0} cycles/s; Verilator/rust-hdl = {:.1}x",
-            v / rust
+            "Verilator, same stimulus: {v:.0} cycles/s; Verilator/rust-hdl = {:.1}x effective, {:.1}x stepped",
+            v / effective,
+            v / stepped
         );
     }
 }

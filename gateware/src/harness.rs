@@ -158,7 +158,17 @@ pub fn try_simulate_top(
     until: u64,
 ) -> Result<Vec<u8>, ParamError> {
     params.validate()?;
-    Ok(with_top!(params, run_top, pulses, None, until))
+    Ok(with_top!(params, run_top, pulses, None, true, until))
+}
+
+/// [`simulate_top`] stepping every tick (no jumps over quiet time): the per-cycle cost for the
+/// speed benchmark, and a check that the jumps change nothing.
+#[doc(hidden)]
+pub fn simulate_top_stepped(params: &GatewareParams, pulses: &[PinPulse], until: u64) -> Vec<u8> {
+    params
+        .validate()
+        .unwrap_or_else(|e| panic!("simulate_top_stepped: {e}"));
+    with_top!(params, run_top, pulses, None, false, until)
 }
 
 /// [`simulate_top`] with `reset_n` (KEY0) held low at the edges `reset` (ticks of the run, as
@@ -173,13 +183,14 @@ pub fn try_simulate_top_with_reset(
     until: u64,
 ) -> Result<Vec<u8>, ParamError> {
     params.validate()?;
-    Ok(with_top!(params, run_top, pulses, Some(reset), until))
+    Ok(with_top!(params, run_top, pulses, Some(reset), true, until))
 }
 
 fn run_top<const F: usize, const FP1: usize>(
     params: &GatewareParams,
     pulses: &[PinPulse],
     reset: Option<std::ops::Range<u64>>,
+    jumps: bool,
     until: u64,
 ) -> Vec<u8> {
     let mut top = Top::<F, FP1>::new(params);
@@ -204,7 +215,7 @@ fn run_top<const F: usize, const FP1: usize>(
                 next_change = Some(next_change.map_or(r.start, |c| c.min(r.start)));
             }
         }
-        let target = if in_reset {
+        let target = if in_reset || !jumps {
             Err(NotQuiet)
         } else {
             skip_target(

@@ -1,6 +1,6 @@
 //! The real top level in the stepping loop, decoded with the wire crate.
 
-use lighthouse_gateware::{simulate_top, GatewareParams, PinPulse};
+use lighthouse_gateware::{simulate_top, simulate_top_stepped, GatewareParams, PinPulse};
 use lighthouse_wire::{decode_all, Frame};
 
 fn frames(bytes: &[u8]) -> Vec<Frame> {
@@ -22,4 +22,39 @@ fn one_pulse_and_the_reset_status() {
     assert_eq!(f.len(), 2);
     assert!(matches!(f[0], Frame::Status(s) if s.now == 0 && s.dropped == 0 && s.sensors == 4));
     assert!(matches!(f[1], Frame::Pulse(p) if p.sensor == 2 && p.rise == 101 && p.width == 250));
+}
+
+#[test]
+fn jumps_over_quiet_time_change_nothing() {
+    // A long pulse across an epoch boundary, a saturating one, and traffic during UART bytes.
+    let p = GatewareParams {
+        baud: 2_500_000,
+        ..GatewareParams::with_sensors(4)
+    };
+    let pulses = [
+        PinPulse {
+            channel: 0,
+            start: 60_000,
+            end: 70_000,
+        },
+        PinPulse {
+            channel: 1,
+            start: 1_000,
+            end: 140_000,
+        },
+        PinPulse {
+            channel: 3,
+            start: 150_000,
+            end: 150_040,
+        },
+        PinPulse {
+            channel: 2,
+            start: 150_500,
+            end: 150_600,
+        },
+    ];
+    let until = 160_000;
+    let jumped = simulate_top(&p, &pulses, until);
+    assert_eq!(frames(&jumped).len(), 5);
+    assert!(jumped == simulate_top_stepped(&p, &pulses, until));
 }
