@@ -1,10 +1,10 @@
 //! Top level for the DE0-Nano: reset synchroniser, tick counter, channels, arbiter, FIFO,
 //! STATUS scheduling, framer, UART and LEDs.
 //!
-//! Each cycle the arbiter grants the lowest-numbered channel with a finished pulse; its pulse
-//! is written to the FIFO, or counted as dropped when the FIFO is full. A sync flash that ends on every channel in the
-//! same tick therefore leaves in channel order, one pulse per tick, and the per-channel slots
-//! hold the others meanwhile.
+//! Each cycle the arbiter grants the lowest-numbered channel with a finished pulse (decided a
+//! cycle ahead and registered); its pulse is written to the FIFO, or counted as dropped when
+//! the FIFO is full. A sync flash that ends on every channel in the same tick therefore leaves
+//! in channel order, one pulse per tick, and the per-channel slots hold the others meanwhile.
 
 use rust_hdl::prelude::*;
 
