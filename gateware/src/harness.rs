@@ -158,12 +158,39 @@ pub fn try_simulate_top(
     until: u64,
 ) -> Result<Vec<u8>, ParamError> {
     params.validate()?;
-    Ok(with_top!(params, run_top, pulses, until))
+    Ok(with_top!(params, run_top, pulses, None, true, until))
+}
+
+/// [`simulate_top`] stepping every tick (no jumps over quiet time): the per-cycle cost for the
+/// speed benchmark, and a check that the jumps change nothing.
+#[doc(hidden)]
+pub fn simulate_top_stepped(params: &GatewareParams, pulses: &[PinPulse], until: u64) -> Vec<u8> {
+    params
+        .validate()
+        .unwrap_or_else(|e| panic!("simulate_top_stepped: {e}"));
+    with_top!(params, run_top, pulses, None, false, until)
+}
+
+/// [`simulate_top`] with `reset_n` (KEY0) held low at the edges `reset` (ticks of the run, as
+/// the pulses): the stream a user sees when pressing the reset key mid-run. After the reset the
+/// gateware's counter restarts: it reads 0 in cycle `reset.end + 1`. The line idles high while
+/// reset is held; hold it at least one byte time (10 bit times) so a receiver finishes the byte
+/// it was in (a key press lasts milliseconds).
+pub fn try_simulate_top_with_reset(
+    params: &GatewareParams,
+    pulses: &[PinPulse],
+    reset: std::ops::Range<u64>,
+    until: u64,
+) -> Result<Vec<u8>, ParamError> {
+    params.validate()?;
+    Ok(with_top!(params, run_top, pulses, Some(reset), true, until))
 }
 
 fn run_top<const F: usize, const FP1: usize>(
     params: &GatewareParams,
     pulses: &[PinPulse],
+    reset: Option<std::ops::Range<u64>>,
+    jumps: bool,
     until: u64,
 ) -> Vec<u8> {
     let mut top = Top::<F, FP1>::new(params);
@@ -178,21 +205,38 @@ fn run_top<const F: usize, const FP1: usize>(
     while k <= until {
         let raw = pins.at(k);
         let sample = rx.start.map(|_| rx.next_sample);
-        match skip_target(&top, raw, pins.next_change(), sample, k, until) {
+        let mut next_change = pins.next_change();
+        let mut in_reset = false;
+        if let Some(r) = &reset {
+            top.reset_n.next = !r.contains(&k);
+            // Step in full from just before the reset until the design has left it.
+            in_reset = k + SKIP_MARGIN + 1 >= r.start && k <= r.end + QUIET_TICKS as u64;
+            if r.start > k {
+                next_change = Some(next_change.map_or(r.start, |c| c.min(r.start)));
+            }
+        }
+        let target = if in_reset || !jumps {
+            Err(NotQuiet)
+        } else {
+            skip_target(
+                &top,
+                params.glitch_ticks as usize,
+                raw,
+                next_change,
+                sample,
+                k,
+                until,
+            )
+        };
+        match target {
             // A FIFO write takes two cycles to show as not-empty: trust the idle state only
             // after it held for QUIET_TICKS ticks in a row.
             Ok(Some(to)) if quiet >= QUIET_TICKS => {
-                // Only the tick counter, the UART's baud counter and the width counters of
-                // lit channels move until `to`.
+                // Only the tick counter and the UART's baud counter move until `to`.
                 let moved = to - k;
-                top.counter.q.next = (to - 1).into();
+                top.counter.q.next = ((top.counter.q.val().to_u64() + moved) & 0xFFFF_FFFF).into();
                 if top.uart.busy.q.val() {
                     top.uart.baud.q.next = (top.uart.baud.q.val().to_u64() + moved).into();
-                }
-                for c in top.channels.iter_mut() {
-                    if c.state.q.val() && !c.count.q.val().all() {
-                        c.count.q.next = (c.count.q.val().to_u64() + moved).into();
-                    }
                 }
                 assert!(simulate(&mut top, MAX_SETTLE), "design did not settle");
                 k = to;
@@ -221,13 +265,14 @@ const QUIET_TICKS: u32 = 4;
 
 /// Where the stepping loop may jump to from tick `k` (the next edge to simulate) without
 /// changing what the design does, if anywhere. The design is quiet when every channel's
-/// input, synchroniser and filter agree and its slot is empty (its width counter frozen:
-/// dark, or saturated), and the framer either waits in Idle with nothing to send or waits in
-/// Emit for the busy UART. Then only the tick counter and the UART's baud counter move, until
-/// the next pin change, the next 2^21-tick milestone (LED period; STATUS rollovers are
-/// multiples of it), the UART's next bit boundary, or the receiver's next bit sample.
+/// input, synchroniser and filter agree and its slot is empty, and the framer either waits in
+/// Idle with nothing to send or waits in Emit for the busy UART. Then only the tick counter and
+/// the UART's baud counter move, until the next pin change, the next 2^21-tick milestone (LED
+/// period; STATUS rollovers are multiples of it), the UART's next bit boundary, the receiver's
+/// next bit sample, or (for a lit channel not yet saturated) the next 2^16-tick epoch.
 fn skip_target<const F: usize, const FP1: usize>(
     top: &Top<F, FP1>,
+    params_glitch: usize,
     raw: u64,
     next_change: Option<u64>,
     next_sample: Option<u64>,
@@ -236,9 +281,12 @@ fn skip_target<const F: usize, const FP1: usize>(
 ) -> Result<Option<u64>, NotQuiet> {
     use crate::blocks::framer::FramerState;
     let led_period = 1u64 << crate::blocks::top::LED_BITS;
-    // A milestone in cycle m (counter m) latches at edge m + 1, which must be stepped; the
-    // state at hand is that of cycle k - 1.
-    let milestone = k.saturating_sub(1).div_ceil(led_period) * led_period + 1;
+    // A milestone in the cycle whose counter reads m latches at the edge after it, which must
+    // be stepped; the state at hand is that of cycle k - 1, whose counter reads `now` (k - 1
+    // unless a reset restarted it).
+    let now = top.counter.q.val().to_u64();
+    let edge_after = |period: u64| k + (now.div_ceil(period) * period - now);
+    let milestone = edge_after(led_period);
     let mut horizon = next_change.unwrap_or(u64::MAX).min(milestone).min(until + 1);
     if let Some(s) = next_sample {
         horizon = horizon.min(s);
@@ -255,7 +303,7 @@ fn skip_target<const F: usize, const FP1: usize>(
         horizon = horizon.min(k + left.ok_or(NotQuiet)?);
     }
     let framer_waits = match top.framer.state.q.val() {
-        FramerState::Idle => top.fifo_rise.empty.val() && !top.status_pending.q.val(),
+        FramerState::Idle => top.fifo.empty.val() && !top.status_pending.q.val() && !top.framer.lead.q.val(),
         FramerState::Emit => busy,
         _ => false,
     };
@@ -263,19 +311,19 @@ fn skip_target<const F: usize, const FP1: usize>(
         return Err(NotQuiet);
     }
     for (i, c) in top.channels.iter().enumerate() {
-        let light = ((raw >> i) & 1 == 1) ^ c.invert.val();
+        let pin = (raw >> i) & 1 == 1;
+        let light = pin ^ c.invert.val();
         let s = c.state.q.val();
-        if c.sync1.q.val() != light
-            || c.sync2.q.val() != light
-            || s != light
-            || c.run.q.val().any()
-            || c.slot_valid.q.val()
-        {
+        // Synchroniser and every remembered sample equal to the pin, filter settled on it.
+        let filled = (1u64 << (params_glitch + 1)) - 1;
+        let chain = c.hist.chain.val().to_u64();
+        if chain != if pin { filled } else { 0 } || s != light || c.slot_valid.q.val() {
             return Err(NotQuiet);
         }
-        if s && !c.count.q.val().all() {
-            // A lit channel's width counter saturates at 0xFFFF: step that tick in full.
-            horizon = horizon.min(k + (0xFFFF - c.count.q.val().to_u64()));
+        if s && !c.epochs.q.val().get_bit(1) {
+            // A lit channel counts the cycles whose counter has bits [15:0] = 0 until it has
+            // seen two (its width saturates): step the edge after the next one in full.
+            horizon = horizon.min(edge_after(EPOCH));
         }
     }
     match horizon.checked_sub(SKIP_MARGIN) {
@@ -283,6 +331,9 @@ fn skip_target<const F: usize, const FP1: usize>(
         _ => Ok(None),
     }
 }
+
+/// Period of the channels' epoch strobe (counter bits [15:0] = 0).
+const EPOCH: u64 = 1 << 16;
 
 /// Some state other than the free-running counters is about to change.
 struct NotQuiet;

@@ -73,6 +73,8 @@ pub struct Framer {
     ix_m3: Constant<Bits<17>>,
     ix_m4: Constant<Bits<17>>,
     pub(crate) state: DFF<FramerState>,
+    /// A delimiter is owed: set by reset, cleared when the UART takes it.
+    pub(crate) lead: DFF<Bit>,
     is_status: DFF<Bit>,
     a0: DFF<Bits<8>>,
     a1: DFF<Bits<8>>,
@@ -80,8 +82,6 @@ pub struct Framer {
     a3: DFF<Bits<8>>,
     b0: DFF<Bits<8>>,
     b1: DFF<Bits<8>>,
-    b2: DFF<Bits<8>>,
-    b3: DFF<Bits<8>>,
     c0: Constant<Bits<8>>,
     c1: Constant<Bits<8>>,
     c2: Constant<Bits<8>>,
@@ -140,6 +140,7 @@ impl Framer {
             ix_m3: c17(index_mask(3)),
             ix_m4: c17(index_mask(4)),
             state: Default::default(),
+            lead: Default::default(),
             is_status: Default::default(),
             a0: Default::default(),
             a1: Default::default(),
@@ -147,8 +148,6 @@ impl Framer {
             a3: Default::default(),
             b0: Default::default(),
             b1: Default::default(),
-            b2: Default::default(),
-            b3: Default::default(),
             c0: Constant::new((clock_hz as u64 & 0xFF).into()),
             c1: Constant::new((clock_hz as u64 >> 8 & 0xFF).into()),
             c2: Constant::new((clock_hz as u64 >> 16 & 0xFF).into()),
@@ -176,7 +175,7 @@ impl Framer {
 impl Logic for Framer {
     #[hdl_gen]
     fn update(&mut self) {
-        dff_setup!(self, clock, state, is_status, a0, a1, a2, a3, b0, b1, b2, b3, ch, idx, crc, zm, zrest, o);
+        dff_setup!(self, clock, state, is_status, lead, a0, a1, a2, a3, b0, b1, ch, idx, crc, zm, zrest, o);
         self.status_take.next = false;
         self.fifo_read.next = false;
         self.uart_start.next = false;
@@ -194,14 +193,14 @@ impl Logic for Framer {
         if self.is_status.q.val() {
             match self.sel.val().index() {
                 0 => self.pb.next = 2.into(),
-                1 => self.pb.next = self.a0.q.val(),
-                2 => self.pb.next = self.a1.q.val(),
-                3 => self.pb.next = self.a2.q.val(),
-                4 => self.pb.next = self.a3.q.val(),
-                5 => self.pb.next = self.b0.q.val(),
-                6 => self.pb.next = self.b1.q.val(),
-                7 => self.pb.next = self.b2.q.val(),
-                8 => self.pb.next = self.b3.q.val(),
+                1 => self.pb.next = self.status_now.val().get_bits::<8>(0),
+                2 => self.pb.next = self.status_now.val().get_bits::<8>(8),
+                3 => self.pb.next = self.status_now.val().get_bits::<8>(16),
+                4 => self.pb.next = self.status_now.val().get_bits::<8>(24),
+                5 => self.pb.next = self.status_dropped.val().get_bits::<8>(0),
+                6 => self.pb.next = self.status_dropped.val().get_bits::<8>(8),
+                7 => self.pb.next = self.status_dropped.val().get_bits::<8>(16),
+                8 => self.pb.next = self.status_dropped.val().get_bits::<8>(24),
                 9 => self.pb.next = self.c0.val(),
                 10 => self.pb.next = self.c1.val(),
                 11 => self.pb.next = self.c2.val(),
@@ -261,17 +260,19 @@ impl Logic for Framer {
                 self.crc.d.next = 0.into();
                 self.zm.d.next = 0.into();
                 self.o.d.next = 0.into();
-                if self.status_pending.val() {
+                if self.lead.q.val() {
+                    // First after reset: a lone delimiter ends whatever frame the reset cut.
+                    self.uart_start.next = true;
+                    self.uart_data.next = 0.into();
+                    if self.uart_ready.val() {
+                        self.lead.d.next = false;
+                    }
+                } else if self.status_pending.val() {
                     self.status_take.next = true;
+                    // The STATUS fields are read from the top level's request registers
+                    // while the frame is built and sent: they hold still until the next request
+                    // 2^23 ticks later, and MAX_DIVISOR keeps a STATUS well inside that.
                     self.is_status.d.next = true;
-                    self.a0.d.next = self.status_now.val().get_bits::<8>(0);
-                    self.a1.d.next = self.status_now.val().get_bits::<8>(8);
-                    self.a2.d.next = self.status_now.val().get_bits::<8>(16);
-                    self.a3.d.next = self.status_now.val().get_bits::<8>(24);
-                    self.b0.d.next = self.status_dropped.val().get_bits::<8>(0);
-                    self.b1.d.next = self.status_dropped.val().get_bits::<8>(8);
-                    self.b2.d.next = self.status_dropped.val().get_bits::<8>(16);
-                    self.b3.d.next = self.status_dropped.val().get_bits::<8>(24);
                     self.state.d.next = FramerState::Crc;
                 } else if !self.fifo_empty.val() {
                     self.fifo_read.next = true;
@@ -337,6 +338,7 @@ impl Logic for Framer {
         }
         if self.rst.val() {
             self.state.d.next = FramerState::Idle;
+            self.lead.d.next = true;
         }
     }
 }
@@ -383,6 +385,9 @@ mod emit_tests {
         tick(&mut f);
         f.rst.next = false;
         f.uart_ready.next = true;
+        // The delimiter owed after reset goes out in the first cycle.
+        assert!(f.uart_start.val() && f.uart_data.val().to_u64() == 0);
+        tick(&mut f);
         f.status_pending.next = status;
         f.status_now.next = rise.into();
         f.status_dropped.next = 7u64.into();
