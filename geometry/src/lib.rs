@@ -9,6 +9,7 @@
 //! * [`so3`], [`pose`]: rotations on SO(3); the pose of frame B in frame C from image points.
 //! * [`kappa`]: relative condition number of the sensor positions (section 4, appendix A).
 //! * [`validation`]: the swivel point's reconstructed path and its spread (section 7).
+//! * [`bench_inputs`]: the deterministic inputs (and truth) of the pose and conic benches.
 
 pub mod rig;
 // calib: conic fit, circle from its image, leg positions, sensor solve.
@@ -21,3 +22,5 @@ pub mod refine;
 pub mod so3;
 pub mod swivel;
 pub mod validation;
+// The benches' inputs, shared with the exporter of `bench/compare_opencv.py`.
+pub mod bench_inputs;

@@ -47,6 +47,7 @@ pub fn group(p: &Pulses) -> Vec<Flash> {
     sync.sort_by_key(|s| (s.0, s.1));
     let tol = (GROUP_TOLERANCE_S * hz) as u64;
     let mut stretch = Stretch::default();
+    let mut scratch = Scratch::default();
     let mut flashes: Vec<Flash> = Vec::new();
     let mut i = 0;
     while i < sync.len() {
@@ -55,7 +56,7 @@ pub fn group(p: &Pulses) -> Vec<Flash> {
         while j < sync.len() && sync[j].0 - start <= tol {
             j += 1;
         }
-        let mut f = decide(&sync[i..j], hz, &mut stretch);
+        let mut f = decide(&sync[i..j], hz, &mut stretch, &mut scratch);
         f.t0 = p.seconds(f.rise);
         if let Some(prev) = flashes.last() {
             if f.t0 - prev.t0 < SECOND_STATION_S {
@@ -68,23 +69,33 @@ pub fn group(p: &Pulses) -> Vec<Flash> {
     flashes
 }
 
+/// Buffers [`decide`] reuses from flash to flash: a recording has ~120 flashes a second, and
+/// allocating three vectors per flash cost more than deciding it.
+#[derive(Default)]
+struct Scratch {
+    lengths: Vec<f64>,
+    corrected: Vec<f64>,
+    rises: Vec<f64>,
+}
+
 /// Decides one flash from its sensors' pulses and updates the stretch estimates.
-fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch) -> Flash {
+fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch, buf: &mut Scratch) -> Flash {
     let mut votes = [0u8; 8];
-    let mut lengths = Vec::with_capacity(group.len());
-    for &(_, ch, w) in group {
+    buf.lengths.clear();
+    buf.corrected.clear();
+    buf.rises.clear();
+    for &(rise, ch, w) in group {
         let len = w as f64 / hz;
-        lengths.push(len);
-        let (code, _) = SyncCode::nearest(len - stretch.of(ch));
+        buf.lengths.push(len);
+        let corrected = len - stretch.of(ch);
+        buf.corrected.push(corrected);
+        buf.rises.push(rise as f64);
+        let (code, _) = SyncCode::nearest(corrected);
         votes[code.index() as usize] += 1;
     }
     // Majority; a tie goes to the code nearest the median stretch-corrected length.
     let best = *votes.iter().max().unwrap_or(&0);
-    let corrected: Vec<f64> = group
-        .iter()
-        .map(|&(_, ch, w)| w as f64 / hz - stretch.of(ch))
-        .collect();
-    let (median_code, _) = SyncCode::nearest(median(&corrected));
+    let (median_code, _) = SyncCode::nearest(median_in_place(&mut buf.corrected));
     let index = if votes[median_code.index() as usize] == best {
         median_code.index()
     } else {
@@ -94,11 +105,10 @@ fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch) -> Flash {
     for &(_, ch, w) in group {
         stretch.record(ch, w as f64 / hz - code.nominal_length_s());
     }
-    let rises: Vec<f64> = group.iter().map(|g| g.0 as f64).collect();
     Flash {
-        rise: median(&rises),
+        rise: median_in_place(&mut buf.rises),
         t0: 0.0,
-        length: median(&lengths),
+        length: median_in_place(&mut buf.lengths),
         code,
         sensors: group.len().min(255) as u8,
         agreeing: best,
@@ -108,13 +118,21 @@ fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch) -> Flash {
 
 /// Median of a non-empty slice (mean of the middle two for an even count); 0 for empty.
 pub fn median(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
+    median_in_place(&mut v.to_vec())
+}
+
+/// [`median`] without the copy: sorts `v`.
+pub fn median_in_place(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    median_of_sorted(v)
+}
+
+/// [`median`] of values already sorted by `total_cmp`.
+fn median_of_sorted(s: &[f64]) -> f64 {
     let n = s.len();
-    if n % 2 == 1 {
+    if n == 0 {
+        0.0
+    } else if n % 2 == 1 {
         s[n / 2]
     } else {
         0.5 * (s[n / 2 - 1] + s[n / 2])
@@ -122,9 +140,14 @@ pub fn median(v: &[f64]) -> f64 {
 }
 
 /// Per-channel running median of (measured − nominal) sync length.
+///
+/// Each channel keeps its last [`STRETCH_HISTORY`] residuals in arrival order and the same
+/// values sorted, updated by one removal and one insertion per pulse, so the median costs no
+/// sort (re-sorting the history for every sync pulse was a fifth of the decoding time).
 #[derive(Default)]
 struct Stretch {
-    history: Vec<Vec<f64>>,
+    history: Vec<std::collections::VecDeque<f64>>,
+    sorted: Vec<Vec<f64>>,
     current: Vec<f64>,
 }
 
@@ -136,15 +159,22 @@ impl Stretch {
     fn record(&mut self, ch: u8, residual: f64) {
         let c = ch as usize;
         if self.history.len() <= c {
-            self.history.resize(c + 1, Vec::new());
+            self.history.resize_with(c + 1, Default::default);
+            self.sorted.resize_with(c + 1, Default::default);
             self.current.resize(c + 1, 0.0);
         }
-        let h = &mut self.history[c];
+        let (h, s) = (&mut self.history[c], &mut self.sorted[c]);
         if h.len() == STRETCH_HISTORY {
-            h.remove(0);
+            if let Some(old) = h.pop_front() {
+                // The value is in `s`: find one copy of it (total_cmp equality is bit equality).
+                let k = s.partition_point(|x| x.total_cmp(&old).is_lt());
+                s.remove(k);
+            }
         }
-        h.push(residual);
-        self.current[c] = median(h);
+        h.push_back(residual);
+        let k = s.partition_point(|x| x.total_cmp(&residual).is_lt());
+        s.insert(k, residual);
+        self.current[c] = median_of_sorted(s);
     }
 }
 
@@ -214,5 +244,24 @@ mod tests {
         ]);
         let f = group(&p);
         assert_eq!(f.iter().map(|x| x.station).collect::<Vec<_>>(), vec![0, 1, 0]);
+    }
+
+    #[test]
+    fn running_stretch_is_the_median_of_the_last_pulses() {
+        let mut st = Stretch::default();
+        let mut seed = 99u64;
+        let mut all: Vec<f64> = Vec::new();
+        for k in 0..300 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            // Few distinct values, so the history holds repeats.
+            let r = ((seed >> 60) as f64 - 8.0) * 1e-7;
+            st.record(2, r);
+            all.push(r);
+            let from = all.len().saturating_sub(STRETCH_HISTORY);
+            assert_eq!(st.of(2), median(&all[from..]), "pulse {k}");
+        }
+        assert_eq!(st.of(0), 0.0);
     }
 }

@@ -61,13 +61,15 @@ pub fn measure(flashes: &[Flash]) -> Vec<Window> {
     let mut out = Vec::with_capacity(sweeping.len());
     let first_t0 = sweeping.first().map(|&i| flashes[i].t0).unwrap_or(0.0);
     let mut cursor = 0;
+    let mut running = SortedWindow::default();
     for &i in &sweeping {
         while cursor < spacings.len() && spacings[cursor].0 < i {
             cursor += 1;
         }
         let lo = cursor.saturating_sub(HALF_SPAN);
         let hi = (cursor + HALF_SPAN).min(spacings.len());
-        let period = robust_mean(spacings[lo..hi].iter().map(|s| s.1)).unwrap_or(WINDOW_S);
+        running.slide(&spacings, lo, hi);
+        let period = running.robust_mean(&spacings[lo..hi]).unwrap_or(WINDOW_S);
         let f = &flashes[i];
         out.push(Window {
             flash: i,
@@ -91,17 +93,56 @@ pub fn overall(windows: &[Window]) -> f64 {
     median(&windows.iter().map(|w| w.period).collect::<Vec<_>>())
 }
 
-fn robust_mean(values: impl Iterator<Item = f64>) -> Option<f64> {
-    let v: Vec<f64> = values.collect();
-    if v.is_empty() {
-        return None;
+/// The spacings `[lo, hi)` of the running window, kept sorted as the window slides. Both
+/// bounds only grow, so each spacing is inserted and removed once: the median needs no sort per
+/// window (sorting ~120 spacings for each of ~120 windows a second was a tenth of the decoding).
+#[derive(Default)]
+struct SortedWindow {
+    sorted: Vec<f64>,
+    lo: usize,
+    hi: usize,
+}
+
+impl SortedWindow {
+    fn slide(&mut self, spacings: &[(usize, f64)], lo: usize, hi: usize) {
+        if lo >= self.hi {
+            self.sorted.clear();
+            self.lo = lo;
+            self.hi = lo;
+        }
+        for s in &spacings[self.lo..lo] {
+            // Present by construction; total_cmp equality is bit equality.
+            let k = self.sorted.partition_point(|x| x.total_cmp(&s.1).is_lt());
+            self.sorted.remove(k);
+        }
+        for s in &spacings[self.hi.max(lo)..hi] {
+            let k = self.sorted.partition_point(|x| x.total_cmp(&s.1).is_lt());
+            self.sorted.insert(k, s.1);
+        }
+        self.lo = lo;
+        self.hi = self.hi.max(hi);
     }
-    let m = median(&v);
-    let (sum, n) = v
-        .iter()
-        .filter(|x| (*x - m).abs() <= INLIER_S)
-        .fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-    Some(if n > 0 { sum / n as f64 } else { m })
+
+    /// Median of the window, then the mean of the spacings within [`INLIER_S`] of it, summed
+    /// in time order (`window` is the same spacings unsorted) so the result does not depend on
+    /// how the median was found.
+    fn robust_mean(&self, window: &[(usize, f64)]) -> Option<f64> {
+        let n = self.sorted.len();
+        if n == 0 {
+            return None;
+        }
+        let m = if n % 2 == 1 {
+            self.sorted[n / 2]
+        } else {
+            0.5 * (self.sorted[n / 2 - 1] + self.sorted[n / 2])
+        };
+        let (sum, k) = window
+            .iter()
+            .map(|s| s.1)
+            .filter(|x| (x - m).abs() <= INLIER_S)
+            .fold((0.0, 0usize), |(s, k), x| (s + x, k + 1));
+        Some(if k > 0 { sum / k as f64 } else { m })
+    }
 }
 
 #[cfg(test)]
@@ -141,5 +182,49 @@ mod tests {
         }
         assert_eq!(windows[300].number, 301);
         assert!((overall(&windows) - w).abs() < 1e-9);
+    }
+
+    #[test]
+    fn sliding_window_matches_the_sort_per_window() {
+        // Spacings with repeats (tick quantisation), outliers and a jump in both bounds.
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as f64 / (1u64 << 31) as f64
+        };
+        let spacings: Vec<(usize, f64)> = (0..500)
+            .map(|i| {
+                let x = WINDOW_S + ((next() * 5.0).floor() - 2.0) * 20e-9;
+                (i, if i % 37 == 0 { x + 3e-6 } else { x })
+            })
+            .collect();
+        let mut w = SortedWindow::default();
+        for (lo, hi) in [
+            (0, 10),
+            (0, 60),
+            (3, 70),
+            (50, 130),
+            (200, 320),
+            (210, 320),
+            (400, 500),
+            (500, 500),
+        ] {
+            w.slide(&spacings, lo, hi);
+            let v: Vec<f64> = spacings[lo..hi].iter().map(|s| s.1).collect();
+            let naive = if v.is_empty() {
+                None
+            } else {
+                let m = median(&v);
+                let inl: Vec<f64> = v.iter().copied().filter(|x| (x - m).abs() <= INLIER_S).collect();
+                Some(if inl.is_empty() {
+                    m
+                } else {
+                    inl.iter().sum::<f64>() / inl.len() as f64
+                })
+            };
+            assert_eq!(w.robust_mean(&spacings[lo..hi]), naive, "window {lo}..{hi}");
+        }
     }
 }
