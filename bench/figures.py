@@ -155,7 +155,7 @@ def main():
                    f"angle {a['angle_err']:.1e} rad")
         base = "—"
         if "ratio" in r:
-            base = f"ours ({r['ratio_to']}) is {r['ratio']:.1f}× faster"
+            base = f"{r['ratio_to']} is {r['ratio']:.1f}× faster"
         if r["method"].startswith("ours") or r.get("set") == "samples" or r["kind"] == "conic":
             rows.append((what, si_time(t["median"]), spread, base, " ".join(cmp_cmd)))
         acc_rows.append((what, si_time(t["median"]), acc))
@@ -191,6 +191,25 @@ def main():
     st = json.loads(next(l[5:] for l in st_out.splitlines() if l.startswith("JSON ")))
     whole = st["stages"][-1]["cpu_s"]
 
+    # The goals of issue 7, each against the figure above that measures it.
+    def med(full_id):
+        return quartiles(cs[full_id][0])[0]
+
+    default = next(r for r in bl["rows"] if r["name"].startswith("lighthouse calibrate (plots"))
+    same = next(r for r in bl["rows"] if "--sequential" in r["name"])
+    rss = max(r["rss_bytes"]["max"] for r in bl["rows"] if r["name"] != "baseline")
+    goals = [
+        ("pose per sample, 4 coplanar sensors (criterion, warm / cold)", "≤ 1 µs",
+         f"{si_time(med('pose warm, 4 coplanar'))} / {si_time(med('pose cold, 4 coplanar'))}",
+         min(med("pose warm, 4 coplanar"), med("pose cold, 4 coplanar")) <= 1e-6),
+        ("conic fit, 10,000 points (criterion, fit_scatter)", "≤ 30 µs", si_time(med("fit_scatter 10k")),
+         med("fit_scatter 10k") <= 30e-6),
+        ("`lighthouse calibrate` vs the numpy/scipy baseline (CPU time)", "≥ 30×",
+         f"{default['ratio_cpu']:.1f}× as a user runs it; {same['ratio_cpu']:.1f}× with the baseline's own method",
+         default["ratio_cpu"] >= 30),
+        ("peak RSS of `lighthouse calibrate`", "≤ 100 MB", f"{rss / 1e6:.1f} MB", rss <= 100e6),
+    ]
+
     finished = datetime.datetime.now(datetime.timezone.utc)
     load1 = os.getloadavg()
     md = [
@@ -204,13 +223,24 @@ def main():
         f"* criterion: median and interquartile range of the per-iteration time over its samples, "
         f"`{' '.join(SHORT)}` unless the bench sets its own;",
         f"* the Python scripts: median and min–max over repeats; OpenCV {cmp['opencv']} through its Python binding "
-        f"(its per-call cost is a row of its own).",
+        f"(its per-call cost is a row of its own);",
+        "* a criterion ratio is this row's median time ÷ the baseline's median time (below 1: faster than the "
+        "baseline); the comparison rows say how many times faster ours is.",
         "",
         "| what | median | spread | baseline in the same run, ratio | command |",
         "|---|---|---|---|---|",
     ]
     for what, fig, spread, base, cmd in rows:
         md.append(f"| {what} | {fig} | {spread} | {base} | `{cmd}` |")
+    md += [
+        "",
+        "## Goals (issue 7), from the rows above",
+        "",
+        "| goal | target | measured | met |",
+        "|---|---|---|---|",
+    ]
+    for what, target, got, ok in goals:
+        md.append(f"| {what} | {target} | {got} | {'yes' if ok else '**no**'} |")
     md += [
         "",
         "## Accuracy against the known truth (same runs)",
@@ -226,8 +256,8 @@ def main():
         md.append(f"| {what} | {t} | {acc} |")
     md += [
         "",
-        f"Sensor positions, paper scene: the baseline's are at most {bl['agreement_m']['same method'] * 1e3:.3f} mm "
-        f"(x–y) from ours with the same method and {bl['agreement_m']['default'] * 1e3:.3f} mm from ours by default; "
+        f"Sensor positions, paper scene: the baseline's are at most {bl['agreement_m']['same method'] * 1e6:.2f} µm "
+        f"(x–y) from ours with the same method and {bl['agreement_m']['default'] * 1e6:.1f} µm from ours by default; "
         "largest error of a sensor-to-sensor distance against the simulator's truth: "
         + ", ".join(f"{k} {v * 1e3:.3f} mm" for k, v in bl["shape_error_m"].items()) + ".",
         "",
@@ -235,11 +265,16 @@ def main():
         "",
         f"`{' '.join(st_cmd)}`: median of {st['repeats']} repeats per stage, {st['bytes'] / 1e6:.1f} MB of recordings.",
         "",
+        "Each stage is timed alone; the calibration rows include everything after decoding (the one with the "
+        "bundle adjustment includes the one without), the validation is `lighthouse validate`, not a part of "
+        "`calibrate`.",
+        "",
         "| stage | CPU | wall | share of the whole (CPU) |",
         "|---|---|---|---|",
     ]
     for s in st["stages"]:
-        md.append(f"| {s['stage']} | {si_time(s['cpu_s'])} | {si_time(s['wall_s'])} | {100 * s['cpu_s'] / whole:.1f} % |")
+        share = "not part of calibrate" if s["stage"].startswith("validation") else f"{100 * s['cpu_s'] / whole:.1f} %"
+        md.append(f"| {s['stage']} | {si_time(s['cpu_s'])} | {si_time(s['wall_s'])} | {share} |")
     md.append("")
     (ROOT / "bench" / "figures.md").write_text("\n".join(md))
     print("wrote bench/figures.md")

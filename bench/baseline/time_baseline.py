@@ -140,7 +140,7 @@ def main():
         shape[name] = float(np.max(np.abs(pair_d(o) - pair_d(t))))
     print()
     print("largest x-y distance of a baseline sensor position from ours: "
-          + ", ".join(f"{k} {v * 1e3:.3f} mm" for k, v in agree.items()))
+          + ", ".join(f"{k} {v * 1e6:.2f} µm" for k, v in agree.items()))
     print("largest error of a sensor-to-sensor distance against the truth: "
           + ", ".join(f"{k} {v * 1e3:.3f} mm" for k, v in shape.items()))
     print(f"baseline stages (wall s, last run): "

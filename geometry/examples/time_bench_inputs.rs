@@ -19,6 +19,8 @@ use std::time::Instant;
 const CONIC_CALLS: usize = 200;
 
 type Rows = Vec<Vec<f64>>;
+/// A pose solver under test: the pose of one case, if it found one.
+type Solver<'a> = Box<dyn Fn(&Case) -> Option<Pose> + 'a>;
 
 fn read_csv(path: &Path) -> Result<Rows, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -100,7 +102,8 @@ fn pose_accuracy(cases: &[Case], sol: &[Option<Pose>]) -> String {
         match s {
             Some(p) => {
                 let r = so3::angle_between(&p.rotation, &c.truth.rotation);
-                if !(r < 0.1) {
+                // NaN (no rotation) counts as failed too.
+                if r.is_nan() || r >= 0.1 {
                     failed += 1;
                     continue;
                 }
@@ -156,7 +159,7 @@ fn run() -> Result<(), String> {
                     })
                 })
                 .collect();
-            let methods: [(&str, Box<dyn Fn(&Case) -> Option<Pose>>); 2] = [
+            let methods: [(&str, Solver); 2] = [
                 (
                     "ours cold (closed form + LM)",
                     Box::new(|c: &Case| pose::solve(&object, &c.image).ok().map(|s| s.pose)),

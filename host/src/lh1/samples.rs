@@ -52,54 +52,94 @@ impl Sample {
     }
 }
 
-/// One window of a station: (window number, axis, hits by channel).
-type WindowHits<'a> = (u64, u8, &'a BTreeMap<u8, Hit>);
+/// One window of a station: its number, its axis and its hits, one per channel, sorted by
+/// channel. (Sorted vectors rather than maps: a recording has ~120 windows a second, and the
+/// maps' allocations were most of the pairing's time.)
+struct WindowHits {
+    num: u64,
+    axis: u8,
+    hits: Vec<Hit>,
+}
+
+impl WindowHits {
+    fn get(&self, channel: u8) -> Option<&Hit> {
+        self.hits
+            .binary_search_by_key(&channel, |h| h.channel)
+            .ok()
+            .map(|k| &self.hits[k])
+    }
+}
 
 /// Pairs the hits of a recording into samples, in time order.
 pub fn samples(hits: &[Hit], pairing: Pairing) -> Vec<Sample> {
-    // (station, window) → hits of that window; a channel seen twice in one window keeps its
-    // widest pulse (a reflection is weaker than the direct hit).
-    let mut windows: BTreeMap<(u8, u64), (u8, BTreeMap<u8, Hit>)> = BTreeMap::new();
+    // Per station slot, its windows in number order; a channel seen twice in one window keeps
+    // its widest pulse (a reflection is weaker than the direct hit).
+    let mut stations: Vec<Vec<WindowHits>> = Vec::new();
     for h in hits {
-        let e = windows
-            .entry((h.station, h.window))
-            .or_insert_with(|| (h.axis, BTreeMap::new()));
-        match e.1.get(&h.channel) {
-            Some(old) if old.width >= h.width => {}
+        let st = h.station as usize;
+        if stations.len() <= st {
+            stations.resize_with(st + 1, Vec::new);
+        }
+        let list = &mut stations[st];
+        let fresh = || WindowHits {
+            num: h.window,
+            axis: h.axis,
+            hits: Vec::with_capacity(8),
+        };
+        // Hits come in time order, so a hit's window is nearly always the latest one.
+        let i = match list.last() {
+            Some(w) if w.num == h.window => list.len() - 1,
+            Some(w) if w.num > h.window => match list.binary_search_by_key(&h.window, |w| w.num) {
+                Ok(i) => i,
+                Err(i) => {
+                    list.insert(i, fresh());
+                    i
+                }
+            },
             _ => {
-                e.1.insert(h.channel, *h);
+                list.push(fresh());
+                list.len() - 1
             }
+        };
+        let w = &mut list[i];
+        match w.hits.binary_search_by_key(&h.channel, |x| x.channel) {
+            Ok(k) => {
+                if w.hits[k].width < h.width {
+                    w.hits[k] = *h;
+                }
+            }
+            Err(k) => w.hits.insert(k, *h),
         }
     }
-    // Per station, its windows in order.
-    let mut by_station: BTreeMap<u8, Vec<WindowHits>> = BTreeMap::new();
-    for (&(st, num), (axis, hs)) in &windows {
-        by_station.entry(st).or_default().push((num, *axis, hs));
-    }
     let mut out = Vec::new();
-    for (st, list) in by_station {
+    for (st, list) in stations.iter().enumerate() {
+        if list.is_empty() {
+            continue;
+        }
         // A station sweeps every window (one station) or every other window (two stations):
         // its own windows step by `stride`.
-        let stride = station_stride(&list);
+        let stride = station_stride(list);
         let find = |num: u64, axis: u8| {
-            list.binary_search_by_key(&num, |w| w.0)
+            list.binary_search_by_key(&num, |w| w.num)
                 .ok()
                 .map(|i| &list[i])
-                .filter(|w| w.1 == axis)
+                .filter(|w| w.axis == axis)
         };
-        for &(num, axis, theta_hits) in &list {
-            if axis != 0 {
+        for theta_hits in list {
+            if theta_hits.axis != 0 {
                 continue;
             }
-            let Some(&(_, _, phi_hits)) = find(num + stride, 1) else {
+            let num = theta_hits.num;
+            let Some(phi_hits) = find(num + stride, 1) else {
                 continue;
             };
-            let next_theta = find(num + 2 * stride, 0).map(|w| w.2);
-            let mut sensors = Vec::new();
-            for (ch, ph) in phi_hits {
+            let next_theta = find(num + 2 * stride, 0);
+            let mut sensors = Vec::with_capacity(phi_hits.hits.len());
+            for ph in &phi_hits.hits {
+                let ch = ph.channel;
                 let Some(th) = theta_hits.get(ch) else { continue };
                 let mut s = SensorSample {
-                    channel: *ch,
+                    channel: ch,
                     theta: th.angle,
                     phi: ph.angle,
                     t_theta: th.time,
@@ -119,7 +159,7 @@ pub fn samples(hits: &[Hit], pairing: Pairing) -> Vec<Sample> {
             if !sensors.is_empty() {
                 let time = sensors.iter().map(|s| s.t_phi).sum::<f64>() / sensors.len() as f64;
                 out.push(Sample {
-                    station: st,
+                    station: st as u8,
                     window: num,
                     time,
                     sensors,
@@ -150,7 +190,7 @@ pub fn correct_fcal(samples: &mut [Sample], fcal: &lighthouse_lh1::Fcal) {
 fn station_stride(list: &[WindowHits]) -> u64 {
     let mut counts: BTreeMap<u64, usize> = BTreeMap::new();
     for w in list.windows(2) {
-        *counts.entry(w[1].0 - w[0].0).or_default() += 1;
+        *counts.entry(w[1].num - w[0].num).or_default() += 1;
     }
     counts
         .into_iter()
