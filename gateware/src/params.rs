@@ -72,7 +72,7 @@ pub enum ParamError {
     },
     #[error("fifo_depth_log2 {0} is outside 4..=10")]
     FifoDepth(usize),
-    #[error("glitch_ticks {0} is outside 1..={MAX_GLITCH_TICKS} (the filter's run counter has 4 bits)")]
+    #[error("glitch_ticks {0} is outside 1..={MAX_GLITCH_TICKS} (the filter keeps its last G samples)")]
     Glitch(u32),
 }
 

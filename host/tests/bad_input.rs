@@ -656,7 +656,7 @@ fn cases() -> Vec<Case> {
         case(
             "gateware: glitch 0",
             "gateware --sensors 4 --glitch-ticks 0 --out gw",
-            &["--glitch-ticks: glitch_ticks 0 is outside 1..=255"],
+            &["--glitch-ticks: glitch_ticks 0 is outside 1..=16"],
         ),
         case(
             "gateware: no --sensors",
