@@ -194,12 +194,7 @@ impl Normalisation {
     /// From the points (all finite, at least one).
     pub fn of(points: &[[f64; 2]]) -> Result<Normalisation, ConicError> {
         let n = points.len() as f64;
-        let (mut sx, mut sy) = (0.0, 0.0);
-        for p in points {
-            sx += p[0];
-            sy += p[1];
-        }
-        let (mx, my) = (sx / n, sy / n);
+        let [mx, my] = mean_of(points);
         let d: f64 = points.iter().map(|p| (p[0] - mx).hypot(p[1] - my)).sum::<f64>() / n;
         Normalisation::from_parts([mx, my], d)
     }
@@ -301,6 +296,30 @@ pub fn fit_svd(points: &[[f64; 2]]) -> Result<NormalisedConic, ConicError> {
     })
 }
 
+/// The centroid of the points, summed in independent lanes: a single running sum is a chain of
+/// dependent additions (several cycles each) and took a third of the whole scatter fit on
+/// 10,000 points; the lanes also vectorise, and their pairwise total rounds no worse.
+fn mean_of(points: &[[f64; 2]]) -> [f64; 2] {
+    const L: usize = 8;
+    let mut sx = [0.0f64; L];
+    let mut sy = [0.0f64; L];
+    let chunks = points.chunks_exact(L);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for l in 0..L {
+            sx[l] += c[l][0];
+            sy[l] += c[l][1];
+        }
+    }
+    let (mut x, mut y) = (sx.iter().sum::<f64>(), sy.iter().sum::<f64>());
+    for p in rest {
+        x += p[0];
+        y += p[1];
+    }
+    let n = points.len() as f64;
+    [x / n, y / n]
+}
+
 /// The 15 moments `Σ u^i v^j`, `i + j ≤ 4`, of centred points, and their mean distance.
 #[derive(Debug, Clone, Copy, Default)]
 struct Moments {
@@ -371,13 +390,7 @@ fn accumulate<const L: usize>(acc: &mut [[f64; L]; 16], u: &[f64; L], v: &[f64; 
 /// same `‖X a‖` as [`fit_svd`].
 pub fn fit_scatter(points: &[[f64; 2]]) -> Result<NormalisedConic, ConicError> {
     check_points(points)?;
-    let n = points.len() as f64;
-    let (mut sx, mut sy) = (0.0, 0.0);
-    for p in points {
-        sx += p[0];
-        sy += p[1];
-    }
-    let mean = [sx / n, sy / n];
+    let mean = mean_of(points);
     let mo = moments(points, mean);
     let norm = Normalisation::from_parts(mean, mo.dist)?;
     // Moments of the normalised points: scale^(i+j) times the centred ones.

@@ -10,6 +10,7 @@ pub mod homography;
 pub mod ippe;
 pub mod lm;
 pub mod p3p;
+mod spd;
 pub mod triplets;
 
 use nalgebra::{Matrix3, Vector2, Vector3};
@@ -151,27 +152,35 @@ pub fn solve(object: &[Vector3<f64>], image: &[Vector2<f64>]) -> Result<PoseSolu
     if ext[1] <= 1e-9 * ext[0].max(1e-300) {
         return Err(PoseError::Degenerate);
     }
-    let starts: Vec<Pose> = if ext[2] <= PLANAR_THICKNESS * ext[0] {
+    // At most two starts, kept on the stack (no allocation per sample on the planar path).
+    let mut starts = [Pose::identity(); 2];
+    let count = if ext[2] <= PLANAR_THICKNESS * ext[0] {
         let c = ippe::candidates_in(object, image, &frame)?;
         let costs = [lm::cost(&c[0], object, image), lm::cost(&c[1], object, image)];
         let (best, other) = if costs[0] <= costs[1] { (0, 1) } else { (1, 0) };
+        starts = [c[best], c[other]];
         // The flipped solution is only a contender when it explains the images about as well;
         // refining a clearly worse start costs a dozen iterations for nothing.
         if costs[other] <= AMBIGUITY_RATIO * costs[best] + 1e-24 * object.len() as f64 {
-            vec![c[best], c[other]]
+            2
         } else {
-            vec![c[best]]
+            1
         }
     } else {
         let tri = p3p::spread_triplet(object);
         let o = [object[tri[0]], object[tri[1]], object[tri[2]]];
         let m = [image[tri[0]], image[tri[1]], image[tri[2]]];
-        let mut c = p3p::solve(&o, &m);
-        c.sort_by(|a, b| lm::cost(a, object, image).total_cmp(&lm::cost(b, object, image)));
-        c.truncate(2);
-        c
+        let mut c: Vec<(f64, Pose)> = p3p::solve(&o, &m)
+            .into_iter()
+            .map(|p| (lm::cost(&p, object, image), p))
+            .collect();
+        c.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (slot, (_, p)) in starts.iter_mut().zip(&c) {
+            *slot = *p;
+        }
+        c.len().min(2)
     };
-    best_refined(object, image, &starts, &LmOptions::default())
+    best_refined(object, image, &starts[..count], &LmOptions::default())
 }
 
 /// All-sensor pose by LM from `start` alone (warm start from the previous sample).

@@ -5,30 +5,46 @@
 //! metre-sized plane coordinates lose several digits. `h₃₃ = 1` is safe because the plane's
 //! centroid, which the normalisation puts at the origin, images at a finite point.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector2};
+use nalgebra::{Matrix3, Vector2};
 
-/// Similarity `x ↦ k (x − mean)` bringing points to mean 0 and RMS radius √2, as a 3×3 matrix.
-fn normaliser(points: &[Vector2<f64>]) -> Option<Matrix3<f64>> {
-    let n = points.len() as f64;
-    let mean = points.iter().sum::<Vector2<f64>>() / n;
-    let rms = (points.iter().map(|p| (p - mean).norm_squared()).sum::<f64>() / n).sqrt();
-    if !(rms > 0.0 && rms.is_finite()) {
-        return None;
-    }
-    let k = std::f64::consts::SQRT_2 / rms;
-    Some(Matrix3::new(
-        k,
-        0.0,
-        -k * mean.x,
-        0.0,
-        k,
-        -k * mean.y,
-        0.0,
-        0.0,
-        1.0,
-    ))
+/// The similarity `x ↦ k (x − mean)` bringing points to mean 0 and RMS radius √2.
+#[derive(Clone, Copy)]
+struct Normaliser {
+    mean: Vector2<f64>,
+    k: f64,
 }
 
+impl Normaliser {
+    fn of(n: usize, point: impl Fn(usize) -> Vector2<f64>) -> Option<Normaliser> {
+        let nf = n as f64;
+        let mean = (0..n).map(&point).sum::<Vector2<f64>>() / nf;
+        let rms = ((0..n).map(|i| (point(i) - mean).norm_squared()).sum::<f64>() / nf).sqrt();
+        if !(rms > 0.0 && rms.is_finite()) {
+            return None;
+        }
+        Some(Normaliser {
+            mean,
+            k: std::f64::consts::SQRT_2 / rms,
+        })
+    }
+
+    fn apply(&self, p: &Vector2<f64>) -> Vector2<f64> {
+        (p - self.mean) * self.k
+    }
+
+    fn matrix(&self) -> Matrix3<f64> {
+        let (k, m) = (self.k, self.mean);
+        Matrix3::new(k, 0.0, -k * m.x, 0.0, k, -k * m.y, 0.0, 0.0, 1.0)
+    }
+
+    /// The inverse, written out (it is a similarity; no general inverse needed).
+    fn inverse_matrix(&self) -> Matrix3<f64> {
+        let (ik, m) = (1.0 / self.k, self.mean);
+        Matrix3::new(ik, 0.0, m.x, 0.0, ik, m.y, 0.0, 0.0, 1.0)
+    }
+}
+
+#[cfg(test)]
 fn apply(h: &Matrix3<f64>, p: &Vector2<f64>) -> Vector2<f64> {
     let w = h[(2, 0)] * p.x + h[(2, 1)] * p.y + h[(2, 2)];
     Vector2::new(
@@ -40,30 +56,46 @@ fn apply(h: &Matrix3<f64>, p: &Vector2<f64>) -> Vector2<f64> {
 /// The homography `H` with `image ≃ H · [plane; 1]`, scaled so `H₃₃ = 1`; least squares for more
 /// than four points. `None` when the points are degenerate (three collinear, or coincident).
 pub fn fit(plane: &[Vector2<f64>], image: &[Vector2<f64>]) -> Option<Matrix3<f64>> {
-    if plane.len() < 4 || plane.len() != image.len() {
+    if plane.len() != image.len() {
         return None;
     }
-    let tp = normaliser(plane)?;
-    let ti = normaliser(image)?;
-    let mut ata = SMatrix::<f64, 8, 8>::zeros();
-    let mut atb = SVector::<f64, 8>::zeros();
-    for (p, m) in plane.iter().zip(image) {
-        let p = apply(&tp, p);
-        let m = apply(&ti, m);
-        let r1 =
-            SVector::<f64, 8>::from_column_slice(&[p.x, p.y, 1.0, 0.0, 0.0, 0.0, -p.x * m.x, -p.y * m.x]);
-        let r2 =
-            SVector::<f64, 8>::from_column_slice(&[0.0, 0.0, 0.0, p.x, p.y, 1.0, -p.x * m.y, -p.y * m.y]);
-        ata += r1 * r1.transpose() + r2 * r2.transpose();
-        atb += r1 * m.x + r2 * m.y;
+    fit_with(image, |i| plane[i])
+}
+
+/// [`fit`] with the plane points given by index, so a caller holding them in another form (the
+/// pose start's sensors in their principal frame) need not collect them into a `Vec` first.
+pub(crate) fn fit_with(
+    image: &[Vector2<f64>],
+    plane: impl Fn(usize) -> Vector2<f64>,
+) -> Option<Matrix3<f64>> {
+    let n = image.len();
+    if n < 4 {
+        return None;
     }
-    let h = ata.lu().solve(&atb)?;
+    let tp = Normaliser::of(n, &plane)?;
+    let ti = Normaliser::of(n, |i| image[i])?;
+    // Normal equations of the DLT, upper triangle only, solved by Cholesky (they are a Gram
+    // matrix): a fraction of the cost of a pivoting LU at 8×8.
+    let mut ata = [[0.0f64; 8]; 8];
+    let mut atb = [0.0f64; 8];
+    for (i, m) in image.iter().enumerate() {
+        let p = tp.apply(&plane(i));
+        let m = ti.apply(m);
+        let r1 = [p.x, p.y, 1.0, 0.0, 0.0, 0.0, -p.x * m.x, -p.y * m.x];
+        let r2 = [0.0, 0.0, 0.0, p.x, p.y, 1.0, -p.x * m.y, -p.y * m.y];
+        for a in 0..8 {
+            for b in a..8 {
+                ata[a][b] += r1[a] * r1[b] + r2[a] * r2[b];
+            }
+            atb[a] += r1[a] * m.x + r2[a] * m.y;
+        }
+    }
+    let h = super::spd::solve_upper(ata, &atb)?;
     if !h.iter().all(|x| x.is_finite()) {
         return None;
     }
     let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], 1.0);
-    let ti_inv = ti.try_inverse()?;
-    let full = ti_inv * hn * tp;
+    let full = ti.inverse_matrix() * hn * tp.matrix();
     let s = full[(2, 2)];
     if s.abs() < 1e-300 || !s.is_finite() {
         return None;

@@ -109,8 +109,8 @@ pub(crate) fn candidates_in(
         return Err(PoseError::TooFewPoints(object.len()));
     }
     let (c, e) = (frame.0, frame.1);
-    let plane: Vec<Vector2<f64>> = object.iter().map(|s| (e.transpose() * (s - c)).xy()).collect();
-    let h = homography::fit(&plane, image).ok_or(PoseError::Degenerate)?;
+    let et = e.transpose();
+    let h = homography::fit_with(image, |i| (et * (object[i] - c)).xy()).ok_or(PoseError::Degenerate)?;
     // With H₃₃ = 1 the plane origin images at (h₁₃, h₂₃) and the Jacobian there is
     // J_ab = h_ab − h_3b h_a3.
     let v = Vector2::new(h[(0, 2)], h[(1, 2)]);
@@ -121,13 +121,12 @@ pub(crate) fn candidates_in(
         h[(1, 1)] - h[(2, 1)] * h[(1, 2)],
     );
     let rots = decompose(&v, &j).ok_or(PoseError::Degenerate)?;
-    let centred: Vec<Vector3<f64>> = object.iter().map(|s| s - c).collect();
     let mut out = [Pose::identity(); 2];
     for (k, rp) in rots.iter().enumerate() {
-        // Plane frame P: s = c + E (q, 0); so s_C = R_p Eᵀ (s − c) + t_p.
-        let r = rp * e.transpose();
-        let tp = translation_for(&r, &centred, image).ok_or(PoseError::Degenerate)?;
-        out[k] = Pose::new(r, tp - r * c);
+        // Plane frame P: s = c + E (q, 0); so s_C = R_p Eᵀ (s − c) + t_p = R s + T.
+        let r = rp * et;
+        let t = translation_for(&r, object, image).ok_or(PoseError::Degenerate)?;
+        out[k] = Pose::new(r, t);
     }
     Ok(out)
 }

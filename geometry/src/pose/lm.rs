@@ -9,18 +9,25 @@
 //! `T_c = T + R c`, and a step `(δ, t)` updates `R ← exp([δ]×) R`, `T_c ← T_c + t`.
 
 use super::Pose;
-use crate::so3;
-use nalgebra::{Matrix2x3, Matrix3, Matrix6, Vector2, Vector3, Vector6};
+use nalgebra::{Matrix2x3, Matrix3, Vector2, Vector3};
 
 /// Stopping rules.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LmOptions {
     pub max_iterations: usize,
-    /// Stop after a step smaller than this (radians plus translation relative to the distance).
-    /// Gauss–Newton converges quadratically on exact data, so the error left after a step of
-    /// 1e-8 is of order 1e-16; with noisy data the rate is linear but fast (∝ the residual).
+    /// Stop once the next step would be smaller than this (radians plus translation relative
+    /// to the distance), judged from the step just taken: a step below it is the last, and so
+    /// is a step `s_k` whose predicted successor `s_k² / s_(k−1)` (the convergence factor
+    /// `s_k / s_(k−1)` kept) is below it with a margin of [`RATE_MARGIN`]. On exact data
+    /// Gauss–Newton is quadratic and does better than that prediction; on noisy data it is
+    /// linear, and the factor of a small frame's poorly determined tilt, which the first steps
+    /// hide, can be ~0.1: hence the margin. `0.0` iterates until the cost stops falling.
     pub step_tolerance: f64,
 }
+
+/// Safety factor on the predicted next step (see [`LmOptions::step_tolerance`]): without it,
+/// 10 µrad of image noise left poses 1e-9 from the least-squares one in tests.
+pub const RATE_MARGIN: f64 = 100.0;
 
 impl Default for LmOptions {
     fn default() -> Self {
@@ -77,8 +84,142 @@ pub fn residual_and_jacobian(
     (r, [row(a), row(b)])
 }
 
+/// The Gauss–Newton normal equations at one pose: cost `Σ‖r‖²`, `JᵀJ` (upper triangle only) and
+/// `Jᵀr`, with respect to the step `(δ, t)`.
+struct Normal {
+    cost: f64,
+    jtj: [[f64; 6]; 6],
+    jtr: [f64; 6],
+}
+
+/// One pass over the sensors at the pose `(r, tc)` (sensors centred on `c`). `None` when a sensor
+/// is not in front of the lighthouse.
+///
+/// The two Jacobian rows of a sensor ([`residual_and_jacobian`]) are `[q × dₖ, dₖ]` with
+/// `d₁ = (1, 0, −u)/z` and `d₂ = (0, 1, −v)/z`; their zeros and shared factors are used below
+/// so that a sensor costs about 60 multiplications instead of the 110 of the dense 2×6 product
+/// (the test checks the result against that product).
+#[inline]
+fn normal_equations(
+    object: &[Vector3<f64>],
+    image: &[Vector2<f64>],
+    c: &Vector3<f64>,
+    r: &Matrix3<f64>,
+    tc: &Vector3<f64>,
+) -> Option<Normal> {
+    let mut cost = 0.0;
+    // Rotation block (upper triangle), rotation–translation block, and the four distinct
+    // entries of the translation block: Σ 1/z², Σ −u/z², Σ −v/z², Σ (u² + v²)/z².
+    let mut rr = [0.0f64; 6];
+    let mut rt = [[0.0f64; 3]; 3];
+    let mut tt = [0.0f64; 4];
+    let mut g = [0.0f64; 6];
+    for (s, m) in object.iter().zip(image) {
+        let q = r * (s - c);
+        let p = q + tc;
+        if !(p.z > 0.0 && p.z.is_finite()) {
+            return None;
+        }
+        let iz = 1.0 / p.z;
+        let (u, v) = (p.x * iz, p.y * iz);
+        let (ru, rv) = (u - m.x, v - m.y);
+        cost += ru * ru + rv * rv;
+        // q × d₁ and q × d₂.
+        let a = [-u * q.y * iz, (q.z + u * q.x) * iz, -q.y * iz];
+        let b = [-(v * q.y + q.z) * iz, v * q.x * iz, q.x * iz];
+        rr[0] += a[0] * a[0] + b[0] * b[0];
+        rr[1] += a[0] * a[1] + b[0] * b[1];
+        rr[2] += a[0] * a[2] + b[0] * b[2];
+        rr[3] += a[1] * a[1] + b[1] * b[1];
+        rr[4] += a[1] * a[2] + b[1] * b[2];
+        rr[5] += a[2] * a[2] + b[2] * b[2];
+        for i in 0..3 {
+            rt[i][0] += a[i] * iz;
+            rt[i][1] += b[i] * iz;
+            rt[i][2] -= (u * a[i] + v * b[i]) * iz;
+            g[i] += a[i] * ru + b[i] * rv;
+        }
+        let iz2 = iz * iz;
+        tt[0] += iz2;
+        tt[1] -= u * iz2;
+        tt[2] -= v * iz2;
+        tt[3] += (u * u + v * v) * iz2;
+        g[3] += ru * iz;
+        g[4] += rv * iz;
+        g[5] -= (u * ru + v * rv) * iz;
+    }
+    let jtj = [
+        [rr[0], rr[1], rr[2], rt[0][0], rt[0][1], rt[0][2]],
+        [0.0, rr[3], rr[4], rt[1][0], rt[1][1], rt[1][2]],
+        [0.0, 0.0, rr[5], rt[2][0], rt[2][1], rt[2][2]],
+        [0.0, 0.0, 0.0, tt[0], 0.0, tt[1]],
+        [0.0, 0.0, 0.0, 0.0, tt[0], tt[2]],
+        [0.0, 0.0, 0.0, 0.0, 0.0, tt[3]],
+    ];
+    Some(Normal { cost, jtj, jtr: g })
+}
+
+/// The cost alone at `(r, tc)`: for the last step, whose Jacobian nobody needs.
+#[inline]
+fn cost_centred(
+    object: &[Vector3<f64>],
+    image: &[Vector2<f64>],
+    c: &Vector3<f64>,
+    r: &Matrix3<f64>,
+    tc: &Vector3<f64>,
+) -> f64 {
+    let mut cost = 0.0;
+    for (s, m) in object.iter().zip(image) {
+        let p = r * (s - c) + tc;
+        if !(p.z > 0.0 && p.z.is_finite()) {
+            return f64::INFINITY;
+        }
+        let iz = 1.0 / p.z;
+        let (du, dv) = (p.x * iz - m.x, p.y * iz - m.y);
+        cost += du * du + dv * dv;
+    }
+    cost
+}
+
+/// `exp([δ]×) R`. LM steps after the first are tiny, so below 10 mrad the exponential comes
+/// from its Taylor series (error below 1e-27 there) instead of `sin` and `cos`.
+#[inline]
+fn rotate_left(d: &Vector3<f64>, r: &Matrix3<f64>) -> Matrix3<f64> {
+    let t2 = d.norm_squared();
+    let (a, b) = if t2 < 1e-4 {
+        // sin t / t and (1 − cos t) / t², through t⁸.
+        (
+            1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0))),
+            0.5 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0)))),
+        )
+    } else {
+        let t = t2.sqrt();
+        let (s, c) = t.sin_cos();
+        (s / t, (1.0 - c) / t2)
+    };
+    // Rodrigues: I + a [δ]× + b [δ]×², with [δ]×² = δδᵀ − t² I.
+    let (x, y, z) = (d.x, d.y, d.z);
+    let e = Matrix3::new(
+        1.0 - b * (y * y + z * z),
+        b * x * y - a * z,
+        b * x * z + a * y,
+        b * x * y + a * z,
+        1.0 - b * (x * x + z * z),
+        b * y * z - a * x,
+        b * x * z - a * y,
+        b * y * z + a * x,
+        1.0 - b * (x * x + y * y),
+    );
+    e * r
+}
+
 /// Refines `start` to the least-squares pose. Never fails: a hopeless start comes back with a
 /// large or infinite `rms` for the caller to judge.
+///
+/// The last step (see [`LmOptions::step_tolerance`]) is applied if it does not raise the cost,
+/// and only the cost is evaluated there: its Jacobian would serve no further step. A start that is already at the noise floor (the planar
+/// closed form on exact data, a warm start from the previous sample) thus costs one pass with
+/// the Jacobian, one 6×6 solve and one pass without.
 pub fn refine(
     object: &[Vector3<f64>],
     image: &[Vector2<f64>],
@@ -89,86 +230,75 @@ pub fn refine(
     let c = object.iter().sum::<Vector3<f64>>() / n as f64;
     let mut r = start.rotation;
     let mut tc = start.translation + r * c;
-    // One pass gives the cost and the normal equations at a trial pose, so an accepted step
-    // already holds what the next iteration needs (near convergence nothing is rejected).
-    let eval = |r: &Matrix3<f64>, tc: &Vector3<f64>| -> Option<(f64, Matrix6<f64>, Vector6<f64>)> {
-        let mut cost = 0.0;
-        // Plain arrays: this loop is the solver's cost.
-        let mut a = [[0.0f64; 6]; 6];
-        let mut g = [0.0f64; 6];
-        for (s, m) in object.iter().zip(image) {
-            let q = r * (s - c);
-            let p = q + tc;
-            if p.z <= 0.0 || !p.z.is_finite() {
-                return None;
-            }
-            let (res, rows) = residual_and_jacobian(&q, &p, m);
-            cost += res.norm_squared();
-            for (k, row) in rows.iter().enumerate() {
-                // The full square with fixed bounds: the compiler unrolls and vectorises it,
-                // which beats the 21-entry triangle with its variable inner bound.
-                for i in 0..6 {
-                    for j in 0..6 {
-                        a[i][j] += row[i] * row[j];
-                    }
-                    g[i] += row[i] * res[k];
-                }
-            }
-        }
-        let jtj = Matrix6::<f64>::from_fn(|i, j| a[i][j]);
-        Some((cost, jtj, Vector6::<f64>::from_column_slice(&g)))
-    };
     let mut lambda = 1e-6;
     let mut iterations = 0;
-    let Some((mut cur, mut jtj, mut jtr)) = eval(&r, &tc) else {
+    // One pass gives the cost and the normal equations at a trial pose, so an accepted step
+    // already holds what the next iteration needs (near convergence nothing is rejected).
+    let Some(mut cur) = normal_equations(object, image, &c, &r, &tc) else {
         return super::PoseSolution {
             pose: *start,
             rms: f64::INFINITY,
             iterations,
         };
     };
-    while iterations < opts.max_iterations && cur > 0.0 && cur.is_finite() {
+    let mut previous_step = f64::INFINITY;
+    'outer: while iterations < opts.max_iterations && cur.cost > 0.0 && cur.cost.is_finite() {
         iterations += 1;
         let mut accepted = false;
-        let mut step_norm = 0.0;
-        for _ in 0..12 {
-            let mut a = jtj;
-            for i in 0..6 {
-                a[(i, i)] += lambda * jtj[(i, i)].max(1e-12);
+        for tries in 0..12 {
+            let mut a = cur.jtj;
+            for (i, row) in a.iter_mut().enumerate() {
+                row[i] += lambda * cur.jtj[i][i].max(1e-12);
             }
-            let Some(ch) = a.cholesky() else {
+            let Some(step) = super::spd::solve_upper(a, &cur.jtr) else {
                 lambda *= 10.0;
                 continue;
             };
-            let step = -ch.solve(&jtr);
-            let d = Vector3::new(step[0], step[1], step[2]);
-            let t = Vector3::new(step[3], step[4], step[5]);
-            let r_new = so3::exp(&d) * r;
+            let d = -Vector3::new(step[0], step[1], step[2]);
+            let t = -Vector3::new(step[3], step[4], step[5]);
+            let r_new = rotate_left(&d, &r);
             let tc_new = tc + t;
-            step_norm = d.norm() + t.norm() / tc.norm().max(1e-12);
-            match eval(&r_new, &tc_new) {
-                Some((new, j2, g2)) if new <= cur => {
-                    if new == cur {
-                        step_norm = 0.0; // no progress left to make
-                    }
+            let step_norm = d.norm() + t.norm() / tc.norm().max(1e-12);
+            // The factor is only meaningful for an undamped step (damping after a rejection
+            // shrinks the step without the pose being any closer).
+            let last = step_norm < opts.step_tolerance
+                || (tries == 0
+                    && previous_step.is_finite()
+                    && RATE_MARGIN * step_norm * step_norm < opts.step_tolerance * previous_step);
+            if last {
+                let new = cost_centred(object, image, &c, &r_new, &tc_new);
+                if new <= cur.cost {
                     r = r_new;
                     tc = tc_new;
-                    (cur, jtj, jtr) = (new, j2, g2);
+                    cur.cost = new;
+                }
+                break 'outer;
+            }
+            match normal_equations(object, image, &c, &r_new, &tc_new) {
+                Some(next) if next.cost <= cur.cost => {
+                    let stalled = next.cost == cur.cost; // no progress left to make
+                    r = r_new;
+                    tc = tc_new;
+                    cur = next;
                     lambda = (lambda * 0.1).max(1e-12);
+                    if stalled {
+                        break 'outer;
+                    }
+                    previous_step = step_norm;
                     accepted = true;
                     break;
                 }
                 _ => lambda *= 10.0,
             }
         }
-        if !accepted || step_norm < opts.step_tolerance {
+        if !accepted {
             break;
         }
     }
     let pose = Pose::new(r, tc - r * c);
     super::PoseSolution {
         pose,
-        rms: (cur / n as f64).sqrt(),
+        rms: (cur.cost / n as f64).sqrt(),
         iterations,
     }
 }
@@ -177,6 +307,64 @@ pub fn refine(
 mod tests {
     use super::*;
     use crate::pose::testdata::*;
+    use crate::so3;
+    use nalgebra::Vector6;
+
+    /// The structured normal equations against the dense product of the Jacobian rows (which
+    /// the next test checks against finite differences).
+    #[test]
+    fn normal_equations_match_the_dense_jacobian_product() {
+        let mut rng = Lcg(4);
+        let object = cube_frame();
+        for _ in 0..20 {
+            let pose = random_pose(&mut rng);
+            let image: Vec<_> = images(&pose, &object)
+                .iter()
+                .map(|m| m + Vector2::new(0.003, -0.002))
+                .collect();
+            let c = object.iter().sum::<Vector3<f64>>() / object.len() as f64;
+            let tc = pose.translation + pose.rotation * c;
+            let ne = normal_equations(&object, &image, &c, &pose.rotation, &tc).unwrap();
+            let (mut jtj, mut jtr, mut cost) = ([[0.0f64; 6]; 6], [0.0f64; 6], 0.0);
+            for (s, m) in object.iter().zip(&image) {
+                let q = pose.rotation * (s - c);
+                let (res, rows) = residual_and_jacobian(&q, &(q + tc), m);
+                cost += res.norm_squared();
+                for k in 0..2 {
+                    for i in 0..6 {
+                        for j in 0..6 {
+                            jtj[i][j] += rows[k][i] * rows[k][j];
+                        }
+                        jtr[i] += rows[k][i] * res[k];
+                    }
+                }
+            }
+            let scale = jtj.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+            for i in 0..6 {
+                for j in i..6 {
+                    assert!((ne.jtj[i][j] - jtj[i][j]).abs() < 1e-13 * scale, "({i},{j})");
+                }
+                assert!((ne.jtr[i] - jtr[i]).abs() < 1e-15, "{i}");
+            }
+            assert!((ne.cost - cost).abs() < 1e-15 * cost);
+        }
+    }
+
+    /// The Taylor branch and the `sin`/`cos` branch of the step's exponential against
+    /// [`so3::exp`], on both sides of the switch.
+    #[test]
+    fn rotate_left_is_exp_times_r() {
+        let mut rng = Lcg(8);
+        for k in 0..200 {
+            let r = random_pose(&mut rng).rotation;
+            let axis = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+            let angle = 10f64.powf(rng.range(-9.0, 0.0)) * if k % 2 == 0 { 1.0 } else { 3.0 };
+            let d = axis.normalize() * angle;
+            let want = so3::exp(&d) * r;
+            let got = rotate_left(&d, &r);
+            assert!((got - want).norm() < 4e-16, "{angle}: {}", (got - want).norm());
+        }
+    }
 
     /// The analytic Jacobian of the step against central finite differences.
     #[test]

@@ -1,0 +1,93 @@
+//! Small symmetric positive definite solves by Cholesky, on plain fixed-size arrays.
+//!
+//! The pose solver's normal equations are 6×6 (LM step) and 8×8 (homography), solved once or a
+//! few times per sample. nalgebra's general decompositions (LU with pivoting, `Cholesky` with
+//! its generic storage) cost several times the arithmetic at these sizes; a Cholesky written out
+//! for constant `N` is fully unrolled by the compiler and needs no pivoting, because the
+//! matrices are Gram matrices.
+
+/// Solves `A x = b` for a symmetric positive definite `A` of which only the upper triangle
+/// (`a[i][j]`, `i ≤ j`) is read. `None` when a pivot falls to `1e-14` of its diagonal entry or
+/// below (singular to working precision), or is not finite. `A` is taken by value and factored
+/// in place: callers copy it anyway (LM damps a copy), and no second matrix is zeroed.
+#[inline]
+pub(crate) fn solve_upper<const N: usize>(mut a: [[f64; N]; N], b: &[f64; N]) -> Option<[f64; N]> {
+    // A = Uᵀ U with U upper triangular, overwriting the upper triangle; `inv[i]` = 1 / U_ii.
+    let mut inv = [0.0f64; N];
+    for i in 0..N {
+        let diag = a[i][i];
+        let mut d = diag;
+        for k in 0..i {
+            d -= a[k][i] * a[k][i];
+        }
+        // `!(d > …)` also rejects NaN.
+        if !(d > 1e-14 * diag) || !d.is_finite() {
+            return None;
+        }
+        let uii = d.sqrt();
+        inv[i] = 1.0 / uii;
+        a[i][i] = uii;
+        for j in i + 1..N {
+            let mut s = a[i][j];
+            for k in 0..i {
+                s -= a[k][i] * a[k][j];
+            }
+            a[i][j] = s * inv[i];
+        }
+    }
+    // Uᵀ y = b, then U x = y, both in `x`.
+    let mut x = *b;
+    for i in 0..N {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= a[k][i] * x[k];
+        }
+        x[i] = s * inv[i];
+    }
+    for i in (0..N).rev() {
+        let mut s = x[i];
+        for k in i + 1..N {
+            s -= a[i][k] * x[k];
+        }
+        x[i] = s * inv[i];
+    }
+    Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::SMatrix;
+
+    #[test]
+    fn matches_nalgebra_on_a_gram_matrix_and_rejects_singular_ones() {
+        // A = Mᵀ M + I for a fixed M: well conditioned, symmetric positive definite.
+        let m = SMatrix::<f64, 8, 8>::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.4);
+        let a = m.transpose() * m + SMatrix::<f64, 8, 8>::identity();
+        let b = [1.0, -2.0, 0.5, 3.0, -1.5, 0.25, 2.0, -0.75];
+        let mut arr = [[0.0; 8]; 8];
+        for i in 0..8 {
+            for j in 0..8 {
+                // Garbage below the diagonal: it must not be read.
+                arr[i][j] = if i <= j { a[(i, j)] } else { f64::NAN };
+            }
+        }
+        let x = solve_upper(arr, &b).unwrap();
+        let want = a
+            .lu()
+            .solve(&nalgebra::SVector::<f64, 8>::from_column_slice(&b))
+            .unwrap();
+        for i in 0..8 {
+            assert!(
+                (x[i] - want[i]).abs() < 1e-13 * (1.0 + want[i].abs()),
+                "{x:?} vs {want}"
+            );
+        }
+        // A rank-one matrix has no Cholesky factor.
+        let v = [1.0, 2.0, 3.0];
+        let r1: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| v[i] * v[j]));
+        assert!(solve_upper(r1, &[1.0, 0.0, 0.0]).is_none());
+        assert!(solve_upper([[f64::NAN]], &[1.0]).is_none());
+        assert!(solve_upper([[-1.0]], &[1.0]).is_none());
+    }
+}
