@@ -2,7 +2,7 @@
 //! streaming scatter fit in ≤ 30 µs).
 //!
 //! `fit_scatter 10k/baseline` is the scatter fit as it was before (commit 3149f75), kept here
-//! verbatim (less its input checks) so both are timed in the same run on the same points.
+//! verbatim (its input checks inlined) so both are timed in the same run on the same points.
 //! `CONIC_PROFILE=N` runs N fits (`CONIC_BASELINE` set: N baseline fits) and exits, for
 //! instruction counts under `valgrind --tool=callgrind`.
 
@@ -83,6 +83,9 @@ fn accumulate<const L: usize>(acc: &mut [[f64; L]; 16], u: &[f64; L], v: &[f64; 
 fn baseline_fit_scatter(points: &[[f64; 2]]) -> Result<NormalisedConic, ConicError> {
     if points.len() < 5 {
         return Err(ConicError::TooFewPoints(points.len()));
+    }
+    if points.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        return Err(ConicError::NotFinite);
     }
     let n = points.len() as f64;
     let (mut sx, mut sy) = (0.0, 0.0);

@@ -202,7 +202,8 @@ fn bench(c: &mut Criterion) {
 criterion_group!(benches, bench);
 
 /// `POSE_PROFILE=N` runs N warm and N cold 4-sensor solves (with `POSE_BASELINE` set: N warm
-/// baseline refinements) on exact images and exits, without criterion: a fixed workload for
+/// baseline refinements) on exact images of the 4 coplanar sensors (`POSE_CUBE` set: the 8
+/// non-coplanar ones) and exits, without criterion: a fixed workload for
 /// instruction counts (`valgrind --tool=callgrind`) on a busy machine where wall time means
 /// little.
 fn main() {
@@ -210,7 +211,11 @@ fn main() {
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
     {
-        let object = square();
+        let object = if std::env::var("POSE_CUBE").is_ok() {
+            cube()
+        } else {
+            square()
+        };
         let (image, _, previous) = scene(&object);
         let mut acc = 0.0;
         if std::env::var("POSE_BASELINE").is_ok() {

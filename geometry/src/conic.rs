@@ -258,6 +258,20 @@ impl NormalisedConic {
     }
 }
 
+/// At least five points, and a finite mean; only a non-finite mean sends us through the points
+/// one by one to tell a non-finite point (`NotFinite`) from sums that overflowed (`Degenerate`).
+fn checked_mean(points: &[[f64; 2]]) -> Result<[f64; 2], ConicError> {
+    if points.len() < 5 {
+        return Err(ConicError::TooFewPoints(points.len()));
+    }
+    let mean = mean_of(points);
+    if mean[0].is_finite() && mean[1].is_finite() {
+        return Ok(mean);
+    }
+    check_points(points)?;
+    Err(ConicError::Degenerate)
+}
+
 fn check_points(points: &[[f64; 2]]) -> Result<(), ConicError> {
     if points.len() < 5 {
         return Err(ConicError::TooFewPoints(points.len()));
@@ -299,6 +313,9 @@ pub fn fit_svd(points: &[[f64; 2]]) -> Result<NormalisedConic, ConicError> {
 /// The centroid of the points, summed in independent lanes: a single running sum is a chain of
 /// dependent additions (several cycles each) and took a third of the whole scatter fit on
 /// 10,000 points; the lanes also vectorise, and their pairwise total rounds no worse.
+///
+/// A non-finite coordinate makes the mean non-finite, so callers that check the mean need no
+/// separate (short-circuiting, hence scalar) pass over the points for that.
 fn mean_of(points: &[[f64; 2]]) -> [f64; 2] {
     const L: usize = 8;
     let mut sx = [0.0f64; L];
@@ -333,7 +350,26 @@ const fn moment_index(i: usize, j: usize) -> usize {
     d * (d + 1) / 2 + j
 }
 
+/// The moments pass, on the widest vector unit the processor has. Every lane does the same
+/// IEEE operations in the same order on every path (no fused multiply–add), so the result is
+/// bit-for-bit the same with or without AVX2; only the number of lanes per instruction differs.
 fn moments(points: &[[f64; 2]], mean: [f64; 2]) -> Moments {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, checked just above.
+        return unsafe { moments_avx2(points, mean) };
+    }
+    moments_lanes(points, mean)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn moments_avx2(points: &[[f64; 2]], mean: [f64; 2]) -> Moments {
+    moments_lanes(points, mean)
+}
+
+#[inline(always)]
+fn moments_lanes(points: &[[f64; 2]], mean: [f64; 2]) -> Moments {
     // Lanes of independent partial sums, laid out so that each moment's lanes are one short
     // vector: the compiler turns the inner loop into SIMD and keeps the additions in flight.
     const L: usize = 8;
@@ -389,8 +425,7 @@ fn accumulate<const L: usize>(acc: &mut [[f64; L]; 16], u: &[f64; L], v: &[f64; 
 /// The fast fit: the smallest eigenvector of the normalised 6×6 scatter matrix. Minimises the
 /// same `‖X a‖` as [`fit_svd`].
 pub fn fit_scatter(points: &[[f64; 2]]) -> Result<NormalisedConic, ConicError> {
-    check_points(points)?;
-    let mean = mean_of(points);
+    let mean = checked_mean(points)?;
     let mo = moments(points, mean);
     let norm = Normalisation::from_parts(mean, mo.dist)?;
     // Moments of the normalised points: scale^(i+j) times the centred ones.
@@ -666,6 +701,34 @@ pub(crate) mod tests {
             fit_robust(&hyp, &RobustOptions::default()),
             Err(ConicError::NotAnEllipse(_))
         ));
+    }
+
+    /// The AVX2 moments pass (where the processor has it) is the portable one bit for bit, and
+    /// a remainder that is not a whole chunk of lanes is counted.
+    #[test]
+    fn moments_are_the_same_on_every_path() {
+        let mut seed = 77;
+        let pts: Vec<[f64; 2]> = ellipse_points([0.2, -0.1], 0.07, 0.03, 0.4, 1003)
+            .into_iter()
+            .map(|[x, y]| [x + 1e-5 * noise(&mut seed), y + 1e-5 * noise(&mut seed)])
+            .collect();
+        let mean = mean_of(&pts);
+        let (a, b) = (moments(&pts, mean), moments_lanes(&pts, mean));
+        assert_eq!(a.m, b.m);
+        assert_eq!(a.dist, b.dist);
+        // Σ u² against a plain loop.
+        let plain: f64 = pts.iter().map(|p| (p[0] - mean[0]).powi(2)).sum();
+        assert!((a.m[moment_index(2, 0)] - plain).abs() < 1e-14 * plain);
+        assert_eq!(a.m[0], 1003.0);
+    }
+
+    #[test]
+    fn overflowing_sums_are_degenerate_not_nan() {
+        let big: Vec<[f64; 2]> = (0..10).map(|k| [1.7e308, k as f64]).collect();
+        assert_eq!(fit_scatter(&big), Err(ConicError::Degenerate));
+        let mut inf = ellipse_points([0.0, 0.0], 1.0, 0.5, 0.0, 20);
+        inf[7][0] = f64::INFINITY;
+        assert_eq!(fit_scatter(&inf), Err(ConicError::NotFinite));
     }
 
     #[test]

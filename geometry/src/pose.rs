@@ -92,8 +92,8 @@ pub enum PoseError {
 /// the planar start is used. Calibrated positions of a flat frame scatter by well under 1 %.
 pub const PLANAR_THICKNESS: f64 = 0.02;
 
-/// Both IPPE starts are refined when the worse one's image error is within this factor of the
-/// better one's (before refinement).
+/// Both IPPE starts (or the two best P3P starts) are refined when the worse one's image error is
+/// within this factor of the better one's (before refinement).
 pub const AMBIGUITY_RATIO: f64 = 100.0;
 
 pub(crate) fn check_inputs(object: &[Vector3<f64>], image: &[Vector2<f64>]) -> Result<(), PoseError> {
@@ -178,7 +178,15 @@ pub fn solve(object: &[Vector3<f64>], image: &[Vector2<f64>]) -> Result<PoseSolu
         for (slot, (_, p)) in starts.iter_mut().zip(&c) {
             *slot = *p;
         }
-        c.len().min(2)
+        // The same rule as for the planar flip: the triplet's other exact poses misplace the
+        // remaining sensors, and refining one that explains them far worse (most of a cold
+        // solve's time with 8 sensors) cannot win.
+        match c.len() {
+            0 => 0,
+            1 => 1,
+            _ if c[1].0 <= AMBIGUITY_RATIO * c[0].0 + 1e-24 * object.len() as f64 => 2,
+            _ => 1,
+        }
     };
     best_refined(object, image, &starts[..count], &LmOptions::default())
 }
@@ -359,8 +367,8 @@ mod tests {
     #[test]
     fn noisy_images_give_the_least_squares_pose_near_the_truth() {
         let mut rng = Lcg(19);
-        let object = square_frame();
-        for _ in 0..200 {
+        // Coplanar (IPPE start) and non-coplanar (P3P start) sensors.
+        for object in (0..400).map(|k| if k < 200 { square_frame() } else { cube_frame() }) {
             let truth = random_pose(&mut rng);
             let image: Vec<_> = images(&truth, &object)
                 .into_iter()
