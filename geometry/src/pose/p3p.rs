@@ -9,7 +9,7 @@
 //! choosing among them needs a fourth sensor or a reference pose.
 
 use super::Pose;
-use nalgebra::{Matrix3, Matrix4, Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 
 type Poly = [f64; 5]; // ascending coefficients, degree ≤ 4
 
@@ -35,7 +35,16 @@ fn eval(p: &Poly, x: f64) -> (f64, f64) {
     (v, d)
 }
 
-/// Real roots of a polynomial of degree ≤ 4 (companion matrix, then Newton polishing).
+/// Real roots of a polynomial of degree ≤ 4, ascending order.
+///
+/// By isolation rather than the companion matrix's eigenvalues (a 4×4 Schur decomposition cost
+/// three quarters of a P3P solve): the real roots of the derivative split the line into
+/// intervals on which the polynomial is monotone, each holding at most one root, found by
+/// bisection safeguarding Newton. The derivative's roots come the same way from its own
+/// derivative, down to the closed-form quadratic. A minimum or maximum that touches zero to
+/// rounding (within 8 ε of the size of its terms: a double root, which has no sign change)
+/// counts as one root, as the companion method's "imaginary part below 1e-6" did; two simple
+/// roots closer than ~1e-7 (relative) are taken for such a double root.
 fn real_roots(p: &Poly) -> Vec<f64> {
     let scale = p.iter().fold(0.0f64, |m, c| m.max(c.abs()));
     if scale == 0.0 || !scale.is_finite() {
@@ -43,61 +52,116 @@ fn real_roots(p: &Poly) -> Vec<f64> {
     }
     let p: Poly = p.map(|c| c / scale);
     let deg = (0..5).rev().find(|&i| p[i].abs() > 1e-14).unwrap_or(0);
-    let mut roots = Vec::new();
+    let (roots, n) = roots_upto(&p, deg);
+    roots[..n].to_vec()
+}
+
+/// Real roots of `p` (leading coefficient `p[deg]`, non-zero) in ascending order, and how many.
+fn roots_upto(p: &Poly, deg: usize) -> ([f64; 4], usize) {
+    let mut out = [0.0; 4];
+    let mut n = 0;
     match deg {
         0 => {}
-        1 => roots.push(-p[0] / p[1]),
+        1 => {
+            out[0] = -p[0] / p[1];
+            n = 1;
+        }
         2 => {
             let (a, b, c) = (p[2], p[1], p[0]);
             let disc = b * b - 4.0 * a * c;
             if disc >= 0.0 {
-                let q = -0.5 * (b + b.signum() * disc.sqrt());
-                roots.push(q / a);
+                let q = -0.5 * (b + if b < 0.0 { -1.0 } else { 1.0 } * disc.sqrt());
+                out[0] = q / a;
+                n = 1;
                 if q != 0.0 {
-                    roots.push(c / q);
+                    out[1] = c / q;
+                    n = 2;
+                }
+                if n == 2 && out[1] < out[0] {
+                    out.swap(0, 1);
                 }
             }
         }
         _ => {
-            let mut m = Matrix4::<f64>::zeros();
-            let n = deg;
-            for i in 1..n {
-                m[(i, i - 1)] = 1.0;
+            // Cauchy's bound: every root lies within `bound` of zero.
+            let bound = 1.0 + (0..deg).map(|i| (p[i] / p[deg]).abs()).fold(0.0, f64::max);
+            let mut dp: Poly = [0.0; 5];
+            for i in 1..=deg {
+                dp[i - 1] = i as f64 * p[i];
             }
-            for i in 0..n {
-                m[(i, n - 1)] = -p[i] / p[n];
+            let (crit, nc) = roots_upto(&dp, deg - 1);
+            let mut knots = [0.0; 5];
+            knots[0] = -bound;
+            let mut nk = 1;
+            for &x in &crit[..nc] {
+                if x > -bound && x < bound {
+                    knots[nk] = x;
+                    nk += 1;
+                }
             }
-            let eig = if n == 4 {
-                m.complex_eigenvalues().iter().copied().collect::<Vec<_>>()
-            } else {
-                m.fixed_view::<3, 3>(0, 0)
-                    .into_owned()
-                    .complex_eigenvalues()
-                    .iter()
-                    .copied()
-                    .collect()
+            knots[nk] = bound;
+            nk += 1;
+            // Size of the terms at x: the rounding scale of p(x).
+            let size = |x: f64| {
+                let mut s = 0.0;
+                for &c in p[..=deg].iter().rev() {
+                    s = s * x.abs() + c.abs();
+                }
+                s
             };
-            for z in eig {
-                if z.im.abs() <= 1e-6 * (1.0 + z.re.abs()) {
-                    roots.push(z.re);
+            for w in 0..nk - 1 {
+                let (lo, hi) = (knots[w], knots[w + 1]);
+                let (flo, fhi) = (eval(p, lo).0, eval(p, hi).0);
+                if w > 0 && flo.abs() <= 8.0 * f64::EPSILON * size(lo) {
+                    // A critical point on the axis: a double root (counted once).
+                    if n == 0 || out[n - 1] != lo {
+                        out[n] = lo;
+                        n += 1;
+                    }
+                    continue;
+                }
+                if flo == 0.0 {
+                    continue;
+                }
+                // (An exact zero at `hi` is a critical point: the next interval takes it.)
+                if (flo < 0.0) != (fhi < 0.0) && fhi != 0.0 && n < 4 {
+                    out[n] = bracketed_root(p, lo, hi, flo);
+                    n += 1;
                 }
             }
         }
     }
-    for r in roots.iter_mut() {
-        for _ in 0..4 {
-            let (v, d) = eval(&p, *r);
-            if d == 0.0 || !d.is_finite() {
-                break;
-            }
-            let step = v / d;
-            *r -= step;
-            if step.abs() <= 1e-16 * r.abs() {
-                break;
-            }
+    (out, n)
+}
+
+/// The root of `p` in `[lo, hi]`, where `p` is monotone and changes sign (`p(lo) = flo`):
+/// Newton's step when it stays inside the bracket, bisection otherwise.
+fn bracketed_root(p: &Poly, mut lo: f64, mut hi: f64, flo: f64) -> f64 {
+    let lo_negative = flo < 0.0;
+    let mut x = 0.5 * (lo + hi);
+    for _ in 0..100 {
+        let (v, d) = eval(p, x);
+        if v == 0.0 {
+            return x;
         }
+        if (v < 0.0) == lo_negative {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        let newton = x - v / d;
+        let next = if d != 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        let tight = 4.0 * f64::EPSILON * lo.abs().max(hi.abs()) + f64::MIN_POSITIVE;
+        if (next - x).abs() <= tight || hi - lo <= tight {
+            return next;
+        }
+        x = next;
     }
-    roots
+    x
 }
 
 /// Gauss–Newton on the three side equations `λᵢ² + λⱼ² − 2cᵢⱼλᵢλⱼ = aᵢⱼ`: the quartic's root
@@ -231,6 +295,48 @@ mod tests {
         }
         // x² + 1 has none.
         assert!(real_roots(&[1.0, 0.0, 1.0, 0.0, 0.0]).is_empty());
+        // A double root is found once; (x − 1)² (x² + 1) has no other.
+        let p = mul(&mul(&[-1.0, 1.0], &[-1.0, 1.0]), &[1.0, 0.0, 1.0]);
+        let r = real_roots(&p);
+        assert_eq!(r.len(), 1, "{r:?}");
+        assert!((r[0] - 1.0).abs() < 1e-7);
+        // Random quartics with four real roots, some close together, and two-real-root ones.
+        let mut rng = Lcg(12);
+        for k in 0..2000 {
+            let mut want: Vec<f64> = (0..4).map(|_| rng.range(-5.0, 5.0)).collect();
+            if k % 3 == 0 {
+                want[1] = want[0] + 1e-4 * rng.range(0.5, 1.0);
+            }
+            let complex = k % 2 == 1;
+            let q = if complex {
+                // (x − r0)(x − r1)((x − a)² + b²), b not tiny.
+                let (a, b) = (rng.range(-3.0, 3.0), rng.range(0.1, 2.0));
+                want.truncate(2);
+                mul(
+                    &mul(&[-want[0], 1.0], &[-want[1], 1.0]),
+                    &[a * a + b * b, -2.0 * a, 1.0],
+                )
+            } else {
+                mul(
+                    &mul(&[-want[0], 1.0], &[-want[1], 1.0]),
+                    &mul(&[-want[2], 1.0], &[-want[3], 1.0]),
+                )
+            };
+            let f = rng.range(0.1, 10.0);
+            let q = q.map(|c| c * f);
+            want.sort_by(f64::total_cmp);
+            let got = real_roots(&q);
+            assert_eq!(got.len(), want.len(), "{q:?}: {got:?} vs {want:?}");
+            // A pair 1e-4 apart is ill-conditioned: rounding the coefficients alone moves it by
+            // ~1e-8.
+            let tol = if k % 3 == 0 { 1e-7 } else { 1e-9 };
+            for (g, w) in got.iter().zip(&want) {
+                assert!(
+                    (g - w).abs() < tol * (1.0 + w.abs()),
+                    "{q:?}: {got:?} vs {want:?}"
+                );
+            }
+        }
     }
 
     #[test]
