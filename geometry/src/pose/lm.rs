@@ -313,6 +313,7 @@ mod tests {
     /// The structured normal equations against the dense product of the Jacobian rows (which
     /// the next test checks against finite differences).
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn normal_equations_match_the_dense_jacobian_product() {
         let mut rng = Lcg(4);
         let object = cube_frame();

@@ -10,6 +10,8 @@
 /// (`a[i][j]`, `i ≤ j`) is read. `None` when a pivot falls to `1e-14` of its diagonal entry or
 /// below (singular to working precision), or is not finite. `A` is taken by value and factored
 /// in place: callers copy it anyway (LM damps a copy), and no second matrix is zeroed.
+// Index loops spell out the textbook recurrences; constant bounds let them unroll.
+#[allow(clippy::needless_range_loop)]
 #[inline]
 pub(crate) fn solve_upper<const N: usize>(mut a: [[f64; N]; N], b: &[f64; N]) -> Option<[f64; N]> {
     // A = Uᵀ U with U upper triangular, overwriting the upper triangle; `inv[i]` = 1 / U_ii.
@@ -20,8 +22,7 @@ pub(crate) fn solve_upper<const N: usize>(mut a: [[f64; N]; N], b: &[f64; N]) ->
         for k in 0..i {
             d -= a[k][i] * a[k][i];
         }
-        // `!(d > …)` also rejects NaN.
-        if !(d > 1e-14 * diag) || !d.is_finite() {
+        if d.is_nan() || d <= 1e-14 * diag || d.is_infinite() {
             return None;
         }
         let uii = d.sqrt();
