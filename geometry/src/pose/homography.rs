@@ -74,7 +74,7 @@ pub(crate) fn fit_with(
     }
     let tp = Normaliser::of(n, &plane)?;
     let ti = Normaliser::of(n, |i| image[i])?;
-    // Normal equations of the DLT, upper triangle only, solved by Cholesky (they are a Gram
+    // Normal equations of the DLT, upper triangle only, solved by LDLᵀ (they are a Gram
     // matrix): a fraction of the cost of a pivoting LU at 8×8.
     let mut ata = [[0.0f64; 8]; 8];
     let mut atb = [0.0f64; 8];

@@ -1,4 +1,4 @@
-//! Small symmetric positive definite solves by Cholesky, on plain fixed-size arrays.
+//! Small symmetric positive definite solves by Cholesky (LDLᵀ), on plain fixed-size arrays.
 //!
 //! The pose solver's normal equations are 6×6 (LM step) and 8×8 (homography), solved once or a
 //! few times per sample. nalgebra's general decompositions (LU with pivoting, `Cholesky` with
@@ -8,49 +8,58 @@
 
 /// Solves `A x = b` for a symmetric positive definite `A` of which only the upper triangle
 /// (`a[i][j]`, `i ≤ j`) is read. `None` when a pivot falls to `1e-14` of its diagonal entry or
-/// below (singular to working precision), or is not finite. `A` is taken by value and factored
-/// in place: callers copy it anyway (LM damps a copy), and no second matrix is zeroed.
+/// below (singular to working precision), or is not finite.
+///
+/// `A = Uᵀ D U` with `U` unit upper triangular (LDLᵀ): no square roots, whose latency sits on
+/// the factorisation's serial chain six or eight times over. `A` is taken by value and
+/// overwritten with `D U` (the rows before their division by the pivot), so no second matrix
+/// is zeroed; callers copy it anyway (LM damps a copy).
 // Index loops spell out the textbook recurrences; constant bounds let them unroll.
 #[allow(clippy::needless_range_loop)]
 #[inline]
 pub(crate) fn solve_upper<const N: usize>(mut a: [[f64; N]; N], b: &[f64; N]) -> Option<[f64; N]> {
-    // A = Uᵀ U with U upper triangular, overwriting the upper triangle; `inv[i]` = 1 / U_ii.
+    // After step i, row i of `a` holds D_ii · U_i· and `u[i]` holds U_i· (both right of the
+    // diagonal); `inv[i]` = 1 / D_ii.
+    let mut u = [[0.0f64; N]; N];
     let mut inv = [0.0f64; N];
     for i in 0..N {
         let diag = a[i][i];
         let mut d = diag;
         for k in 0..i {
-            d -= a[k][i] * a[k][i];
+            d -= u[k][i] * a[k][i];
         }
         if d.is_nan() || d <= 1e-14 * diag || d.is_infinite() {
             return None;
         }
-        let uii = d.sqrt();
-        inv[i] = 1.0 / uii;
-        a[i][i] = uii;
+        a[i][i] = d;
+        inv[i] = 1.0 / d;
         for j in i + 1..N {
             let mut s = a[i][j];
             for k in 0..i {
-                s -= a[k][i] * a[k][j];
+                s -= u[k][i] * a[k][j];
             }
-            a[i][j] = s * inv[i];
+            a[i][j] = s;
+            u[i][j] = s * inv[i];
         }
     }
-    // Uᵀ y = b, then U x = y, both in `x`.
+    // Uᵀ y = b, then D z = y, then U x = z, all in `x`.
     let mut x = *b;
     for i in 0..N {
         let mut s = x[i];
         for k in 0..i {
-            s -= a[k][i] * x[k];
+            s -= u[k][i] * x[k];
         }
-        x[i] = s * inv[i];
+        x[i] = s;
+    }
+    for i in 0..N {
+        x[i] *= inv[i];
     }
     for i in (0..N).rev() {
         let mut s = x[i];
         for k in i + 1..N {
-            s -= a[i][k] * x[k];
+            s -= u[i][k] * x[k];
         }
-        x[i] = s * inv[i];
+        x[i] = s;
     }
     Some(x)
 }
