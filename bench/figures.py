@@ -113,13 +113,20 @@ def main():
 
     crit("wire/decode_events_swivel_paper", "stream decoding, bytes → events (the four swivel-paper vectors)",
          "decode", "wire/baseline_split_on_delimiters", "splitting on delimiters only", unit="MiB/s")
-    crit("fit_scatter 10k", "conic fit, 10,000 points (fit_scatter)", "conic", "slow/fit_svd 10k", "SVD of the N×6 design matrix")
+    crit("fit_scatter 10k/fast", "conic fit, 10,000 points (fit_scatter)", "conic",
+         "fit_scatter 10k/baseline", "the previous fit_scatter (kept in the bench)")
+    crit("slow/fit_svd 10k", "conic fit by SVD of the N×6 design matrix, 10,000 points (fit_svd)", "conic",
+         "fit_scatter 10k/fast", "fit_scatter")
     crit("fit_robust (scatter) 10k", "conic fit with outlier rounds, 10,000 points (fit_robust)", "conic",
-         "fit_scatter 10k", "one fit_scatter")
+         "fit_scatter 10k/fast", "one fit_scatter")
     for layout in ("4 coplanar", "8 non-coplanar"):
-        crit(f"pose warm, {layout}", f"pose per sample, {layout} sensors, warm start (solve_from)", "pose",
-             f"pose cold, {layout}", "cold start (solve)")
-        crit(f"pose cold, {layout}", f"pose per sample, {layout} sensors, cold start (solve)", "pose")
+        for kind in ("exact", "noisy"):
+            crit(f"pose warm, {layout}, {kind}/fast",
+                 f"pose per sample, {layout} sensors, {kind} images, warm start (solve_from)", "pose",
+                 f"pose warm, {layout}, {kind}/baseline", "the previous LM (kept in the bench)")
+            crit(f"pose cold, {layout}, {kind}",
+                 f"pose per sample, {layout} sensors, {kind} images, cold start (solve)", "pose",
+                 f"pose warm, {layout}, {kind}/fast", "warm start")
     crit("simulate_top_n4/200k_busy_ticks", "rust-hdl simulation of the full top, N = 4", "sim_speed",
          unit="cycles/s:200000")
     ver = [l for l in stdout["sim_speed"][1].splitlines() if l.startswith(("Verilator", "rust-hdl stepping"))]
@@ -199,11 +206,11 @@ def main():
     same = next(r for r in bl["rows"] if "--sequential" in r["name"])
     rss = max(r["rss_bytes"]["max"] for r in bl["rows"] if r["name"] != "baseline")
     goals = [
-        ("pose per sample, 4 coplanar sensors (criterion, warm / cold)", "≤ 1 µs",
-         f"{si_time(med('pose warm, 4 coplanar'))} / {si_time(med('pose cold, 4 coplanar'))}",
-         min(med("pose warm, 4 coplanar"), med("pose cold, 4 coplanar")) <= 1e-6),
-        ("conic fit, 10,000 points (criterion, fit_scatter)", "≤ 30 µs", si_time(med("fit_scatter 10k")),
-         med("fit_scatter 10k") <= 30e-6),
+        ("pose per sample, 4 coplanar sensors, noisy images (criterion, warm / cold)", "≤ 1 µs",
+         f"{si_time(med('pose warm, 4 coplanar, noisy/fast'))} / {si_time(med('pose cold, 4 coplanar, noisy'))}",
+         med("pose warm, 4 coplanar, noisy/fast") <= 1e-6),
+        ("conic fit, 10,000 points (criterion, fit_scatter)", "≤ 30 µs", si_time(med("fit_scatter 10k/fast")),
+         med("fit_scatter 10k/fast") <= 30e-6),
         ("`lighthouse calibrate` vs the numpy/scipy baseline (CPU time)", "≥ 30×",
          f"{default['ratio_cpu']:.1f}× as a user runs it; {same['ratio_cpu']:.1f}× with the baseline's own method",
          default["ratio_cpu"] >= 30),

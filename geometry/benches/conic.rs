@@ -7,6 +7,7 @@
 //! instruction counts under `valgrind --tool=callgrind`.
 
 use criterion::{black_box, criterion_group, Criterion};
+use lighthouse_geometry::bench_inputs::{conic_points, CONIC_POINTS};
 use lighthouse_geometry::conic::{
     fit_robust, fit_scatter, fit_svd, Conic, ConicError, Normalisation, NormalisedConic, RobustOptions,
 };
@@ -128,28 +129,8 @@ fn baseline_fit_scatter(points: &[[f64; 2]]) -> Result<NormalisedConic, ConicErr
     })
 }
 
-fn points(n: usize) -> Vec<[f64; 2]> {
-    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-    let mut noise = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    (0..n)
-        .map(|k| {
-            let t = k as f64 * 2.0 * std::f64::consts::PI / 1000.0;
-            let (s, c) = t.sin_cos();
-            [
-                -0.03 + 0.2 * c + 4e-5 * noise(),
-                -0.3 + 0.08 * s + 0.01 * c + 4e-5 * noise(),
-            ]
-        })
-        .collect()
-}
-
 fn bench(c: &mut Criterion) {
-    let p = points(10_000);
+    let p = conic_points(CONIC_POINTS);
     let mut g = c.benchmark_group("fit_scatter 10k");
     g.bench_function("baseline", |b| {
         b.iter(|| baseline_fit_scatter(black_box(&p)).unwrap())
@@ -172,7 +153,7 @@ fn main() {
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
     {
-        let p = points(10_000);
+        let p = conic_points(CONIC_POINTS);
         let base = std::env::var("CONIC_BASELINE").is_ok();
         let mut acc = 0.0;
         for _ in 0..n {

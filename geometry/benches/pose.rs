@@ -8,6 +8,7 @@
 //! the same inputs.
 
 use criterion::{black_box, criterion_group, Criterion};
+use lighthouse_geometry::bench_inputs::{cube, pose_objects, pose_scene, square, PoseCase};
 use lighthouse_geometry::pose::{self, lm, LmOptions, Pose, PoseSolution};
 use lighthouse_geometry::so3;
 use nalgebra::{Matrix3, Matrix6, Vector2, Vector3, Vector6};
@@ -122,45 +123,13 @@ fn noisy(image: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
         .collect()
 }
 
-fn square() -> Vec<Vector3<f64>> {
-    vec![
-        Vector3::new(0.0415, 0.0415, 0.035),
-        Vector3::new(0.0415, 0.2725, 0.035),
-        Vector3::new(0.2725, 0.2725, 0.035),
-        Vector3::new(0.2725, 0.0415, 0.035),
-    ]
-}
-
-fn cube() -> Vec<Vector3<f64>> {
-    let mut v = Vec::new();
-    for &x in &[-0.1, 0.12] {
-        for &y in &[-0.11, 0.09] {
-            for &z in &[-0.05, 0.1] {
-                v.push(Vector3::new(x, y, z));
-            }
-        }
-    }
-    v
-}
-
-fn scene(object: &[Vector3<f64>]) -> (Vec<Vector2<f64>>, Pose, Pose) {
-    let face = so3::exp(&Vector3::new(std::f64::consts::PI, 0.0, 0.0));
-    let truth = Pose::new(
-        so3::exp(&Vector3::new(0.3, -0.2, 0.4)) * face,
-        Vector3::new(0.1, -0.3, 1.1),
-    );
-    // One sample earlier, at one turn per 10 s and 120 Hz: 5 mrad and a few mm away.
-    let previous = Pose::new(
-        so3::exp(&Vector3::new(0.0, 0.005, 0.0)) * truth.rotation,
-        truth.translation + Vector3::new(0.001, 0.0, -0.001),
-    );
-    let image = object.iter().map(|s| truth.project(s)).collect();
-    (image, truth, previous)
-}
-
 fn bench(c: &mut Criterion) {
-    for (name, object) in [("4 coplanar", square()), ("8 non-coplanar", cube())] {
-        let (exact, _, previous) = scene(&object);
+    for (name, object) in pose_objects() {
+        let PoseCase {
+            image: exact,
+            previous,
+            ..
+        } = pose_scene(&object);
         for (kind, image) in [("exact", exact.clone()), ("noisy", noisy(&exact))] {
             let mut g = c.benchmark_group(format!("pose warm, {name}, {kind}"));
             g.bench_function("baseline", |b| {
@@ -185,7 +154,7 @@ fn bench(c: &mut Criterion) {
         }
     }
     let object = square();
-    let (image, _, previous) = scene(&object);
+    let PoseCase { image, previous, .. } = pose_scene(&object);
     c.bench_function("triplet point (4 triplets), 4 coplanar", |b| {
         b.iter(|| {
             pose::triplets::triplet_point(
@@ -216,7 +185,7 @@ fn main() {
         } else {
             square()
         };
-        let (image, _, previous) = scene(&object);
+        let PoseCase { image, previous, .. } = pose_scene(&object);
         let mut acc = 0.0;
         if std::env::var("POSE_BASELINE").is_ok() {
             for _ in 0..n {

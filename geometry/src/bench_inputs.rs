@@ -64,7 +64,7 @@ fn one_sample_earlier(truth: &Pose) -> Pose {
     )
 }
 
-/// The single noise-free scene of the pose bench (`scene()` in `benches/pose.rs`).
+/// The single noise-free scene of the pose bench.
 pub fn pose_scene(object: &[Vector3<f64>]) -> PoseCase {
     let truth = Pose::new(
         so3::exp(&Vector3::new(0.3, -0.2, 0.4)) * facing(),
@@ -155,8 +155,8 @@ pub const CONIC_NOISE_WIDTH: f64 = 4e-5;
 /// Points of the conic bench: one swivel run of the seed paper.
 pub const CONIC_POINTS: usize = 10_000;
 
-/// `n` points on the [`CONIC_CENTRE`]/[`CONIC_A`] ellipse, 1,000 per turn, with the bench's
-/// xorshift noise (`points()` in `benches/conic.rs`).
+/// `n` points on the [`CONIC_CENTRE`]/[`CONIC_A`] ellipse, 1,000 per turn, with xorshift noise:
+/// the conic bench's input, and what `examples/export_bench_inputs.rs` hands to OpenCV.
 pub fn conic_points(n: usize) -> Vec<[f64; 2]> {
     let mut seed = 0x9e37_79b9_7f4a_7c15u64;
     let mut noise = || {
@@ -168,7 +168,6 @@ pub fn conic_points(n: usize) -> Vec<[f64; 2]> {
     let [c0, c1] = CONIC_CENTRE;
     let a = CONIC_A;
     let w = CONIC_NOISE_WIDTH;
-    // The sums in the bench's order, so the points are bit for bit the bench's.
     (0..n)
         .map(|k| {
             let t = k as f64 * 2.0 * std::f64::consts::PI / 1000.0;
@@ -239,29 +238,6 @@ mod tests {
         assert!((rms / POSE_NOISE - 1.0).abs() < 0.05, "image noise RMS {rms:e}");
         // Deterministic: the same seed gives the same inputs.
         assert_eq!(cases[3], pose_samples(&object, 4, POSE_NOISE, POSE_SEEDS[0])[3]);
-    }
-
-    #[test]
-    fn conic_points_are_the_benchs_bit_for_bit() {
-        // The generator of `benches/conic.rs` before this module, verbatim.
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut noise = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let old: Vec<[f64; 2]> = (0..CONIC_POINTS)
-            .map(|k| {
-                let t = k as f64 * 2.0 * std::f64::consts::PI / 1000.0;
-                let (s, c) = t.sin_cos();
-                [
-                    -0.03 + 0.2 * c + 4e-5 * noise(),
-                    -0.3 + 0.08 * s + 0.01 * c + 4e-5 * noise(),
-                ]
-            })
-            .collect();
-        assert_eq!(conic_points(CONIC_POINTS), old);
     }
 
     #[test]
