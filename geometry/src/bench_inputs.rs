@@ -113,7 +113,7 @@ impl Lcg {
 }
 
 /// A random pose 0.7–2 m in front of the lighthouse, the frame facing it within 1 rad.
-fn random_pose(rng: &mut Lcg) -> Pose {
+pub fn random_pose(rng: &mut Lcg) -> Pose {
     let w = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
     let r = so3::exp(&(w.normalize() * rng.range(0.0, 1.0))) * facing();
     let t = Vector3::new(rng.range(-0.4, 0.4), rng.range(-0.4, 0.4), rng.range(0.7, 2.0));

@@ -247,52 +247,8 @@ pub(crate) mod testdata {
     use super::*;
     use crate::so3;
 
-    /// A deterministic pseudo-random generator so the tests need no extra crate.
-    pub struct Lcg(pub u64);
-    impl Lcg {
-        pub fn uniform(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((self.0 >> 11) as f64) / ((1u64 << 53) as f64)
-        }
-        pub fn range(&mut self, a: f64, b: f64) -> f64 {
-            a + (b - a) * self.uniform()
-        }
-    }
-
-    /// The paper's frame: four sensors on a square at z = 0.035, origin at a corner leg.
-    pub fn square_frame() -> Vec<Vector3<f64>> {
-        vec![
-            Vector3::new(0.0415, 0.0415, 0.035),
-            Vector3::new(0.0415, 0.2725, 0.035),
-            Vector3::new(0.2725, 0.2725, 0.035),
-            Vector3::new(0.2725, 0.0415, 0.035),
-        ]
-    }
-
-    pub fn cube_frame() -> Vec<Vector3<f64>> {
-        let mut v = Vec::new();
-        for &x in &[-0.1, 0.12] {
-            for &y in &[-0.11, 0.09] {
-                for &z in &[-0.05, 0.1] {
-                    v.push(Vector3::new(x, y, z));
-                }
-            }
-        }
-        v
-    }
-
-    /// A random pose 0.7–2 m in front of the lighthouse, the frame facing it within ±60°.
-    pub fn random_pose(rng: &mut Lcg) -> Pose {
-        let w = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
-        // Frame B's +z towards the lighthouse (−z of C), then a random tilt.
-        let face = so3::exp(&Vector3::new(std::f64::consts::PI, 0.0, 0.0));
-        let r = so3::exp(&(w.normalize() * rng.range(0.0, 1.0))) * face;
-        let t = Vector3::new(rng.range(-0.4, 0.4), rng.range(-0.4, 0.4), rng.range(0.7, 2.0));
-        Pose::new(r, t)
-    }
+    /// The bench's layouts and generator, so tests and benches share one definition.
+    pub use crate::bench_inputs::{cube as cube_frame, random_pose, square as square_frame, Lcg};
 
     pub fn images(pose: &Pose, object: &[Vector3<f64>]) -> Vec<Vector2<f64>> {
         object.iter().map(|s| pose.project(s)).collect()

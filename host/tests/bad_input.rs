@@ -13,7 +13,6 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-#[allow(dead_code)]
 mod common;
 
 /// One bad input: the arguments, files it needs beyond the common fixtures, and the words the

@@ -4,55 +4,15 @@
 use lighthouse::calibrate::{calibrate_decoded, Options};
 use lighthouse::io::frame_file;
 use lighthouse::lh1;
-use std::path::Path;
 
 mod common;
-use common::{frame_and_runs, vectors};
-
-struct Truth {
-    sensors: Vec<[f64; 3]>,
-    legs: Vec<[f64; 3]>,
-    leg_names: Vec<String>,
-}
-
-fn truth(dir: &Path) -> Truth {
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap()).unwrap();
-    let pts = |k: &str| -> Vec<[f64; 3]> {
-        v[k].as_array()
-            .unwrap()
-            .iter()
-            .map(|p| {
-                let a = p.as_array().unwrap();
-                [
-                    a[0].as_f64().unwrap(),
-                    a[1].as_f64().unwrap(),
-                    a[2].as_f64().unwrap(),
-                ]
-            })
-            .collect()
-    };
-    Truth {
-        sensors: pts("sensors"),
-        legs: pts("legs"),
-        leg_names: v["leg_names"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|n| n.as_str().unwrap().to_string())
-            .collect(),
-    }
-}
-
-fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
+use common::{dist, frame_and_runs, true_frame, vectors};
 
 /// Largest error of any sensor-to-leg distance, and of the design frame, in metres.
 fn run(name: &str, opts: &Options) -> (f64, f64) {
     let dir = vectors(name);
     let (frame, decoded) = frame_and_runs(&dir);
-    let t = truth(&dir);
+    let t = true_frame(&dir, &frame);
     let runs: Vec<(&str, &lh1::Decoded, Option<&str>)> =
         decoded.iter().map(|(n, d)| (n.as_str(), d, None)).collect();
     let started = std::time::Instant::now();
@@ -64,15 +24,15 @@ fn run(name: &str, opts: &Options) -> (f64, f64) {
     eprintln!("{}\n{}", cal.legs_table(), cal.sensors_table());
     let out = &cal.frame;
     let (mut worst, mut worst_design) = (0.0f64, 0.0f64);
-    for (si, s) in out.sensors.iter().enumerate() {
-        for (lj, lname) in t.leg_names.iter().enumerate() {
-            let leg = &out.legs[out.leg_index(lname).unwrap()];
-            let want = dist(&t.sensors[si], &t.legs[lj]);
+    for (s, st) in out.sensors.iter().zip(&t.sensors) {
+        for (leg, lt) in out.legs.iter().zip(&t.legs) {
+            let want = dist(&st.position, &lt.position);
             let got = dist(&s.position, &leg.position);
             let design = dist(&s.design.unwrap(), &leg.design.unwrap_or(leg.position));
             eprintln!(
-                "  {} – {lname}: error {:+.4} mm (design {:+.4} mm)",
-                si,
+                "  {} – {}: error {:+.4} mm (design {:+.4} mm)",
+                s.channel,
+                leg.name,
                 (got - want) * 1e3,
                 (design - want) * 1e3
             );

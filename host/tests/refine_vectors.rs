@@ -4,53 +4,9 @@
 use lighthouse::calibrate::{calibrate_decoded, Calibration, Options};
 use lighthouse::lh1;
 use lighthouse::validate::{self, validate_decoded};
-use lighthouse_geometry::rig::FrameSpec;
-use std::path::Path;
 
 mod common;
-use common::{frame_and_runs, vectors};
-
-fn points(v: &serde_json::Value) -> Vec<[f64; 3]> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|p| {
-            let a = p.as_array().unwrap();
-            [
-                a[0].as_f64().unwrap(),
-                a[1].as_f64().unwrap(),
-                a[2].as_f64().unwrap(),
-            ]
-        })
-        .collect()
-}
-
-/// The vector's frame file with the true positions (truth.json: sensors by channel, legs by
-/// `leg_names`), no design values.
-fn true_frame(dir: &Path, frame: &FrameSpec) -> FrameSpec {
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap()).unwrap();
-    let sensors = points(&v["sensors"]);
-    let legs = points(&v["legs"]);
-    let names: Vec<&str> = v["leg_names"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| n.as_str().unwrap())
-        .collect();
-    let mut out = frame.clone();
-    let mut channels: Vec<u8> = frame.sensors.iter().map(|s| s.channel).collect();
-    channels.sort_unstable();
-    for s in &mut out.sensors {
-        s.position = sensors[channels.iter().position(|&c| c == s.channel).unwrap()];
-        s.design = None;
-    }
-    for l in &mut out.legs {
-        l.position = legs[names.iter().position(|&n| n == l.name).unwrap()];
-        l.design = None;
-    }
-    out
-}
+use common::{dist, frame_and_runs, true_frame, vectors};
 
 struct Figures {
     /// Per leg: (name, σ calibrated, σ true).
@@ -83,9 +39,6 @@ fn run(name: &str, opts: &Options) -> Figures {
         .zip(&v_true.legs)
         .map(|(c, t)| (c.name.clone(), c.measured.sigma, t.measured.sigma))
         .collect();
-    let dist = |a: &[f64; 3], b: &[f64; 3]| {
-        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-    };
     let mut worst_distance = 0.0f64;
     for (s, st) in cal.frame.sensors.iter().zip(&truth.sensors) {
         for (l, lt) in cal.frame.legs.iter().zip(&truth.legs) {

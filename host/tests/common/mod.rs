@@ -1,4 +1,6 @@
-//! What the vector tests share: where the shared vectors are, and their recordings decoded.
+//! What the vector tests share: where the shared vectors are, their recordings decoded, and
+//! their truth as a frame.
+#![allow(dead_code)] // each test binary uses its own part
 
 use lighthouse::io::frame_file;
 use lighthouse::lh1;
@@ -22,4 +24,50 @@ pub fn frame_and_runs(dir: &Path) -> (FrameSpec, Vec<(String, lh1::Decoded)>) {
         })
         .collect();
     (frame, decoded)
+}
+
+fn points(v: &serde_json::Value) -> Vec<[f64; 3]> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            let a = p.as_array().unwrap();
+            [
+                a[0].as_f64().unwrap(),
+                a[1].as_f64().unwrap(),
+                a[2].as_f64().unwrap(),
+            ]
+        })
+        .collect()
+}
+
+/// The set's frame file with the true positions (truth.json: sensors in channel order, legs by
+/// `leg_names`), no design values.
+pub fn true_frame(dir: &Path, frame: &FrameSpec) -> FrameSpec {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap()).unwrap();
+    let sensors = points(&v["sensors"]);
+    let legs = points(&v["legs"]);
+    let names: Vec<&str> = v["leg_names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    let mut out = frame.clone();
+    let mut channels: Vec<u8> = frame.sensors.iter().map(|s| s.channel).collect();
+    channels.sort_unstable();
+    for s in &mut out.sensors {
+        s.position = sensors[channels.iter().position(|&c| c == s.channel).unwrap()];
+        s.design = None;
+    }
+    for l in &mut out.legs {
+        l.position = legs[names.iter().position(|&n| n == l.name).unwrap()];
+        l.design = None;
+    }
+    out
+}
+
+pub fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
