@@ -328,21 +328,12 @@ pub fn calibrate_decoded(
         let mut fcal_applied = false;
         let mut fcal_from = None;
         if opts.fcal {
-            // A run whose OOTX frames were all lost on the link takes the factory calibration
-            // another run received (one base station per session): correcting some runs and
-            // not others bends the frame (0.35 mm instead of 0.09 mm on the paper scene at
-            // 57,600 baud, where three of four runs lost their OOTX frame).
-            let borrowed = || runs.iter().find_map(|(l, d, _)| d.info().map(|i| (*l, i)));
-            let info = match decoded.info() {
-                Some(i) => Some(i),
-                None => borrowed().map(|(l, i)| {
-                    fcal_from = Some(l.to_string());
-                    i
-                }),
-            };
-            if let Some(info) = info {
+            let session: Vec<(&str, &Decoded)> = runs.iter().map(|(l, d, _)| (*l, *d)).collect();
+            if let Some((info, from)) = decoded.session_info(&session) {
                 lh1::correct_fcal(&mut samples, &info.fcal);
-                fcal_applied = true;
+                // A base station without factory calibration sends zeros: nothing is applied.
+                fcal_applied = !info.fcal.is_zero();
+                fcal_from = from.map(str::to_string);
             }
         }
         let channels: Vec<u8> = frame.sensors.iter().map(|s| s.channel).collect();

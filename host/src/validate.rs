@@ -345,10 +345,17 @@ pub fn validate_leg(
 /// Samples of a decoded recording: paired as asked and fcal-corrected when asked and known.
 /// Returns the samples and whether the correction was applied.
 pub fn decoded_samples(decoded: &Decoded, opts: &Options) -> (Vec<Sample>, bool) {
+    session_samples(decoded, &[], opts)
+}
+
+/// [`decoded_samples`] for one run of a session: a run that lost its OOTX frames is corrected
+/// with another run's factory calibration, as the calibration does
+/// ([`Decoded::session_info`]).
+fn session_samples(decoded: &Decoded, session: &[(&str, &Decoded)], opts: &Options) -> (Vec<Sample>, bool) {
     let mut samples = lh1::samples(&decoded.hits, opts.pairing);
     let mut applied = false;
     if opts.fcal {
-        if let Some(info) = decoded.info() {
+        if let Some((info, _)) = decoded.session_info(session) {
             // A base station without factory calibration sends zeros: nothing is applied.
             applied = !info.fcal.is_zero();
             lh1::correct_fcal(&mut samples, &info.fcal);
@@ -362,7 +369,7 @@ pub fn decoded_samples(decoded: &Decoded, opts: &Options) -> (Vec<Sample>, bool)
 pub fn validate_decoded(frame: &FrameSpec, runs: &[(&str, &Decoded)], opts: &Options) -> Result<Validation> {
     let mut legs = Vec::with_capacity(runs.len());
     for (leg, decoded) in runs {
-        let (samples, applied) = decoded_samples(decoded, opts);
+        let (samples, applied) = session_samples(decoded, runs, opts);
         legs.push(validate_leg(
             frame,
             leg,

@@ -279,3 +279,21 @@ fn a_missing_file_is_a_one_line_error_and_exit_2() {
     assert!(err.starts_with("error: "), "{err}");
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
 }
+
+#[test]
+fn a_run_that_lost_its_ootx_frames_borrows_the_sessions_factory_calibration() {
+    let dir = vectors("swivel-paper");
+    let l1 = decode_recording(&std::fs::read(dir.join("swivel-l1.lhs")).unwrap());
+    let own = l1.info().expect("the vector carries OOTX").clone();
+    let mut lost = l1.clone();
+    for s in &mut lost.base_stations {
+        s.info = None;
+    }
+    assert!(lost.info().is_none());
+    // Its own info when it has one; another run's, named, when it has none; none alone.
+    let (info, from) = l1.session_info(&[("l2", &lost)]).unwrap();
+    assert_eq!((info, from), (&own, None));
+    let (info, from) = lost.session_info(&[("l2", &lost), ("l1", &l1)]).unwrap();
+    assert_eq!((info, from), (&own, Some("l1")));
+    assert!(lost.session_info(&[("l2", &lost)]).is_none());
+}

@@ -62,6 +62,21 @@ impl Decoded {
         self.base_stations.iter().find_map(|s| s.info.as_ref())
     }
 
+    /// The base-station info to correct this run's samples with: its own, or, when its OOTX
+    /// frames were all lost on the link, the first of `session`'s (one session, one base
+    /// station) together with the name of the run it came from. Correcting some runs of a
+    /// session and not others bends the calibrated frame (0.35 mm instead of 0.09 mm on the
+    /// paper scene at 57,600 baud, where three of four runs lost their OOTX frame).
+    pub fn session_info<'a>(
+        &'a self,
+        session: &[(&'a str, &'a Decoded)],
+    ) -> Option<(&'a BaseStationInfo, Option<&'a str>)> {
+        match self.info() {
+            Some(i) => Some((i, None)),
+            None => session.iter().find_map(|(l, d)| d.info().map(|i| (i, Some(*l)))),
+        }
+    }
+
     /// Pulses per channel, for channels 0..=max seen.
     pub fn pulses_per_channel(&self) -> Vec<u64> {
         let n = self
