@@ -538,7 +538,7 @@ mod tests {
     /// the true anchor; with the CAD positions it wanders by millimetres.
     #[test]
     fn independent_vectors_true_positions_pin_the_anchor() {
-        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/vectors/swivel-paper");
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/vectors/swivel-paper");
         let truth: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(format!("{dir}/truth.json")).unwrap()).unwrap();
         let v3 = |v: &serde_json::Value| -> [f64; 3] {

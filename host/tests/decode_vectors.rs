@@ -6,7 +6,7 @@ use std::process::Command;
 
 fn vectors(set: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/vectors")
+        .join("../data/vectors")
         .join(set)
 }
 

@@ -22,11 +22,11 @@ use std::time::{Duration, Instant};
 
 const VECTOR: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../shared/vectors/swivel-paper/swivel-l1.lhs"
+    "/../data/vectors/swivel-paper/swivel-l1.lhs"
 );
 const VECTOR_PULSES: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../shared/vectors/swivel-paper/l1-pulses.csv"
+    "/../data/vectors/swivel-paper/l1-pulses.csv"
 );
 
 /// Generous bound for anything the recorder must do; the tests normally take well under it.

@@ -6,7 +6,7 @@ mod common;
 
 use lighthouse_sim::{simulate, Scene, SimOptions};
 
-const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/vectors/swivel-paper");
+const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/vectors/swivel-paper");
 
 fn read(name: &str) -> Option<Vec<u8>> {
     std::fs::read(format!("{DIR}/{name}")).ok()
@@ -34,10 +34,7 @@ fn pulse_shape(d: &common::Decoded) -> (f64, f64) {
 
 #[test]
 fn the_reference_decoder_reads_the_independent_vectors_to_their_truth() {
-    let Some(bytes) = read("swivel-l1.lhs") else {
-        eprintln!("shared vectors not found at {DIR}: skipped");
-        return;
-    };
+    let bytes = read("swivel-l1.lhs").expect("the vectors in data/vectors");
     let csv = String::from_utf8(read("l1-hits.csv").unwrap()).unwrap();
     let d = common::decode(&bytes);
     assert!(d.stats.bad_frames() <= 1, "at most the partial first frame");
@@ -74,10 +71,7 @@ fn the_reference_decoder_reads_the_independent_vectors_to_their_truth() {
 
 #[test]
 fn the_paper_scene_makes_pulses_like_the_independent_generator() {
-    let Some(bytes) = read("swivel-l1.lhs") else {
-        eprintln!("shared vectors not found at {DIR}: skipped");
-        return;
-    };
+    let bytes = read("swivel-l1.lhs").expect("the vectors in data/vectors");
     let theirs = pulse_shape(&common::decode(&bytes));
     let mut scene = Scene::paper();
     scene.sensors.edge_jitter = 0.0;

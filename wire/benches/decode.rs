@@ -6,7 +6,7 @@ use lighthouse_wire::EventDecoder;
 use std::hint::black_box;
 
 fn vector_bytes() -> Vec<u8> {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/vectors/swivel-paper");
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/vectors/swivel-paper");
     let mut all = Vec::new();
     for leg in ["l1", "l2", "l3", "l4"] {
         all.extend(

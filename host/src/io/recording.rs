@@ -43,7 +43,7 @@ mod tests {
         assert!(unusable(&decode_recording(b"name = \"frame\"\n")).is_some());
         let vector = concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../../shared/vectors/swivel-paper/swivel-l1.lhs"
+            "/../data/vectors/swivel-paper/swivel-l1.lhs"
         );
         if let Ok(bytes) = std::fs::read(vector) {
             assert_eq!(unusable(&decode_recording(&bytes[..2000])), None);

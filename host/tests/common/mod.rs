@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 /// A set of the shared vectors (`../shared/vectors/<name>`, beside the repository).
 pub fn vectors(name: &str) -> PathBuf {
-    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/vectors")).join(name)
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../data/vectors")).join(name)
 }
 
 /// The set's frame file and each leg's recording, decoded, in the frame's leg order.
