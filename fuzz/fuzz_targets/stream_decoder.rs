@@ -5,7 +5,7 @@
 //! * nothing panics (StreamDecoder, EventDecoder, decode_all);
 //! * one push and split pushes give the same frames, the same bad-frame causes in the same
 //!   order, the same stats and the same `finish` answer;
-//! * EventDecoder's events are StreamDecoder's frames with stamps unwrapped by `Unwrapper`;
+//! * EventDecoder's events are StreamDecoder's frames mapped by `Unwrapper::event`;
 //! * every good frame re-encodes to bytes that decode back to the same frames.
 #![no_main]
 
@@ -86,23 +86,7 @@ fuzz_target!(|input: &[u8]| {
     let expected: Vec<Event> = whole
         .0
         .iter()
-        .map(|f| {
-            let t = u.unwrap(f.stamp());
-            match *f {
-                Frame::Pulse(p) => Event::Pulse {
-                    channel: p.sensor,
-                    rise: t,
-                    width: p.width,
-                },
-                Frame::Status(s) => Event::Status {
-                    now: t,
-                    dropped: s.dropped,
-                    clock_hz: s.clock_hz,
-                    sensors: s.sensors,
-                    version: s.version,
-                },
-            }
-        })
+        .map(|f| u.event(*f))
         .collect();
     assert_eq!(
         ev_whole.0, expected,

@@ -6,7 +6,7 @@
 
 use std::collections::VecDeque;
 
-use lighthouse_wire::{Frame, Pulse, Status, VERSION};
+use lighthouse_wire::{Frame, PulseFrame, StatusFrame, VERSION};
 
 use crate::blocks::top::STATUS_BITS;
 use crate::{GatewareParams, ParamError, PinPulse};
@@ -63,7 +63,7 @@ struct Model<'a> {
     byte_ticks: u64,
     cap: usize,
     /// FIFO: (write cycle, frame).
-    fifo: VecDeque<(u64, Pulse)>,
+    fifo: VecDeque<(u64, PulseFrame)>,
     /// Cycles of every dropped pulse, in order.
     drops: Vec<u64>,
     next_status: u64,
@@ -104,7 +104,7 @@ impl Model<'_> {
             }
             let frame = if status_at.is_some_and(|a| a <= c) {
                 let r = self.status_queue.pop_front().unwrap_or_default();
-                Frame::Status(Status {
+                Frame::Status(StatusFrame {
                     now: r as u32,
                     dropped: self.dropped_before(r),
                     clock_hz: self.params.clock_hz,
@@ -114,8 +114,8 @@ impl Model<'_> {
             } else {
                 let (_, p) = self.fifo.pop_front().unwrap_or((
                     0,
-                    Pulse {
-                        sensor: 0,
+                    PulseFrame {
+                        channel: 0,
                         rise: 0,
                         width: 0,
                     },
@@ -196,7 +196,7 @@ fn run_model(params: &GatewareParams, pulses: &[PinPulse], until: u64) -> Vec<u8
     }
     m.uart_free = m.byte_ticks;
     // Per-channel holding slots, valid from the cycle after the falling flip.
-    let mut slots: Vec<Option<Pulse>> = vec![None; params.sensors];
+    let mut slots: Vec<Option<PulseFrame>> = vec![None; params.sensors];
     let mut occupied = 0u64;
     let mut next = 0;
     let mut k = 0u64;
@@ -215,8 +215,8 @@ fn run_model(params: &GatewareParams, pulses: &[PinPulse], until: u64) -> Vec<u8
         if occupied != 0 {
             let c = occupied.trailing_zeros() as usize;
             occupied &= !(1 << c);
-            let p = slots[c].take().unwrap_or(Pulse {
-                sensor: 0,
+            let p = slots[c].take().unwrap_or(PulseFrame {
+                channel: 0,
                 rise: 0,
                 width: 0,
             });
@@ -231,8 +231,8 @@ fn run_model(params: &GatewareParams, pulses: &[PinPulse], until: u64) -> Vec<u8
             if occupied & (1 << c) != 0 {
                 m.drops.push(k);
             } else {
-                slots[c] = Some(Pulse {
-                    sensor: d.channel,
+                slots[c] = Some(PulseFrame {
+                    channel: d.channel,
                     rise: d.rise,
                     width: d.width,
                 });

@@ -137,7 +137,7 @@ fn pulses_of(bytes: &[u8]) -> (Vec<(u8, u32, u16)>, Vec<u32>) {
     let mut dropped = Vec::new();
     for f in frames {
         match f {
-            Frame::Pulse(p) => pulses.push((p.sensor, p.rise, p.width)),
+            Frame::Pulse(p) => pulses.push((p.channel, p.rise, p.width)),
             Frame::Status(s) => dropped.push(s.dropped),
         }
     }

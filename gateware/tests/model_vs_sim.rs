@@ -22,7 +22,7 @@ fn pulses_of(frames: &[Frame]) -> Vec<(u8, u32, u16)> {
     frames
         .iter()
         .filter_map(|f| match f {
-            Frame::Pulse(p) => Some((p.sensor, p.rise, p.width)),
+            Frame::Pulse(p) => Some((p.channel, p.rise, p.width)),
             _ => None,
         })
         .collect()

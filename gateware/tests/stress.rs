@@ -4,7 +4,7 @@
 use std::collections::HashSet;
 
 use lighthouse_gateware::{model_bytes, simulate_top, try_simulate_top_with_reset, GatewareParams, PinPulse};
-use lighthouse_wire::{decode_all, DecodeStats, Frame, Pulse, Status};
+use lighthouse_wire::{decode_all, DecodeStats, Frame, PulseFrame, StatusFrame};
 
 fn pulse(channel: u8, start: u64, end: u64) -> PinPulse {
     PinPulse { channel, start, end }
@@ -19,19 +19,19 @@ fn reported(p: &PinPulse) -> (u8, u32, u16) {
     )
 }
 
-fn split(frames: &[Frame]) -> (Vec<(u8, u32, u16)>, Vec<Status>) {
+fn split(frames: &[Frame]) -> (Vec<(u8, u32, u16)>, Vec<StatusFrame>) {
     let mut pulses = Vec::new();
     let mut statuses = Vec::new();
     for f in frames {
         match f {
-            Frame::Pulse(Pulse { sensor, rise, width }) => pulses.push((*sensor, *rise, *width)),
+            Frame::Pulse(PulseFrame { channel, rise, width }) => pulses.push((*channel, *rise, *width)),
             Frame::Status(s) => statuses.push(*s),
         }
     }
     (pulses, statuses)
 }
 
-fn decode(bytes: &[u8]) -> (Vec<(u8, u32, u16)>, Vec<Status>, DecodeStats) {
+fn decode(bytes: &[u8]) -> (Vec<(u8, u32, u16)>, Vec<StatusFrame>, DecodeStats) {
     let (frames, stats) = decode_all(bytes);
     let (p, s) = split(&frames);
     (p, s, stats)

@@ -21,7 +21,7 @@ fn one_pulse_and_the_reset_status() {
     let f = frames(&bytes);
     assert_eq!(f.len(), 2);
     assert!(matches!(f[0], Frame::Status(s) if s.now == 0 && s.dropped == 0 && s.sensors == 4));
-    assert!(matches!(f[1], Frame::Pulse(p) if p.sensor == 2 && p.rise == 101 && p.width == 250));
+    assert!(matches!(f[1], Frame::Pulse(p) if p.channel == 2 && p.rise == 101 && p.width == 250));
 }
 
 #[test]

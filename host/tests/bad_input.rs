@@ -741,10 +741,10 @@ fn fixtures(dir: &Path) {
 
 /// A recording of a board that saw no light: STATUS frames only, 2^23 ticks apart.
 fn dark_recording() -> Vec<u8> {
-    use lighthouse_wire::{Frame, Status};
+    use lighthouse_wire::{Frame, StatusFrame};
     (0..10u32)
         .flat_map(|i| {
-            Frame::Status(Status {
+            Frame::Status(StatusFrame {
                 now: i << 23,
                 dropped: 0,
                 clock_hz: 50_000_000,

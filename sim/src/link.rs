@@ -221,13 +221,13 @@ pub fn damage(clean: &[u8], faults: &LinkFaults) -> Result<Damaged, SimError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lighthouse_wire::{decode_all, Frame, Pulse};
+    use lighthouse_wire::{decode_all, Frame, PulseFrame};
 
     fn stream(n: usize) -> Vec<u8> {
         let mut out = Vec::new();
         for i in 0..n {
-            Frame::Pulse(Pulse {
-                sensor: (i % 4) as u8,
+            Frame::Pulse(PulseFrame {
+                channel: (i % 4) as u8,
                 rise: 1000 * i as u32,
                 width: 100 + (i % 7) as u16,
             })

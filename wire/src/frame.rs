@@ -3,20 +3,21 @@
 use crate::{cobs, crc8::crc8, DecodeError, DELIMITER, PULSE_PAYLOAD_LEN, STATUS_PAYLOAD_LEN};
 use crate::{TYPE_PULSE, TYPE_STATUS};
 
-/// One light pulse seen by one sensor input, with its 32-bit stamp as on the wire.
+/// A PULSE frame: one light pulse seen by one input channel, with its 32-bit stamp as on the
+/// wire (the host unwraps it into a [`crate::Pulse`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct Pulse {
-    /// Input channel, 0-based, as wired on the board.
-    pub sensor: u8,
+pub struct PulseFrame {
+    /// Input channel, 0-based, as wired on the board (the spec's `sensor` field).
+    pub channel: u8,
     /// Tick counter at the first clock edge the synchronised input showed light.
     pub rise: u32,
     /// Ticks the input showed light, saturating at 0xFFFF.
     pub width: u16,
 }
 
-/// Periodic health report of the gateware.
+/// A STATUS frame: the gateware's periodic health report, with its 32-bit stamp as on the wire.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct Status {
+pub struct StatusFrame {
     /// Tick counter when the frame was queued.
     pub now: u32,
     /// Pulses lost since reset because a queue was full (saturating).
@@ -32,8 +33,8 @@ pub struct Status {
 /// A frame of the stream.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Frame {
-    Pulse(Pulse),
-    Status(Status),
+    Pulse(PulseFrame),
+    Status(StatusFrame),
 }
 
 impl Frame {
@@ -51,7 +52,7 @@ impl Frame {
         match self {
             Frame::Pulse(x) => {
                 p.push(TYPE_PULSE);
-                p.push(x.sensor);
+                p.push(x.channel);
                 p.extend_from_slice(&x.rise.to_le_bytes());
                 p.extend_from_slice(&x.width.to_le_bytes());
             }
@@ -94,12 +95,12 @@ impl Frame {
         let u32_at =
             |i: usize| u32::from_le_bytes([payload[i], payload[i + 1], payload[i + 2], payload[i + 3]]);
         match payload[0] {
-            TYPE_PULSE if payload.len() == PULSE_PAYLOAD_LEN => Ok(Frame::Pulse(Pulse {
-                sensor: payload[1],
+            TYPE_PULSE if payload.len() == PULSE_PAYLOAD_LEN => Ok(Frame::Pulse(PulseFrame {
+                channel: payload[1],
                 rise: u32_at(2),
                 width: u16::from_le_bytes([payload[6], payload[7]]),
             })),
-            TYPE_STATUS if payload.len() == STATUS_PAYLOAD_LEN => Ok(Frame::Status(Status {
+            TYPE_STATUS if payload.len() == STATUS_PAYLOAD_LEN => Ok(Frame::Status(StatusFrame {
                 now: u32_at(1),
                 dropped: u32_at(5),
                 clock_hz: u32_at(9),
@@ -118,12 +119,12 @@ mod tests {
 
     #[test]
     fn wire_lengths_match_the_spec_table() {
-        let p = Frame::Pulse(Pulse {
-            sensor: 3,
+        let p = Frame::Pulse(PulseFrame {
+            channel: 3,
             rise: 0x0102_0304,
             width: 0x0506,
         });
-        let s = Frame::Status(Status {
+        let s = Frame::Status(StatusFrame {
             now: 1,
             dropped: 2,
             clock_hz: 50_000_000,
@@ -138,8 +139,8 @@ mod tests {
 
     #[test]
     fn little_endian_layout() {
-        let p = Frame::Pulse(Pulse {
-            sensor: 3,
+        let p = Frame::Pulse(PulseFrame {
+            channel: 3,
             rise: 0x0102_0304,
             width: 0x0506,
         });

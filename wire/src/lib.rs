@@ -16,8 +16,8 @@ mod frame;
 mod unwrap;
 
 pub use decoder::{decode_all, DecodeError, DecodeStats, FrameError, StreamDecoder};
-pub use frame::{Frame, Pulse, Status};
-pub use unwrap::{Event, EventDecoder, Unwrapper};
+pub use frame::{Frame, PulseFrame, StatusFrame};
+pub use unwrap::{Event, EventDecoder, Pulse, Status, Unwrapper};
 
 /// Frame delimiter on the wire.
 pub const DELIMITER: u8 = 0x00;

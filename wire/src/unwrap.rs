@@ -37,21 +37,59 @@ impl Unwrapper {
     }
 }
 
+/// One light pulse with its rise unwrapped to 64-bit ticks: the pulse every later stage uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Pulse {
+    /// Input channel, 0-based, as wired on the board.
+    pub channel: u8,
+    /// Tick of the first clock edge the synchronised input showed light.
+    pub rise: u64,
+    /// Ticks the input showed light, saturating at 0xFFFF.
+    pub width: u16,
+}
+
+/// A STATUS frame with its stamp unwrapped to 64-bit ticks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Status {
+    /// Tick counter when the frame was queued.
+    pub now: u64,
+    /// Pulses lost since reset because a queue was full (saturating).
+    pub dropped: u32,
+    /// Tick rate in Hz.
+    pub clock_hz: u32,
+    /// Number of sensor inputs in the build.
+    pub sensors: u8,
+    /// Wire-format version.
+    pub version: u8,
+}
+
 /// A frame with its stamp unwrapped to 64 bits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Event {
-    Pulse {
-        channel: u8,
-        rise: u64,
-        width: u16,
-    },
-    Status {
-        now: u64,
-        dropped: u32,
-        clock_hz: u32,
-        sensors: u8,
-        version: u8,
-    },
+    Pulse(Pulse),
+    Status(Status),
+}
+
+impl Unwrapper {
+    /// The frame as an event, its stamp unwrapped against the running time (frames must be
+    /// fed in stream order).
+    pub fn event(&mut self, f: Frame) -> Event {
+        let t = self.unwrap(f.stamp());
+        match f {
+            Frame::Pulse(p) => Event::Pulse(Pulse {
+                channel: p.channel,
+                rise: t,
+                width: p.width,
+            }),
+            Frame::Status(s) => Event::Status(Status {
+                now: t,
+                dropped: s.dropped,
+                clock_hz: s.clock_hz,
+                sensors: s.sensors,
+                version: s.version,
+            }),
+        }
+    }
 }
 
 /// Stream decoder and unwrapper together: bytes → [`Event`]s.
@@ -81,27 +119,7 @@ impl EventDecoder {
     /// Feeds a chunk; `sink` gets every event and `on_bad` every bad frame, in order.
     pub fn push_with(&mut self, bytes: &[u8], mut sink: impl FnMut(Event), on_bad: impl FnMut(DecodeError)) {
         let ticks = &mut self.ticks;
-        self.frames.push_with(
-            bytes,
-            |f| {
-                let t = ticks.unwrap(f.stamp());
-                sink(match f {
-                    Frame::Pulse(p) => Event::Pulse {
-                        channel: p.sensor,
-                        rise: t,
-                        width: p.width,
-                    },
-                    Frame::Status(s) => Event::Status {
-                        now: t,
-                        dropped: s.dropped,
-                        clock_hz: s.clock_hz,
-                        sensors: s.sensors,
-                        version: s.version,
-                    },
-                })
-            },
-            on_bad,
-        )
+        self.frames.push_with(bytes, |f| sink(ticks.event(f)), on_bad)
     }
 
     /// Declares the end of the input (see [`StreamDecoder::finish`]).
@@ -122,5 +140,41 @@ mod tests {
         // A slightly older stamp (a pulse queued after a later status) goes back, not forward.
         assert_eq!(u.unwrap(0xFFFF_FFF0), 0xFFFF_FFF0);
         assert_eq!(u.unwrap(0x0080_0000), 0x1_0080_0000);
+    }
+
+    #[test]
+    fn events_carry_every_field_with_the_stamp_unwrapped() {
+        use crate::{PulseFrame, StatusFrame};
+        let mut u = Unwrapper::new();
+        let s = Frame::Status(StatusFrame {
+            now: 0xFFFF_FFF0,
+            dropped: 7,
+            clock_hz: 48_000_000,
+            sensors: 5,
+            version: 1,
+        });
+        let p = Frame::Pulse(PulseFrame {
+            channel: 3,
+            rise: 0x10,
+            width: 99,
+        });
+        assert_eq!(
+            u.event(s),
+            Event::Status(Status {
+                now: 0xFFFF_FFF0,
+                dropped: 7,
+                clock_hz: 48_000_000,
+                sensors: 5,
+                version: 1
+            })
+        );
+        assert_eq!(
+            u.event(p),
+            Event::Pulse(Pulse {
+                channel: 3,
+                rise: 0x1_0000_0010,
+                width: 99
+            })
+        );
     }
 }

@@ -1,17 +1,14 @@
 //! Properties of the wire format that every reader of the stream relies on.
 
-use lighthouse_wire::{decode_all, DecodeStats, Frame, Pulse, Status, StreamDecoder, DELIMITER};
+use lighthouse_wire::{decode_all, DecodeStats, Frame, PulseFrame, StatusFrame, StreamDecoder, DELIMITER};
 use proptest::prelude::*;
 
 fn frame() -> impl Strategy<Value = Frame> {
     prop_oneof![
-        (any::<u8>(), any::<u32>(), any::<u16>()).prop_map(|(sensor, rise, width)| Frame::Pulse(Pulse {
-            sensor,
-            rise,
-            width
-        })),
+        (any::<u8>(), any::<u32>(), any::<u16>())
+            .prop_map(|(channel, rise, width)| Frame::Pulse(PulseFrame { channel, rise, width })),
         (any::<u32>(), any::<u32>(), any::<u32>(), any::<u8>(), any::<u8>()).prop_map(
-            |(now, dropped, clock_hz, sensors, version)| Frame::Status(Status {
+            |(now, dropped, clock_hz, sensors, version)| Frame::Status(StatusFrame {
                 now,
                 dropped,
                 clock_hz,
@@ -100,8 +97,8 @@ proptest! {
 
 #[test]
 fn every_bad_cause_is_counted() {
-    let good = Frame::Pulse(Pulse {
-        sensor: 1,
+    let good = Frame::Pulse(PulseFrame {
+        channel: 1,
         rise: 2,
         width: 3,
     })

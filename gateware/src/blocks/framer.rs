@@ -367,7 +367,7 @@ mod tests {
 #[cfg(test)]
 mod emit_tests {
     use super::*;
-    use lighthouse_wire::{Frame, Pulse, Status};
+    use lighthouse_wire::{Frame, PulseFrame, StatusFrame};
 
     fn tick(f: &mut Framer) {
         f.clock.next = Clock { clk: false };
@@ -422,8 +422,8 @@ mod emit_tests {
             (0xDEAD_BEEF, 31, 0xFFFF),
         ] {
             let (first, bytes) = frame_of(false, rise, ch << 16 | width);
-            let want = Frame::Pulse(Pulse {
-                sensor: ch as u8,
+            let want = Frame::Pulse(PulseFrame {
+                channel: ch as u8,
                 rise: rise as u32,
                 width: width as u16,
             })
@@ -436,7 +436,7 @@ mod emit_tests {
     #[test]
     fn status_frame_matches_the_wire_encoder() {
         let (_, bytes) = frame_of(true, 1 << 23, 0);
-        let want = Frame::Status(Status {
+        let want = Frame::Status(StatusFrame {
             now: 1 << 23,
             dropped: 7,
             clock_hz: 50_000_000,
@@ -451,8 +451,8 @@ mod emit_tests {
         // Search a pulse whose CRC byte is zero and check it too.
         let mut found = 0;
         for rise in 0..5_000u64 {
-            let frame = Frame::Pulse(Pulse {
-                sensor: 2,
+            let frame = Frame::Pulse(PulseFrame {
+                channel: 2,
                 rise: rise as u32,
                 width: 9,
             });

@@ -501,14 +501,14 @@ impl Meter {
         self.bytes += bytes.len() as u64;
         let (pulses, dropped) = (&mut self.pulses, &mut self.dropped);
         self.decoder.push(bytes, |ev| match ev {
-            Event::Pulse { channel, .. } => {
-                let c = channel as usize;
+            Event::Pulse(p) => {
+                let c = p.channel as usize;
                 if pulses.len() <= c {
                     pulses.resize(c + 1, 0);
                 }
                 pulses[c] += 1;
             }
-            Event::Status { dropped: d, .. } => *dropped = Some(d),
+            Event::Status(st) => *dropped = Some(st.dropped),
         });
     }
 
@@ -548,7 +548,7 @@ impl Meter {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use lighthouse_wire::{Frame, Pulse, Status as WireStatus};
+    use lighthouse_wire::{Frame, PulseFrame, StatusFrame};
     use std::io;
 
     /// Hands out scripted read results, then times out forever.
@@ -573,14 +573,14 @@ mod tests {
     fn stream() -> Vec<u8> {
         let mut bytes = vec![0x55, 0x13, 0x00]; // the cut tail of a frame sent before the recording
         for i in 0..30u32 {
-            Frame::Pulse(Pulse {
-                sensor: (i % 3) as u8,
+            Frame::Pulse(PulseFrame {
+                channel: (i % 3) as u8,
                 rise: 1000 * i,
                 width: 50,
             })
             .encode_into(&mut bytes);
         }
-        Frame::Status(WireStatus {
+        Frame::Status(StatusFrame {
             now: 40_000,
             dropped: 7,
             clock_hz: 50_000_000,
@@ -702,8 +702,8 @@ mod tests {
         let mut m = Meter::new(t0);
         let mut bytes = Vec::new();
         for i in 0..10 {
-            Frame::Pulse(Pulse {
-                sensor: 2,
+            Frame::Pulse(PulseFrame {
+                channel: 2,
                 rise: i,
                 width: 1,
             })

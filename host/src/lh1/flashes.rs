@@ -181,13 +181,13 @@ impl Stretch {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lh1::pulses::PulseRec;
+    use lighthouse_wire::Pulse;
 
     fn pulses_of(list: &[(u8, u64, u16)]) -> Pulses {
         Pulses {
             pulses: list
                 .iter()
-                .map(|&(channel, rise, width)| PulseRec { channel, rise, width })
+                .map(|&(channel, rise, width)| Pulse { channel, rise, width })
                 .collect(),
             clock_hz: 50e6,
             first_stamp: Some(0),

@@ -21,11 +21,11 @@ pub mod summary;
 
 pub use flashes::Flash;
 pub use hits::Hit;
-pub use pulses::{PulseRec, Pulses};
+pub use pulses::Pulses;
 pub use samples::{correct_fcal, samples, Pairing, Sample, SensorSample};
 
 use lighthouse_lh1::BaseStationInfo;
-use lighthouse_wire::DecodeStats;
+use lighthouse_wire::{DecodeStats, Pulse};
 
 /// Everything decoded from one recording.
 #[derive(Debug, Clone)]
@@ -37,7 +37,7 @@ pub struct Decoded {
     /// Pulses lost in the gateware's queue (the latest STATUS `dropped`).
     pub dropped: u32,
     /// Pulses in stream order, with 64-bit rise ticks.
-    pub pulses: Vec<PulseRec>,
+    pub pulses: Vec<Pulse>,
     /// Tick of the first intact frame: time zero of every `time` in this struct.
     pub origin: u64,
     /// Sync flashes in time order.

@@ -1,19 +1,11 @@
 //! Wire events → pulses with 64-bit ticks, plus what the STATUS frames say.
 
-use lighthouse_wire::{DecodeStats, Event, EventDecoder, DE0_NANO_CLOCK_HZ};
-
-/// One pulse, its rise unwrapped to 64 bits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct PulseRec {
-    pub channel: u8,
-    pub rise: u64,
-    pub width: u16,
-}
+use lighthouse_wire::{DecodeStats, Event, EventDecoder, Pulse, Status, DE0_NANO_CLOCK_HZ};
 
 /// The pulses of a recording and what the link said about itself.
 #[derive(Debug, Clone, Default)]
 pub struct Pulses {
-    pub pulses: Vec<PulseRec>,
+    pub pulses: Vec<Pulse>,
     pub stats: DecodeStats,
     /// Tick rate from the first STATUS frame, or the DE0-Nano's when there is none.
     pub clock_hz: f64,
@@ -49,17 +41,17 @@ pub fn collect(bytes: &[u8]) -> Pulses {
     let mut clock = None;
     d.push(bytes, |e| {
         let stamp = match e {
-            Event::Pulse { channel, rise, width } => {
-                out.pulses.push(PulseRec { channel, rise, width });
-                rise
+            Event::Pulse(p) => {
+                out.pulses.push(p);
+                p.rise
             }
-            Event::Status {
+            Event::Status(Status {
                 now,
                 dropped,
                 clock_hz,
                 sensors,
                 ..
-            } => {
+            }) => {
                 if clock.is_none() && clock_hz > 0 {
                     clock = Some(clock_hz as f64);
                 }

@@ -51,8 +51,8 @@ pub fn decode(bytes: &[u8]) -> Decoded {
     let mut pulses = Vec::new();
     let mut clock_hz = None;
     dec.push(bytes, |e| match e {
-        Event::Pulse { channel, rise, width } => pulses.push((channel, rise, width)),
-        Event::Status { clock_hz: c, .. } => clock_hz = Some(c as f64),
+        Event::Pulse(p) => pulses.push((p.channel, p.rise, p.width)),
+        Event::Status(s) => clock_hz = Some(s.clock_hz as f64),
     });
     dec.finish();
     let clock_hz = clock_hz.expect("a STATUS frame");
