@@ -4,7 +4,7 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let d = lighthouse::lh1::decode_recording(data);
+    let d = lighthouse_decode::decode_recording(data);
     let _ = d.pulses_per_channel();
     let _ = d.info();
 });

@@ -9,8 +9,8 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use lighthouse::calibrate::{calibrate_decoded, Options as CalOptions};
-use lighthouse::lh1::{self, Decoded};
 use lighthouse::validate::{validate_decoded, Options as ValOptions};
+use lighthouse_decode::{self as lh1, Decoded};
 use lighthouse_sim::{simulate, Scene, SimOptions};
 use std::time::Duration;
 

@@ -9,8 +9,8 @@
 //! of the shipped paper scene, before any timing.
 
 use lighthouse::calibrate::{calibrate_decoded, Options as CalOptions};
-use lighthouse::lh1::{self, flashes, hits, period, pulses, stations, Decoded};
 use lighthouse::validate::{decoded_samples, validate_decoded, Options as ValOptions};
+use lighthouse_decode::{self as lh1, flashes, hits, period, pulses, stations, Decoded};
 use lighthouse_sim::{simulate, Scene, SimOptions};
 use nix::time::{clock_gettime, ClockId};
 use std::hint::black_box;

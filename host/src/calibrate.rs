@@ -20,8 +20,8 @@
 //! σ to that of the true positions.
 
 use crate::io::swivel_args::SwivelRecording;
-use crate::lh1::{self, Decoded, Pairing, Sample};
 use anyhow::{bail, Result};
+use lighthouse_decode::{self as lh1, Decoded, Pairing, Sample};
 use lighthouse_geometry::circle::{radius_ratios, unit_circle};
 use lighthouse_geometry::conic::{fit_robust, ConicFit, Ellipse, RobustOptions};
 use lighthouse_geometry::legs::{solve_legs, LegSolution, LegSource};
@@ -558,7 +558,7 @@ fn adjust_jointly(
 /// evenly spaced, go into the adjustment.
 mod refine {
     use super::{Options, RefinedRun, Refinement, SensorResult};
-    use crate::lh1::Sample;
+    use lighthouse_decode::Sample;
     use lighthouse_geometry::legs::{LegSolution, LegSource};
     use lighthouse_geometry::pose;
     use lighthouse_geometry::refine::{

@@ -1,7 +1,7 @@
 //! The `lighthouse` library: everything the command line does, callable from Rust.
 //!
-//! * [`lh1`] turns wire-format pulses into sync flashes, OOTX info blocks, sweep hits and
-//!   per-sensor samples.
+//! Decoding (bytes → pulses → flashes → hits → per-station samples) is the crate
+//! `lighthouse_decode`; this crate runs the pipelines on its output.
 //! * [`calibrate`], [`validate`], [`kappa_map`]: the seed paper's method on decoded recordings,
 //!   built on the pure math of `lighthouse_geometry`.
 //! * [`io`] reads and writes files and serial ports (recordings, frame files, reports).
@@ -10,8 +10,8 @@
 
 pub mod calibrate;
 pub mod cli;
+pub mod decode_report;
 pub mod io;
 pub mod kappa_map;
-pub mod lh1;
 pub mod plot;
 pub mod validate;

@@ -7,8 +7,8 @@
 //! Table 3 come side by side; a frame without `design` values gives the same numbers twice.
 
 use crate::io::swivel_args::SwivelRecording;
-use crate::lh1::{self, Decoded, Pairing, Sample};
 use anyhow::{bail, Result};
+use lighthouse_decode::{self as lh1, Decoded, Pairing, Sample};
 use lighthouse_geometry::rig::FrameSpec;
 use lighthouse_geometry::validation::{self, ImageSample, PathOptions, Spread};
 use nalgebra::{Vector2, Vector3};
@@ -398,7 +398,7 @@ pub fn validate_recordings(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lh1::SensorSample;
+    use lighthouse_decode::SensorSample;
     use lighthouse_geometry::pose::Pose;
     use lighthouse_geometry::rig::{LegSpec, SensorSpec};
     use lighthouse_geometry::so3;
@@ -558,7 +558,7 @@ mod tests {
             l.position = v3(&truth["legs"][i]);
         }
         let bytes = std::fs::read(format!("{dir}/swivel-l1.lhs")).unwrap();
-        let decoded = crate::lh1::decode_recording(&bytes);
+        let decoded = lighthouse_decode::decode_recording(&bytes);
         let v = validate_decoded(&f, &[("l1", &decoded)], &Options::default()).unwrap();
         let l = &v.legs[0];
         let anchor = Vector3::from(v3(&truth["runs"]["l1"]["anchor_c"]));

@@ -3,7 +3,7 @@
 
 use lighthouse::calibrate::{calibrate_decoded, Options};
 use lighthouse::io::frame_file;
-use lighthouse::lh1;
+use lighthouse_decode as lh1;
 
 mod common;
 use common::{dist, frame_and_runs, true_frame, vectors};

@@ -1,6 +1,7 @@
 //! `lighthouse decode` against the independent vectors in `shared/vectors/`, and on bad input.
 
-use lighthouse::lh1::{decode_recording, summary};
+use lighthouse::decode_report as summary;
+use lighthouse_decode::decode_recording;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

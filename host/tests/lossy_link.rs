@@ -7,7 +7,7 @@
 //! calibration takes about a second; the link's faults come from `lighthouse_sim::link`.
 
 use lighthouse::calibrate::{calibrate_decoded, Calibration, Options};
-use lighthouse::lh1::{decode_recording, Decoded};
+use lighthouse_decode::{decode_recording, Decoded};
 use lighthouse_geometry::rig::FrameSpec;
 use lighthouse_sim::{damage, simulate, Experiment, LinkFaults, Scene, SimOptions, Truth};
 use lighthouse_wire::{decode_all, DecodeStats, Frame, DELIMITER};

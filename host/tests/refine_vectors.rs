@@ -2,8 +2,8 @@
 //! frame against σ with the generator's true frame, and every sensor-to-leg distance.
 
 use lighthouse::calibrate::{calibrate_decoded, Calibration, Options};
-use lighthouse::lh1;
 use lighthouse::validate::{self, validate_decoded};
+use lighthouse_decode as lh1;
 
 mod common;
 use common::{dist, frame_and_runs, true_frame, vectors};

@@ -4,8 +4,8 @@
 //! point's σ) like the true positions do.
 
 use lighthouse::calibrate::{calibrate_decoded, Calibration, Options};
-use lighthouse::lh1::{decode_recording, Decoded};
 use lighthouse::validate::{self, validate_decoded};
+use lighthouse_decode::{decode_recording, Decoded};
 use lighthouse_geometry::rig::FrameSpec;
 use lighthouse_sim::{recording_name, simulate, Experiment, Scene, SimOptions, Truth};
 

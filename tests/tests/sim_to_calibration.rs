@@ -1,7 +1,7 @@
 //! End to end: simulated world → gateware model bytes → host LH1 decoder → angles (the calibration
 //! of whole scenes is `scenes_calibrate.rs`).
 
-use lighthouse::lh1::decode_recording;
+use lighthouse_decode::decode_recording;
 use lighthouse_sim::{simulate, Scene, SimOptions};
 use std::collections::HashMap;
 

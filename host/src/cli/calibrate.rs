@@ -3,9 +3,9 @@
 
 use crate::calibrate::{calibrate_recordings, Options, Stage};
 use crate::io::{atomic, frame_file, swivel_args};
-use crate::lh1::Pairing;
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
+use lighthouse_decode::Pairing;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]

@@ -1,8 +1,9 @@
 //! `lighthouse decode FILE.lhs [--json OUT] [--csv OUT] [--pulses OUT]`.
 
+use crate::decode_report as summary;
 use crate::io::atomic;
-use crate::lh1::{decode_recording, summary};
 use anyhow::{Context, Result};
+use lighthouse_decode::decode_recording;
 use std::path::PathBuf;
 
 /// Decode a recording and print what it holds; optionally write JSON and CSV.

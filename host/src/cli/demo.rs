@@ -5,10 +5,10 @@
 use crate::calibrate::{self, calibrate_decoded, Stage};
 use crate::io::{atomic, frame_file};
 use crate::kappa_map::{self, Config};
-use crate::lh1::{decode_recording, Decoded};
 use crate::validate::{self, validate_decoded};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
+use lighthouse_decode::{decode_recording, Decoded};
 use lighthouse_geometry::rig::FrameSpec;
 use lighthouse_sim::{recording_name, simulate, Scene, SimOptions, Truth};
 use std::io::IsTerminal;
@@ -87,7 +87,7 @@ pub fn run(args: Args) -> Result<i32> {
             "  {file:<16} {:>7.1} s  {:>8} pulses  {:>6} samples  {} bad frames  {} dropped  window {:.6} ms  id {}",
             d.duration,
             d.stats.pulses,
-            crate::lh1::samples(&d.hits, crate::lh1::Pairing::InterpolateTheta).len(),
+            lighthouse_decode::samples(&d.hits, lighthouse_decode::Pairing::InterpolateTheta).len(),
             d.stats.bad_frames(),
             d.dropped,
             d.window_period * 1e3,

@@ -2,8 +2,8 @@
 //! section 7, Table 3 and Fig. 10).
 
 use crate::io::{frame_file, swivel_args};
-use crate::lh1::Pairing;
 use crate::validate::{self, Options};
+use lighthouse_decode::Pairing;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {

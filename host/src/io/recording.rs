@@ -4,7 +4,7 @@
 //! without this check an empty file, a file of the wrong kind or one recorded at the wrong baud
 //! rate would pass as a recording in which nothing happened.
 
-use crate::lh1::Decoded;
+use lighthouse_decode::Decoded;
 
 /// Why `d` is not a recording of the capture board, or `None` when it has intact frames.
 pub fn unusable(d: &Decoded) -> Option<String> {
@@ -26,7 +26,7 @@ pub fn unusable(d: &Decoded) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lh1::decode_recording;
+    use lighthouse_decode::decode_recording;
 
     #[test]
     fn empty_and_random_files_are_not_recordings() {

@@ -23,7 +23,7 @@ pub struct SwivelRecording {
     pub leg: String,
     pub leg_index: usize,
     pub path: PathBuf,
-    pub decoded: crate::lh1::Decoded,
+    pub decoded: lighthouse_decode::Decoded,
 }
 
 /// What is wrong with the `--swivel` arguments.
@@ -133,7 +133,7 @@ pub fn read_bytes(arg: &SwivelArg) -> Result<Vec<u8>, SwivelArgError> {
 /// Reads and decodes one recording with `lighthouse::lh1`.
 pub fn load_one(arg: &SwivelArg) -> Result<SwivelRecording, SwivelArgError> {
     let bytes = read_bytes(arg)?;
-    let decoded = crate::lh1::decode_recording(&bytes);
+    let decoded = lighthouse_decode::decode_recording(&bytes);
     Ok(SwivelRecording {
         leg: arg.leg.clone(),
         leg_index: arg.leg_index,

@@ -105,8 +105,8 @@ pub fn write(path: &Path, v: &Validation) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lh1::Pairing;
     use crate::validate::{Figures, LegValidation};
+    use lighthouse_decode::Pairing;
 
     #[test]
     fn draws_one_panel_per_leg_with_both_lines() {

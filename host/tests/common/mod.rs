@@ -3,7 +3,7 @@
 #![allow(dead_code)] // each test binary uses its own part
 
 use lighthouse::io::frame_file;
-use lighthouse::lh1;
+use lighthouse_decode as lh1;
 use lighthouse_geometry::rig::FrameSpec;
 use std::path::{Path, PathBuf};
 

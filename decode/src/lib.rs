@@ -17,7 +17,6 @@ pub mod period;
 pub mod pulses;
 pub mod samples;
 pub mod stations;
-pub mod summary;
 
 pub use flashes::Flash;
 pub use hits::Hit;

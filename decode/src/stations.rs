@@ -1,6 +1,6 @@
 //! OOTX data bits of each base station → its info block.
 
-use super::Flash;
+use crate::Flash;
 use lighthouse_lh1::{BaseStationInfo, OotxDecoder};
 
 /// What one base-station slot sent over OOTX.

@@ -3,9 +3,9 @@
 //! A hit belongs to the latest window opened before it; its time is the pulse centre (rise +
 //! width/2) and its angle `π·(t − t_sync)/period − π/2` with the window's measured period.
 
-use super::period::Window;
-use super::pulses::Pulses;
-use super::Flash;
+use crate::period::Window;
+use crate::pulses::Pulses;
+use crate::Flash;
 use lighthouse_lh1::{sweep_angle, FIELD_OF_VIEW, SYNC_MAX_S, SYNC_MIN_S};
 
 /// One sweep hit.

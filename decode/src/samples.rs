@@ -6,7 +6,7 @@
 //! time of the φ hit from the θ windows before and after it. Where the later θ is missing the
 //! sample keeps θ as measured and says so.
 
-use super::Hit;
+use crate::Hit;
 use std::collections::BTreeMap;
 
 /// How θ and φ of a sample are paired.

@@ -7,7 +7,7 @@
 //! base station over ~1 s around each window. Averaging, rather than a plain median, takes the
 //! 20 ns tick quantisation out of the estimate.
 
-use super::flashes::{median, Flash};
+use crate::flashes::{median, Flash};
 use lighthouse_lh1::WINDOW_S;
 
 /// Half-width, in spacings, of the running window (±60 spacings ≈ 1 s).

@@ -1,6 +1,6 @@
 //! The machine-readable summary of a decoded recording (`decode --json`), and its CSV of hits.
 
-use super::Decoded;
+use lighthouse_decode::Decoded;
 use lighthouse_lh1::Fcal;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -22,7 +22,7 @@ pub struct Summary {
     pub pulses_per_channel: Vec<u64>,
     pub flashes: usize,
     pub hits: usize,
-    pub rejected_pulses: super::hits::Rejected,
+    pub rejected_pulses: lighthouse_decode::hits::Rejected,
 }
 
 #[derive(Debug, Clone, Serialize)]

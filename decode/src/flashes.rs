@@ -5,7 +5,7 @@
 //! stretch by a few µs, so each channel's stretch (how much longer than nominal its recent
 //! sync pulses were) is tracked and taken off before rounding.
 
-use super::pulses::Pulses;
+use crate::pulses::Pulses;
 use lighthouse_lh1::{SyncCode, SYNC_MAX_S, SYNC_MIN_S};
 
 /// Sync pulses whose rises are this close belong to one flash (flashes of two base stations
