@@ -6,7 +6,7 @@
 //! sync pulses were) is tracked and taken off before rounding.
 
 use crate::pulses::Pulses;
-use lighthouse_lh1::{SyncCode, SYNC_MAX_S, SYNC_MIN_S};
+use lighthouse_lh1::{Slot, SyncCode, SYNC_MAX_S, SYNC_MIN_S};
 
 /// Sync pulses whose rises are this close belong to one flash (flashes of two base stations
 /// are ~400 µs apart; one flash reaches all sensors within well under a µs).
@@ -30,8 +30,8 @@ pub struct Flash {
     /// How many sensors saw it, and how many of them agreed with the code.
     pub sensors: u8,
     pub agreeing: u8,
-    /// Base-station slot: 0 for the first flash of a window, 1 for a second one ~400 µs later.
-    pub station: u8,
+    /// Base-station slot: the first flash of a window, or a second one ~400 µs later.
+    pub slot: Slot,
 }
 
 /// Groups the sync pulses of a recording into flashes, in time order.
@@ -60,7 +60,7 @@ pub fn group(p: &Pulses) -> Vec<Flash> {
         f.t0 = p.seconds(f.rise);
         if let Some(prev) = flashes.last() {
             if f.t0 - prev.t0 < SECOND_STATION_S {
-                f.station = prev.station.saturating_add(1);
+                f.slot = Slot::Second;
             }
         }
         flashes.push(f);
@@ -112,7 +112,7 @@ fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch, buf: &mut Sc
         code,
         sensors: group.len().min(255) as u8,
         agreeing: best,
-        station: 0,
+        slot: Slot::First,
     }
 }
 
@@ -216,7 +216,7 @@ mod tests {
         assert_eq!(f[0].agreeing, 3);
         assert_eq!(f[0].rise, 1001.0);
         assert_eq!(f[1].code, SyncCode::from_index(2));
-        assert_eq!(f[1].station, 0);
+        assert_eq!(f[1].slot, Slot::First);
     }
 
     #[test]
@@ -243,7 +243,10 @@ mod tests {
             (0, 416_667, ticks(1, 0.0)),
         ]);
         let f = group(&p);
-        assert_eq!(f.iter().map(|x| x.station).collect::<Vec<_>>(), vec![0, 1, 0]);
+        assert_eq!(
+            f.iter().map(|x| x.slot).collect::<Vec<_>>(),
+            vec![Slot::First, Slot::Second, Slot::First]
+        );
     }
 
     #[test]

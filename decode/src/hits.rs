@@ -6,7 +6,7 @@
 use crate::period::Window;
 use crate::pulses::Pulses;
 use crate::Flash;
-use lighthouse_lh1::{sweep_angle, FIELD_OF_VIEW, SYNC_MAX_S, SYNC_MIN_S};
+use lighthouse_lh1::{sweep_angle, Axis, Slot, FIELD_OF_VIEW, SYNC_MAX_S, SYNC_MIN_S};
 
 /// One sweep hit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -14,10 +14,10 @@ pub struct Hit {
     /// Window number (see [`Window::number`]).
     pub window: u64,
     pub channel: u8,
-    /// 0: θ (horizontal), 1: φ (vertical).
-    pub axis: u8,
+    /// θ (horizontal) or φ (vertical).
+    pub axis: Axis,
     /// Base-station slot that swept.
-    pub station: u8,
+    pub slot: Slot,
     /// Radians.
     pub angle: f64,
     /// Seconds from time zero to the centre of the hit.
@@ -81,7 +81,7 @@ pub fn classify(p: &Pulses, _flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>
             window: win.number,
             channel: q.channel,
             axis: win.axis,
-            station: win.station,
+            slot: win.slot,
             angle,
             time: p.seconds(centre),
             width: q.width as f64 / hz,

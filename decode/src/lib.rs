@@ -1,27 +1,37 @@
-//! LH1 decoding: bytes → pulses → sync flashes → sweep hits → per-sensor samples.
+//! LH1 decoding: the capture board's bytes → pulses → sync flashes → sweep windows → sweep hits
+//! → per-station samples, and each base station's OOTX info block.
 //!
-//! Each stage is a function of the previous one's output, so each can be tested alone:
+//! Each stage is a function of the previous one's output, so each can be tested alone; read the
+//! modules in this order:
 //!
 //! * [`pulses`]: wire events with 64-bit ticks, the time origin and the link's health;
-//! * [`flashes`]: sync pulses of all sensors grouped into flashes, their codes decided by
-//!   majority, each sensor's sync-pulse stretch tracked so the nearest code stays right;
-//! * [`period`]: the window period measured from the flashes (a running robust mean), which
-//!   absorbs the crystal mismatch between the base station and the gateware;
+//! * [`flashes`]: sync pulses of all sensors grouped into flashes, their codes decided, each
+//!   sensor's sync-pulse stretch tracked so the nearest code stays right;
+//! * [`period`]: the sweep windows and their period measured from the flashes (a running robust
+//!   mean), which absorbs the crystal mismatch between the base station and the capture board;
 //! * [`hits`]: sweep pulses turned into angles from their centre;
 //! * [`samples`]: θ and φ of each sensor paired into samples;
-//! * [`stations`]: OOTX frames of each base station into its info block.
+//! * [`stations`]: OOTX frames of each base station into its info block;
+//! * [`station_samples`]: one station's samples with its factory calibration undone — what the
+//!   calibration, validation and tracking pipelines start from.
+//!
+//! Depends on `lighthouse-wire` (the byte format) and `lighthouse-lh1` (the signal's facts)
+//! only; files, ports and reports are the host's.
 
 pub mod flashes;
 pub mod hits;
 pub mod period;
 pub mod pulses;
 pub mod samples;
+pub mod station_samples;
 pub mod stations;
 
 pub use flashes::Flash;
 pub use hits::Hit;
 pub use pulses::Pulses;
-pub use samples::{correct_fcal, samples, Pairing, Sample, SensorSample};
+pub use samples::{samples, Pairing, Sample, SensorSample};
+pub use station_samples::{busiest_slot, correct_fcal, FcalApplied, SampleOptions, StationSamples};
+pub use stations::BaseStation;
 
 use lighthouse_lh1::BaseStationInfo;
 use lighthouse_wire::{DecodeStats, Pulse};
@@ -50,7 +60,7 @@ pub struct Decoded {
     /// Measured window period, seconds (median over the recording).
     pub window_period: f64,
     /// Base stations seen, by slot (0: the first flash of a window; 1: the second one).
-    pub base_stations: Vec<stations::Station>,
+    pub base_stations: Vec<BaseStation>,
     /// Seconds from the first to the last frame stamp.
     pub duration: f64,
 }
@@ -59,21 +69,6 @@ impl Decoded {
     /// The info block of the first base station that sent a complete OOTX frame.
     pub fn info(&self) -> Option<&BaseStationInfo> {
         self.base_stations.iter().find_map(|s| s.info.as_ref())
-    }
-
-    /// The base-station info to correct this run's samples with: its own, or, when its OOTX
-    /// frames were all lost on the link, the first of `session`'s (one session, one base
-    /// station) together with the name of the run it came from. Correcting some runs of a
-    /// session and not others bends the calibrated frame (0.35 mm instead of 0.09 mm on the
-    /// paper scene at 57,600 baud, where three of four runs lost their OOTX frame).
-    pub fn session_info<'a>(
-        &'a self,
-        session: &[(&'a str, &'a Decoded)],
-    ) -> Option<(&'a BaseStationInfo, Option<&'a str>)> {
-        match self.info() {
-            Some(i) => Some((i, None)),
-            None => session.iter().find_map(|(l, d)| d.info().map(|i| (i, Some(*l)))),
-        }
     }
 
     /// Pulses per channel, for channels 0..=max seen.

@@ -8,7 +8,7 @@
 //! 20 ns tick quantisation out of the estimate.
 
 use crate::flashes::{median, Flash};
-use lighthouse_lh1::WINDOW_S;
+use lighthouse_lh1::{Axis, Slot, WINDOW_S};
 
 /// Half-width, in spacings, of the running window (±60 spacings ≈ 1 s).
 const HALF_SPAN: usize = 60;
@@ -27,10 +27,10 @@ pub struct Window {
     pub t0: f64,
     /// Pulse length of the opening flash, seconds.
     pub length: f64,
-    /// Which rotor sweeps: 0 (θ) or 1 (φ).
-    pub axis: u8,
+    /// Which rotor sweeps.
+    pub axis: Axis,
     /// Base-station slot of the opening flash.
-    pub station: u8,
+    pub slot: Slot,
     /// Local window period, seconds.
     pub period: f64,
     /// Window number counted from the first window, in periods (gaps from missed flashes kept).
@@ -43,12 +43,9 @@ pub fn measure(flashes: &[Flash]) -> Vec<Window> {
     // Spacing samples between successive flashes of the same slot, per period (missed flashes
     // leave gaps of 2 or 3 periods, still usable).
     let mut spacings: Vec<(usize, f64)> = Vec::new(); // (flash index, spacing per period)
-    let mut last_of_slot: Vec<Option<usize>> = Vec::new();
+    let mut last_of_slot: [Option<usize>; 2] = [None; 2];
     for (i, f) in flashes.iter().enumerate() {
-        let s = f.station as usize;
-        if last_of_slot.len() <= s {
-            last_of_slot.resize(s + 1, None);
-        }
+        let s = f.slot.index();
         if let Some(j) = last_of_slot[s] {
             let d = f.t0 - flashes[j].t0;
             let k = (d / WINDOW_S).round();
@@ -77,7 +74,7 @@ pub fn measure(flashes: &[Flash]) -> Vec<Window> {
             t0: f.t0,
             length: f.length,
             axis: f.code.axis,
-            station: f.station,
+            slot: f.slot,
             period,
             number: ((f.t0 - first_t0) / period).round().max(0.0) as u64,
         });
@@ -156,13 +153,13 @@ mod tests {
             t0,
             length: 65e-6,
             code: SyncCode {
-                axis,
+                axis: Axis::from_bit(axis == 1),
                 data: false,
                 skip: false,
             },
             sensors: 4,
             agreeing: 4,
-            station: 0,
+            slot: Slot::First,
         }
     }
 

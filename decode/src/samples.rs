@@ -7,6 +7,7 @@
 //! sample keeps θ as measured and says so.
 
 use crate::Hit;
+use lighthouse_lh1::{Axis, Slot};
 use std::collections::BTreeMap;
 
 /// How θ and φ of a sample are paired.
@@ -18,6 +19,24 @@ pub enum Pairing {
     /// θ interpolated to the φ time (the default).
     #[default]
     InterpolateTheta,
+}
+
+impl Pairing {
+    /// The name reports use (`interpolate_theta`, `as_measured`), as serde writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Pairing::InterpolateTheta => "interpolate_theta",
+            Pairing::AsMeasured => "as_measured",
+        }
+    }
+
+    /// How θ and φ were paired, in words for a report.
+    pub fn note(self) -> &'static str {
+        match self {
+            Pairing::InterpolateTheta => "θ interpolated to the time of the following φ window",
+            Pairing::AsMeasured => "θ and φ as measured in consecutive windows (8.33 ms apart)",
+        }
+    }
 }
 
 /// One sensor's angles in a sample.
@@ -37,7 +56,7 @@ pub struct SensorSample {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
     /// Base-station slot.
-    pub station: u8,
+    pub slot: Slot,
     /// Number of the θ window.
     pub window: u64,
     /// Mean φ time of the sensors, seconds.
@@ -57,7 +76,7 @@ impl Sample {
 /// maps' allocations were most of the pairing's time.)
 struct WindowHits {
     num: u64,
-    axis: u8,
+    axis: Axis,
     hits: Vec<Hit>,
 }
 
@@ -74,13 +93,9 @@ impl WindowHits {
 pub fn samples(hits: &[Hit], pairing: Pairing) -> Vec<Sample> {
     // Per station slot, its windows in number order; a channel seen twice in one window keeps
     // its widest pulse (a reflection is weaker than the direct hit).
-    let mut stations: Vec<Vec<WindowHits>> = Vec::new();
+    let mut stations: [Vec<WindowHits>; 2] = Default::default();
     for h in hits {
-        let st = h.station as usize;
-        if stations.len() <= st {
-            stations.resize_with(st + 1, Vec::new);
-        }
-        let list = &mut stations[st];
+        let list = &mut stations[h.slot.index()];
         let fresh = || WindowHits {
             num: h.window,
             axis: h.axis,
@@ -112,28 +127,28 @@ pub fn samples(hits: &[Hit], pairing: Pairing) -> Vec<Sample> {
         }
     }
     let mut out = Vec::new();
-    for (st, list) in stations.iter().enumerate() {
+    for (slot, list) in Slot::BOTH.into_iter().zip(&stations) {
         if list.is_empty() {
             continue;
         }
         // A station sweeps every window (one station) or every other window (two stations):
         // its own windows step by `stride`.
         let stride = station_stride(list);
-        let find = |num: u64, axis: u8| {
+        let find = |num: u64, axis: Axis| {
             list.binary_search_by_key(&num, |w| w.num)
                 .ok()
                 .map(|i| &list[i])
                 .filter(|w| w.axis == axis)
         };
         for theta_hits in list {
-            if theta_hits.axis != 0 {
+            if theta_hits.axis != Axis::Theta {
                 continue;
             }
             let num = theta_hits.num;
-            let Some(phi_hits) = find(num + stride, 1) else {
+            let Some(phi_hits) = find(num + stride, Axis::Phi) else {
                 continue;
             };
-            let next_theta = find(num + 2 * stride, 0);
+            let next_theta = find(num + 2 * stride, Axis::Theta);
             let mut sensors = Vec::with_capacity(phi_hits.hits.len());
             for ph in &phi_hits.hits {
                 let ch = ph.channel;
@@ -159,7 +174,7 @@ pub fn samples(hits: &[Hit], pairing: Pairing) -> Vec<Sample> {
             if !sensors.is_empty() {
                 let time = sensors.iter().map(|s| s.t_phi).sum::<f64>() / sensors.len() as f64;
                 out.push(Sample {
-                    station: st as u8,
+                    slot,
                     window: num,
                     time,
                     sensors,
@@ -169,21 +184,6 @@ pub fn samples(hits: &[Hit], pairing: Pairing) -> Vec<Sample> {
     }
     out.sort_by(|a, b| a.time.total_cmp(&b.time));
     out
-}
-
-/// Undoes the base station's factory calibration on every sensor sample (both angles at once:
-/// the tilt and curve terms of one rotor depend on the other axis). See `lighthouse_lh1::fcal`.
-pub fn correct_fcal(samples: &mut [Sample], fcal: &lighthouse_lh1::Fcal) {
-    if fcal.is_zero() {
-        return;
-    }
-    for s in samples {
-        for x in &mut s.sensors {
-            let [t, p] = fcal.correct([x.theta, x.phi]);
-            x.theta = t;
-            x.phi = p;
-        }
-    }
 }
 
 /// The most common step between a station's successive window numbers.
@@ -206,8 +206,8 @@ mod tests {
         Hit {
             window,
             channel,
-            axis: (window % 2) as u8,
-            station: 0,
+            axis: Axis::from_bit(window % 2 == 1),
+            slot: Slot::First,
             angle,
             time,
             width: 5e-6,
@@ -238,31 +238,6 @@ mod tests {
         assert!(s[1].sensor(1).is_none());
         let m = samples(&hits, Pairing::AsMeasured);
         assert_eq!(m[0].sensor(0).unwrap().theta, 0.10);
-    }
-
-    #[test]
-    fn fcal_correction_inverts_the_model() {
-        let f = lighthouse_lh1::Fcal {
-            phase: [0.01, -0.02],
-            tilt: [0.003, 0.0],
-            ..Default::default()
-        };
-        let [mt, mp] = f.distort([0.2, -0.1]);
-        let mut s = vec![Sample {
-            station: 0,
-            window: 0,
-            time: 0.0,
-            sensors: vec![SensorSample {
-                channel: 0,
-                theta: mt,
-                phi: mp,
-                t_theta: 0.0,
-                t_phi: 0.0,
-                interpolated: false,
-            }],
-        }];
-        correct_fcal(&mut s, &f);
-        assert!((s[0].sensors[0].theta - 0.2).abs() < 1e-12 && (s[0].sensors[0].phi + 0.1).abs() < 1e-12);
     }
 
     #[test]

@@ -1,13 +1,13 @@
 //! OOTX data bits of each base station → its info block.
 
 use crate::Flash;
-use lighthouse_lh1::{BaseStationInfo, OotxDecoder};
+use lighthouse_lh1::{BaseStationInfo, OotxDecoder, Slot};
 
 /// What one base-station slot sent over OOTX.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct Station {
-    /// Slot: 0 for the first flash of a window, 1 for the second.
-    pub slot: u8,
+pub struct BaseStation {
+    /// Which flash of a window is this station's.
+    pub slot: Slot,
     /// The first complete, CRC-checked info block.
     pub info: Option<BaseStationInfo>,
     /// Good OOTX frames.
@@ -19,14 +19,14 @@ pub struct Station {
 }
 
 /// Feeds each slot's flashes' data bits to an OOTX decoder.
-pub fn decode(flashes: &[Flash]) -> Vec<Station> {
-    let mut out: Vec<(Station, OotxDecoder)> = Vec::new();
+pub fn decode(flashes: &[Flash]) -> Vec<BaseStation> {
+    let mut out: Vec<(BaseStation, OotxDecoder)> = Vec::new();
     for f in flashes {
-        let s = f.station as usize;
+        let s = f.slot.index();
         while out.len() <= s {
-            let slot = out.len() as u8;
+            let slot = Slot::from_index(out.len()).unwrap_or_default();
             out.push((
-                Station {
+                BaseStation {
                     slot,
                     ..Default::default()
                 },

@@ -6,6 +6,7 @@
 //! * [`conic`], [`circle`], [`legs`], [`swivel`]: the calibration — ellipse fit, circle from its
 //!   image and radius ratios, leg positions from distances, sensor positions from ratios.
 //! * [`refine`]: bundle adjustment of the swivel runs (every image point, not only the ratios).
+//! * [`image`]: measured angles → the image point `(tan θ, tan φ)` every solver uses.
 //! * [`so3`], [`pose`]: rotations on SO(3); the pose of frame B in frame C from image points.
 //! * [`kappa`]: relative condition number of the sensor positions (section 4, appendix A).
 //! * [`validation`]: the swivel point's reconstructed path and its spread (section 7).
@@ -15,6 +16,7 @@ pub mod rig;
 // calib: conic fit, circle from its image, leg positions, sensor solve.
 pub mod circle;
 pub mod conic;
+pub mod image;
 pub mod kappa;
 pub mod legs;
 pub mod pose;

@@ -144,6 +144,27 @@ impl FrameSpec {
     pub fn sensor_design(&self, s: &SensorSpec) -> [f64; 3] {
         s.design.unwrap_or(s.position)
     }
+
+    /// The calibrated frame: this one with measured positions, each entry's design value kept
+    /// in `design` (an already calibrated input keeps its original design, not the previous
+    /// measurement). `sensors[i]` / `legs[j]` are the measured positions of `self.sensors[i]` /
+    /// `self.legs[j]`; `None` leaves that entry as it was.
+    pub fn with_measured(&self, sensors: &[Option<[f64; 3]>], legs: &[Option<[f64; 3]>]) -> FrameSpec {
+        let mut out = self.clone();
+        for (s, m) in out.sensors.iter_mut().zip(sensors) {
+            if let Some(p) = m {
+                s.design = Some(s.design.unwrap_or(s.position));
+                s.position = *p;
+            }
+        }
+        for (l, m) in out.legs.iter_mut().zip(legs) {
+            if let Some(p) = m {
+                l.design = Some(l.design.unwrap_or(l.position));
+                l.position = *p;
+            }
+        }
+        out
+    }
 }
 
 fn check_finite(what: &str, v: &[f64; 3]) -> Result<(), RigError> {

@@ -9,7 +9,7 @@
 //! of the shipped paper scene, before any timing.
 
 use lighthouse::calibrate::{calibrate_decoded, Options as CalOptions};
-use lighthouse::validate::{decoded_samples, validate_decoded, Options as ValOptions};
+use lighthouse::validate::{validate_decoded, Options as ValOptions};
 use lighthouse_decode::{self as lh1, flashes, hits, period, pulses, stations, Decoded};
 use lighthouse_sim::{simulate, Scene, SimOptions};
 use nix::time::{clock_gettime, ClockId};
@@ -103,11 +103,11 @@ fn main() {
             }),
         ),
         (
-            "samples + fcal (validate::decoded_samples)",
+            "station samples + fcal (Decoded::station_samples)",
             time(repeats, || {
                 decoded
                     .iter()
-                    .map(|(_, d)| decoded_samples(d, &vopts))
+                    .map(|(_, d)| d.station_samples(&vopts.samples(), &[]))
                     .collect::<Vec<_>>()
             }),
         ),

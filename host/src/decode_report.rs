@@ -1,7 +1,7 @@
 //! The machine-readable summary of a decoded recording (`decode --json`), and its CSV of hits.
 
 use lighthouse_decode::Decoded;
-use lighthouse_lh1::Fcal;
+use lighthouse_lh1::{Fcal, Slot};
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -27,7 +27,7 @@ pub struct Summary {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct StationSummary {
-    pub slot: u8,
+    pub slot: Slot,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub id: Option<u32>,
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -74,7 +74,7 @@ fn angle_errors(set: &str) -> Vec<f64> {
     let d = decode_recording(&bytes);
     let truth = csv_rows(&vectors(set).join("l1-hits.csv"));
     assert_eq!(d.hits.len(), truth.len());
-    let ours: std::collections::HashMap<(u64, u8, u8), f64> = d
+    let ours: std::collections::HashMap<(u64, u8, lighthouse_lh1::Axis), f64> = d
         .hits
         .iter()
         .map(|h| ((h.window, h.channel, h.axis), h.angle))
@@ -292,9 +292,15 @@ fn a_run_that_lost_its_ootx_frames_borrows_the_sessions_factory_calibration() {
     }
     assert!(lost.info().is_none());
     // Its own info when it has one; another run's, named, when it has none; none alone.
-    let (info, from) = l1.session_info(&[("l2", &lost)]).unwrap();
+    let (info, from) = l1
+        .session_info(lighthouse_lh1::Slot::First, &[("l2", &lost)])
+        .unwrap();
     assert_eq!((info, from), (&own, None));
-    let (info, from) = lost.session_info(&[("l2", &lost), ("l1", &l1)]).unwrap();
+    let (info, from) = lost
+        .session_info(lighthouse_lh1::Slot::First, &[("l2", &lost), ("l1", &l1)])
+        .unwrap();
     assert_eq!((info, from), (&own, Some("l1")));
-    assert!(lost.session_info(&[("l2", &lost)]).is_none());
+    assert!(lost
+        .session_info(lighthouse_lh1::Slot::First, &[("l2", &lost)])
+        .is_none());
 }

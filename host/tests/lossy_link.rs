@@ -281,7 +281,7 @@ fn calibration_through_a_lossy_link_degrades_gracefully() {
         for r in &cal.runs {
             assert!(r.bad_frames > 0, "{name}: {r:?}");
             assert!(r.kept < 1.0 && r.kept >= kept_at_least, "{name}: kept {}", r.kept);
-            assert!(r.kept_worst <= r.kept && r.sample_slots > 0);
+            assert!(r.kept_worst <= r.kept && r.possible_samples > 0);
         }
         let json = cal.to_json();
         let run0 = &json["runs"][0];
@@ -289,7 +289,7 @@ fn calibration_through_a_lossy_link_degrades_gracefully() {
             "bad_frames",
             "frames",
             "dropped",
-            "sample_slots",
+            "possible_samples",
             "sensor_samples",
             "kept",
             "kept_worst",

@@ -6,11 +6,13 @@
 
 pub mod fcal;
 pub mod info;
+pub mod names;
 pub mod ootx;
 pub mod sync;
 
 pub use fcal::Fcal;
 pub use info::BaseStationInfo;
+pub use names::{Axis, Slot};
 pub use ootx::{OotxDecoder, OotxError};
 pub use sync::SyncCode;
 

@@ -3,13 +3,13 @@
 //! Nominal length in 48 MHz ticks is `3000 + 500·axis + 1000·data + 2000·skip`, which is
 //! `3000 + 500·index` with `index = axis + 2·data + 4·skip`: eight lengths 10.42 µs apart.
 
-use crate::SYNC_CLOCK_HZ;
+use crate::{Axis, SYNC_CLOCK_HZ};
 
 /// The three bits a sync pulse carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
 pub struct SyncCode {
-    /// 0: the vertical-axis rotor sweeps next (θ); 1: the other rotor (φ).
-    pub axis: u8,
+    /// The rotor that sweeps next: θ (the vertical-axis rotor) or φ.
+    pub axis: Axis,
     /// One bit of the OOTX stream.
     pub data: bool,
     /// This base station does not sweep in this window.
@@ -24,13 +24,13 @@ pub const CODE_BASE_S: f64 = 3000.0 / SYNC_CLOCK_HZ;
 impl SyncCode {
     /// `axis + 2·data + 4·skip`.
     pub fn index(self) -> u8 {
-        (self.axis & 1) | (self.data as u8) << 1 | (self.skip as u8) << 2
+        self.axis as u8 | (self.data as u8) << 1 | (self.skip as u8) << 2
     }
 
     /// The code with this index (only the low three bits are used).
     pub fn from_index(i: u8) -> SyncCode {
         SyncCode {
-            axis: i & 1,
+            axis: Axis::from_bit(i & 1 != 0),
             data: i & 2 != 0,
             skip: i & 4 != 0,
         }
@@ -59,7 +59,7 @@ mod tests {
         assert!((SyncCode::from_index(0).nominal_length_s() - 62.5e-6).abs() < 1e-12);
         assert!((SyncCode::from_index(7).nominal_length_s() - 6500.0 / 48e6).abs() < 1e-12);
         let c = SyncCode {
-            axis: 1,
+            axis: Axis::Phi,
             data: false,
             skip: true,
         };

@@ -1,7 +1,7 @@
 //! One swivel run: the world in motion → light on the gateware's pins, with the truth of
 //! every sync flash and sweep hit.
 
-use lighthouse_lh1::{sweep_time, SyncCode, FIELD_OF_VIEW};
+use lighthouse_lh1::{sweep_time, Axis, SyncCode, FIELD_OF_VIEW};
 use nalgebra::{Rotation3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -27,7 +27,7 @@ pub struct Hit {
     /// Window index of the run (0 = the first window with a flash).
     pub window: usize,
     pub station: usize,
-    pub axis: u8,
+    pub axis: Axis,
     pub channel: u8,
     /// World time (s from gateware reset, in the base station's clock) at which the light
     /// plane crossed the sensor's optical centre.
@@ -51,7 +51,7 @@ pub struct WindowTruth {
     pub time: f64,
     /// The station that sweeps in this window and its axis.
     pub station: usize,
-    pub axis: u8,
+    pub axis: Axis,
     /// The code each station flashed (index = station).
     pub codes: Vec<SyncCode>,
     /// Heading of the frame at mid-window (radians).
@@ -177,7 +177,7 @@ impl World<'_> {
             let t_master = first_flash + k as f64 * w;
             let seq = sequence0 + k;
             let sweeping = seq % n_st;
-            let axis = ((seq / n_st) % 2) as u8;
+            let axis = Axis::from_bit((seq / n_st) % 2 == 1);
             let mut codes = Vec::with_capacity(n_st);
             for (si, st) in self.stations.iter().enumerate() {
                 let bits = &st.ootx_bits;
@@ -222,7 +222,7 @@ impl World<'_> {
                     let pose = self.pose(&motion, &leg, t);
                     let p_c = st.to_c(&pose.point(&s.position));
                     let ideal = [p_c.x.atan2(p_c.z), p_c.y.atan2(p_c.z)];
-                    let swept = fcal.distort(ideal)[axis as usize];
+                    let swept = fcal.distort(ideal)[axis.index()];
                     let t_new = t_sync + sweep_time(swept, st.window);
                     let done = (t_new - t).abs() < 1e-13;
                     t = t_new;

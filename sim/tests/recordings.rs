@@ -254,7 +254,14 @@ fn two_stations_interleave_and_both_ids_arrive() {
         if k > 0 {
             let prev = &truth.windows[k - 1];
             assert_eq!(w.station, 1 - prev.station);
-            assert_eq!(w.axis, if w.station == 0 { 1 - prev.axis } else { prev.axis });
+            assert_eq!(
+                w.axis,
+                if w.station == 0 {
+                    prev.axis.other()
+                } else {
+                    prev.axis
+                }
+            );
         }
     }
     let hits = sorted(d.hits(d.window_ticks(2)));

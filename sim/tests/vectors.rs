@@ -57,7 +57,7 @@ fn the_reference_decoder_reads_the_independent_vectors_to_their_truth() {
     assert_eq!(hits.len(), truth.len());
     let mut worst: f64 = 0.0;
     for (h, t) in hits.iter().zip(&truth) {
-        assert_eq!((h.flash, h.channel, h.axis), (t.0, t.1, t.2));
+        assert_eq!((h.flash, h.channel, u8::from(h.axis)), (t.0, t.1, t.2));
         worst = worst.max((h.angle - t.3).abs());
     }
     // Their angles are printed to 1e-9 rad; the quantisation is 7.5 µrad.

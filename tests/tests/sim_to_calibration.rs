@@ -26,7 +26,7 @@ fn host_decoder_reads_the_simulators_angles_within_the_tick_quantisation() {
         let d = decode_recording(bytes);
         assert_eq!(d.stats.bad_frames(), 0, "{leg}");
         assert_eq!(d.info().map(|i| i.id), Some(ex.truth.base_station_id), "{leg}");
-        let ours: HashMap<(u64, u8, u8), f64> = d
+        let ours: HashMap<(u64, u8, lighthouse_lh1::Axis), f64> = d
             .hits
             .iter()
             .map(|h| ((h.window, h.channel, h.axis), h.angle))
@@ -59,7 +59,7 @@ fn a_gateware_clock_100_ppm_off_is_tracked() {
             "{ppm} ppm measured as {:.2}",
             measured * 1e6
         );
-        let ours: HashMap<(u64, u8, u8), f64> = d
+        let ours: HashMap<(u64, u8, lighthouse_lh1::Axis), f64> = d
             .hits
             .iter()
             .map(|h| ((h.window, h.channel, h.axis), h.angle))

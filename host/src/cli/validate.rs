@@ -47,7 +47,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     let recs = swivel_args::load(&args.swivel, &frame)?;
     if let Some(station) = args.station {
         for r in &recs {
-            let seen: std::collections::BTreeSet<u8> = r.decoded.hits.iter().map(|h| h.station).collect();
+            let seen: std::collections::BTreeSet<u8> = r.decoded.hits.iter().map(|h| h.slot.into()).collect();
             if !seen.contains(&station) {
                 let seen: Vec<String> = seen.iter().map(u8::to_string).collect();
                 anyhow::bail!(
@@ -65,7 +65,9 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
             Pairing::InterpolateTheta
         },
         fcal: !args.no_fcal,
-        station: args.station,
+        station: args
+            .station
+            .and_then(|s| lighthouse_lh1::Slot::from_index(s as usize)),
         ..Options::default()
     };
     opts.path.max_rms = args.max_rms;

@@ -117,31 +117,6 @@ pub fn write(path: &Path, frame: &FrameSpec, header: &str) -> anyhow::Result<()>
     crate::io::atomic::write_str(path, &to_toml(frame, header)?)
 }
 
-/// The calibrated frame: `frame` with measured positions, each entry's design value kept in
-/// `design` (an already calibrated input keeps its original design, not the previous
-/// measurement). `sensors[i]` / `legs[j]` are the measured positions of `frame.sensors[i]` /
-/// `frame.legs[j]`; `None` leaves that entry as it was.
-pub fn with_measured(
-    frame: &FrameSpec,
-    sensors: &[Option<[f64; 3]>],
-    legs: &[Option<[f64; 3]>],
-) -> FrameSpec {
-    let mut out = frame.clone();
-    for (s, m) in out.sensors.iter_mut().zip(sensors) {
-        if let Some(p) = m {
-            s.design = Some(s.design.unwrap_or(s.position));
-            s.position = *p;
-        }
-    }
-    for (l, m) in out.legs.iter_mut().zip(legs) {
-        if let Some(p) = m {
-            l.design = Some(l.design.unwrap_or(l.position));
-            l.position = *p;
-        }
-    }
-    out
-}
-
 /// Which keys a table accepts, and the shape of the tables below it.
 struct Shape {
     keys: &'static [&'static str],
@@ -375,8 +350,7 @@ length = 0.314
     #[test]
     fn calibrated_frame_round_trips_and_keeps_design() {
         let f = parse(GOOD, "good.toml").unwrap();
-        let m = with_measured(
-            &f,
+        let m = f.with_measured(
             &[Some([0.041, 0.039, 0.035]), None, None],
             &[None, Some([0.001, 0.3141, 0.0]), None],
         );
@@ -389,7 +363,7 @@ length = 0.314
         let back = parse(&text, "out.toml").unwrap();
         assert_eq!(back, m);
         // Calibrating a calibrated frame keeps the original design.
-        let again = with_measured(&back, &[Some([0.05, 0.05, 0.035]), None, None], &[]);
+        let again = back.with_measured(&[Some([0.05, 0.05, 0.035]), None, None], &[]);
         assert_eq!(again.sensors[0].design, Some([0.04, 0.04, 0.035]));
     }
 }

@@ -31,7 +31,7 @@ pub struct DecodedHit {
     /// Index into `Decoded::flashes` of the flash that opened its window.
     pub flash: usize,
     pub channel: u8,
-    pub axis: u8,
+    pub axis: lighthouse_lh1::Axis,
     pub angle: f64,
     pub width: u16,
 }

@@ -6,14 +6,17 @@
 //! (measured, after `calibrate`) positions and with its design positions, so the two columns of
 //! Table 3 come side by side; a frame without `design` values gives the same numbers twice.
 
+mod report;
+
 use crate::io::swivel_args::SwivelRecording;
 use anyhow::{bail, Result};
-use lighthouse_decode::{self as lh1, Decoded, Pairing, Sample};
+use lighthouse_decode::{Decoded, FcalApplied, Pairing, Sample, SampleOptions, StationSamples};
+use lighthouse_geometry::image::image_point;
 use lighthouse_geometry::rig::FrameSpec;
 use lighthouse_geometry::validation::{self, ImageSample, PathOptions, Spread};
+use lighthouse_lh1::Slot;
 use nalgebra::{Vector2, Vector3};
 use serde::Serialize;
-use std::fmt::Write as _;
 
 /// How recordings become samples and poses.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,7 +25,7 @@ pub struct Options {
     /// Apply the base station's factory calibration (from its OOTX block) when it was received.
     pub fcal: bool,
     /// Base-station slot to use; `None`: the one with the most samples.
-    pub station: Option<u8>,
+    pub station: Option<Slot>,
     pub path: PathOptions,
 }
 
@@ -33,6 +36,17 @@ impl Default for Options {
             fcal: true,
             station: None,
             path: PathOptions::default(),
+        }
+    }
+}
+
+impl Options {
+    /// How the runs' samples are made.
+    pub fn samples(&self) -> SampleOptions {
+        SampleOptions {
+            pairing: self.pairing,
+            fcal: self.fcal,
+            slot: self.station,
         }
     }
 }
@@ -63,8 +77,10 @@ pub struct LegValidation {
     pub design: Figures,
     /// Whether the frame carries design values that differ from its positions.
     pub has_design: bool,
-    pub station: u8,
-    pub fcal_applied: bool,
+    /// Base-station slot whose samples were used.
+    pub station: Slot,
+    /// The factory calibration undone on the angles, if any.
+    pub fcal: Option<FcalApplied>,
     /// Per used sample: time (s) and `‖pₙ − p̄‖` (m), measured and design positions (Fig. 10).
     pub times: Vec<f64>,
     pub deviations: Vec<f64>,
@@ -79,179 +95,19 @@ pub struct Validation {
     pub legs: Vec<LegValidation>,
 }
 
-/// `validate --json`: the keys of `shared/spec/cli-and-files.md`, then the design-position
-/// figures as `design_*` and how the data were used.
-#[derive(Debug, Serialize)]
-struct JsonLeg<'a> {
-    name: &'a str,
-    samples: usize,
-    skipped: usize,
-    anchor: [f64; 3],
-    distance: f64,
-    sigma: f64,
-    relative: f64,
-    sigma_triplets: f64,
-    relative_triplets: f64,
-    anchor_triplets: [f64; 3],
-    has_design: bool,
-    design_samples: usize,
-    design_anchor: [f64; 3],
-    design_distance: f64,
-    design_sigma: f64,
-    design_relative: f64,
-    design_sigma_triplets: f64,
-    design_relative_triplets: f64,
-    station: u8,
-    fcal_applied: bool,
-}
-
-#[derive(Debug, Serialize)]
-struct Json<'a> {
-    pairing: Pairing,
-    pairing_note: &'static str,
-    legs: Vec<JsonLeg<'a>>,
-}
-
-impl Validation {
-    /// The JSON report value.
-    pub fn to_json(&self) -> serde_json::Value {
-        let legs = self
-            .legs
-            .iter()
-            .map(|l| JsonLeg {
-                name: &l.name,
-                samples: l.measured.samples,
-                skipped: l.measured.skipped,
-                anchor: l.measured.anchor,
-                distance: l.measured.distance,
-                sigma: l.measured.sigma,
-                relative: l.measured.relative,
-                sigma_triplets: l.measured.sigma_triplets,
-                relative_triplets: l.measured.relative_triplets,
-                anchor_triplets: l.measured.anchor_triplets,
-                has_design: l.has_design,
-                design_samples: l.design.samples,
-                design_anchor: l.design.anchor,
-                design_distance: l.design.distance,
-                design_sigma: l.design.sigma,
-                design_relative: l.design.relative,
-                design_sigma_triplets: l.design.sigma_triplets,
-                design_relative_triplets: l.design.relative_triplets,
-                station: l.station,
-                fcal_applied: l.fcal_applied,
-            })
-            .collect();
-        serde_json::to_value(Json {
-            pairing: self.pairing,
-            pairing_note: pairing_note(self.pairing),
-            legs,
-        })
-        .unwrap_or(serde_json::Value::Null)
-    }
-
-    /// A table like the paper's Table 3, for the terminal.
-    pub fn table(&self) -> String {
-        let mut s = String::new();
-        let _ = writeln!(
-            s,
-            "Swivel-point spread (seed paper, Table 3). Pairing: {}.",
-            pairing_note(self.pairing)
-        );
-        let _ = writeln!(
-            s,
-            "{:<6} {:>7} {:>9} {:>9} {:>9} {:>8} | {:>10} {:>7} {:>10} {:>7} | {:>10} {:>7}",
-            "leg",
-            "samples",
-            "x [m]",
-            "y [m]",
-            "z [m]",
-            "|p| [m]",
-            "σ meas.",
-            "rel.",
-            "σ design",
-            "rel.",
-            "σ trip.",
-            "rel."
-        );
-        for l in &self.legs {
-            let m = &l.measured;
-            let _ = writeln!(
-                s,
-                "{:<6} {:>7} {:>9.5} {:>9.5} {:>9.5} {:>8.4} | {:>10.6} {:>6.3}% {:>10.6} {:>6.3}% | {:>10.6} {:>6.3}%",
-                l.name,
-                m.samples,
-                m.anchor[0],
-                m.anchor[1],
-                m.anchor[2],
-                m.distance,
-                m.sigma,
-                100.0 * m.relative,
-                l.design.sigma,
-                100.0 * l.design.relative,
-                m.sigma_triplets,
-                100.0 * m.relative_triplets,
-            );
-        }
-        let notes: Vec<String> = self
-            .legs
-            .iter()
-            .map(|l| {
-                format!(
-                    "{}: station {}, {} skipped, factory calibration {}{}",
-                    l.name,
-                    l.station,
-                    l.measured.skipped,
-                    if l.fcal_applied { "applied" } else { "not applied" },
-                    if l.has_design {
-                        ""
-                    } else {
-                        ", no design values (design = measured)"
-                    }
-                )
-            })
-            .collect();
-        for n in notes {
-            let _ = writeln!(s, "  {n}");
-        }
-        s
-    }
-}
-
-/// How θ and φ were paired, in words for the report.
-pub fn pairing_note(p: Pairing) -> &'static str {
-    match p {
-        Pairing::InterpolateTheta => "θ interpolated to the time of the following φ window",
-        Pairing::AsMeasured => "θ and φ as measured in consecutive windows (8.33 ms apart)",
-    }
-}
-
-/// Image points of lh1 samples of one base-station slot.
-pub fn image_samples(samples: &[Sample], station: u8) -> Vec<ImageSample> {
+/// The image points of samples, per sample.
+pub fn image_samples(samples: &[Sample]) -> Vec<ImageSample> {
     samples
         .iter()
-        .filter(|s| s.station == station)
         .map(|s| ImageSample {
             time: s.time,
             points: s
                 .sensors
                 .iter()
-                .filter(|x| x.theta.is_finite() && x.phi.is_finite())
-                .map(|x| (x.channel, Vector2::new(x.theta.tan(), x.phi.tan())))
+                .filter_map(|x| image_point(x.theta, x.phi).map(|p| (x.channel, Vector2::from(p))))
                 .collect(),
         })
         .collect()
-}
-
-/// The slot with the most samples.
-fn busiest_station(samples: &[Sample]) -> u8 {
-    let mut counts = std::collections::BTreeMap::<u8, usize>::new();
-    for s in samples {
-        *counts.entry(s.station).or_default() += 1;
-    }
-    counts
-        .into_iter()
-        .max_by_key(|&(st, n)| (n, std::cmp::Reverse(st)))
-        .map_or(0, |(st, _)| st)
 }
 
 fn figures(path: &validation::SwivelPath) -> Option<Figures> {
@@ -270,20 +126,19 @@ fn figures(path: &validation::SwivelPath) -> Option<Figures> {
     })
 }
 
-/// Validates one leg from its samples (already paired and, if wanted, fcal-corrected).
+/// Validates one leg from one base station's samples (paired and, if wanted, fcal-corrected:
+/// [`Decoded::station_samples`]).
 pub fn validate_leg(
     frame: &FrameSpec,
     leg: &str,
-    samples: &[Sample],
-    station: Option<u8>,
-    fcal_applied: bool,
+    station: &StationSamples,
     opts: &PathOptions,
 ) -> Result<LegValidation> {
     let Some(li) = frame.leg_index(leg) else {
         bail!("the frame has no leg \"{leg}\"");
     };
-    let station = station.unwrap_or_else(|| busiest_station(samples));
-    let images = image_samples(samples, station);
+    let images = image_samples(&station.samples);
+    let (fcal, station) = (station.fcal.clone(), station.slot);
     let measured: Vec<(u8, Vector3<f64>)> = frame
         .sensors
         .iter()
@@ -334,7 +189,7 @@ pub fn validate_leg(
         design: fd,
         has_design,
         station,
-        fcal_applied,
+        fcal,
         deviations: validation::SwivelPath::deviations(&path_m.points),
         times: path_m.times.clone(),
         design_deviations: validation::SwivelPath::deviations(&path_d.points),
@@ -342,42 +197,13 @@ pub fn validate_leg(
     })
 }
 
-/// Samples of a decoded recording: paired as asked and fcal-corrected when asked and known.
-/// Returns the samples and whether the correction was applied.
-pub fn decoded_samples(decoded: &Decoded, opts: &Options) -> (Vec<Sample>, bool) {
-    session_samples(decoded, &[], opts)
-}
-
-/// [`decoded_samples`] for one run of a session: a run that lost its OOTX frames is corrected
-/// with another run's factory calibration, as the calibration does
-/// ([`Decoded::session_info`]).
-fn session_samples(decoded: &Decoded, session: &[(&str, &Decoded)], opts: &Options) -> (Vec<Sample>, bool) {
-    let mut samples = lh1::samples(&decoded.hits, opts.pairing);
-    let mut applied = false;
-    if opts.fcal {
-        if let Some((info, _)) = decoded.session_info(session) {
-            // A base station without factory calibration sends zeros: nothing is applied.
-            applied = !info.fcal.is_zero();
-            lh1::correct_fcal(&mut samples, &info.fcal);
-        }
-    }
-    (samples, applied)
-}
-
 /// Validates decoded runs `(leg name, decoded recording)`: the function behind
 /// `lighthouse validate`, for tests that hold recordings in memory.
 pub fn validate_decoded(frame: &FrameSpec, runs: &[(&str, &Decoded)], opts: &Options) -> Result<Validation> {
     let mut legs = Vec::with_capacity(runs.len());
     for (leg, decoded) in runs {
-        let (samples, applied) = session_samples(decoded, runs, opts);
-        legs.push(validate_leg(
-            frame,
-            leg,
-            &samples,
-            opts.station,
-            applied,
-            &opts.path,
-        )?);
+        let station = decoded.station_samples(&opts.samples(), runs);
+        legs.push(validate_leg(frame, leg, &station, &opts.path)?);
     }
     Ok(Validation {
         pairing: opts.pairing,
@@ -438,6 +264,14 @@ mod tests {
         }
     }
 
+    fn one_station(samples: Vec<Sample>) -> StationSamples {
+        StationSamples {
+            slot: Slot::First,
+            samples,
+            fcal: None,
+        }
+    }
+
     /// Noise-free samples of frame `truth` swivelling about leg `leg`.
     fn swivel(truth: &FrameSpec, leg: usize, n: usize) -> Vec<Sample> {
         let tilt = so3::exp(&Vector3::new(-0.45, 0.0, 0.0));
@@ -465,7 +299,7 @@ mod tests {
                     })
                     .collect();
                 Sample {
-                    station: 0,
+                    slot: Slot::First,
                     window: 2 * k as u64,
                     time: k as f64 / 60.0,
                     sensors,
@@ -478,7 +312,13 @@ mod tests {
     fn noise_free_swivel_gives_zero_sigma_and_design_positions_do_worse() {
         let truth = frame(0.0);
         let samples = swivel(&truth, 0, 600);
-        let v = validate_leg(&truth, "l1", &samples, None, false, &PathOptions::default()).unwrap();
+        let v = validate_leg(
+            &truth,
+            "l1",
+            &one_station(samples.clone()),
+            &PathOptions::default(),
+        )
+        .unwrap();
         assert_eq!(v.measured.samples, 600);
         assert!(v.measured.sigma < 1e-12, "{}", v.measured.sigma);
         assert!(v.measured.sigma_triplets < 1e-11);
@@ -489,7 +329,7 @@ mod tests {
         // A "calibrated" frame whose measured positions are the truth and design is off by 3 mm.
         let mut cal = truth.clone();
         cal.sensors[1].design = Some([0.0445, 0.2725, 0.035]);
-        let v = validate_leg(&cal, "l1", &samples, None, false, &PathOptions::default()).unwrap();
+        let v = validate_leg(&cal, "l1", &one_station(samples.clone()), &PathOptions::default()).unwrap();
         assert!(v.has_design);
         assert!(v.measured.sigma < 1e-12);
         assert!(v.design.sigma > 1e-4, "{}", v.design.sigma);
@@ -521,7 +361,7 @@ mod tests {
     fn unknown_leg_and_unusable_samples_are_errors() {
         let f = frame(0.0);
         let samples = swivel(&f, 0, 5);
-        assert!(validate_leg(&f, "l9", &samples, None, false, &PathOptions::default()).is_err());
+        assert!(validate_leg(&f, "l9", &one_station(samples.clone()), &PathOptions::default()).is_err());
         let few: Vec<Sample> = samples
             .iter()
             .map(|s| Sample {
@@ -529,7 +369,7 @@ mod tests {
                 ..s.clone()
             })
             .collect();
-        let e = validate_leg(&f, "l1", &few, None, false, &PathOptions::default()).unwrap_err();
+        let e = validate_leg(&f, "l1", &one_station(few.clone()), &PathOptions::default()).unwrap_err();
         assert!(e.to_string().contains("three or more"), "{e}");
     }
 
