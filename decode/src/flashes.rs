@@ -1,117 +1,115 @@
-//! Sync pulses of all sensors → flashes with a decided code.
+//! Sync pulses of all sensors → flashes, each with its code and its time.
 //!
-//! Every sensor in view sees a flash at nearly the same instant; its time is the median rise
-//! and its code the majority of the sensors' nearest codes. Near the base station the pulses
-//! stretch by a few µs, so each channel's stretch (how much longer than nominal its recent
-//! sync pulses were) is tracked and taken off before rounding.
+//! Every sensor in view sees a base station's flash, but not at the same instant: on real
+//! sensors the rises of one flash spread by up to ~3,000 ticks at 48 MHz (62 µs; a weakly lit
+//! sensor triggers late) while their falls agree within ~80 ticks
+//! (`shared/spec/lighthouse-v1.md`, "Sync pulses"). So pulses are grouped by **overlap** — a
+//! pulse that starts before the flash's latest fall belongs to it — not by a fixed window of
+//! rises; the flash's time is its **earliest** rise (the convention libsurvive's angles and the
+//! factory calibration's phase are defined in), and its code that of its **longest** pulse (a
+//! late-triggered pulse is short and rounds to a wrong code: on real data 7–23 % of single
+//! pulses do, so a majority of the sensors fails when only a few still catch the flash).
+//!
+//! Near the base station pulses stretch by a few µs, so the stretch of the channel that gave the
+//! longest pulse (the running median of how much longer than nominal its recent sync pulses
+//! were) is taken off before rounding to the nearest code.
+//!
+//! Any pulse that starts inside a flash's span is part of it (a late, truncated sync pulse can be
+//! as short as a sweep hit), so [`Flash::end`] is also what tells the hit classifier to skip it.
 
 use crate::pulses::Pulses;
 use lighthouse_lh1::{Slot, SyncCode, SYNC_MAX_S, SYNC_MIN_S};
 
-/// Sync pulses whose rises are this close belong to one flash (flashes of two base stations
-/// are ~400 µs apart; one flash reaches all sensors within well under a µs).
-pub const GROUP_TOLERANCE_S: f64 = 30e-6;
-/// Two flashes closer than this are the two base stations of one window.
-pub const SECOND_STATION_S: f64 = 1.5e-3;
 /// Sync pulses per channel over which the stretch is tracked.
 const STRETCH_HISTORY: usize = 32;
 
 /// One sync flash.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Flash {
-    /// Median rise, ticks (may be a half tick).
+    /// Earliest rise, ticks: the flash time `t_sync` (an integer, held as f64 like every tick
+    /// time that may also be inferred).
     pub rise: f64,
-    /// Median rise, seconds from time zero.
+    /// The same in seconds from time zero.
     pub t0: f64,
-    /// Median pulse length, seconds.
+    /// Latest fall, ticks: pulses starting at or before it belong to the flash.
+    pub end: u64,
+    /// Length of the longest pulse, seconds (the one the code was read from).
     pub length: f64,
     /// The decided code.
     pub code: SyncCode,
-    /// How many sensors saw it, and how many of them agreed with the code.
+    /// Sync-length pulses in the flash (one per sensor that caught it), and how many of them
+    /// round to the flash's code on their own.
     pub sensors: u8,
     pub agreeing: u8,
-    /// Base-station slot: the first flash of a window, or a second one ~400 µs later.
+    /// Base-station slot (set by [`crate::slots`]): the first flash of a window, or the one
+    /// ~20,000 ticks (417 µs) after it.
     pub slot: Slot,
 }
 
-/// Groups the sync pulses of a recording into flashes, in time order.
+/// Groups the sync pulses of a recording into flashes, in time order. Slots are all
+/// [`Slot::First`] here; [`crate::slots::assign`] decides them.
 pub fn group(p: &Pulses) -> Vec<Flash> {
     let hz = p.clock_hz;
-    let (min, max) = ((SYNC_MIN_S * hz) as u64, (SYNC_MAX_S * hz).ceil() as u64);
+    let (min, max) = sync_range(hz);
     let mut sync: Vec<(u64, u8, u16)> = p
         .pulses
         .iter()
         .filter(|q| (min..=max).contains(&(q.width as u64)))
         .map(|q| (q.rise, q.channel, q.width))
         .collect();
-    sync.sort_by_key(|s| (s.0, s.1));
-    let tol = (GROUP_TOLERANCE_S * hz) as u64;
+    sync.sort_unstable_by_key(|s| (s.0, s.1));
     let mut stretch = Stretch::default();
-    let mut scratch = Scratch::default();
-    let mut flashes: Vec<Flash> = Vec::new();
+    let mut flashes: Vec<Flash> = Vec::with_capacity(sync.len() / 4 + 1);
     let mut i = 0;
     while i < sync.len() {
-        let start = sync[i].0;
+        let mut end = sync[i].0 + sync[i].2 as u64;
         let mut j = i + 1;
-        while j < sync.len() && sync[j].0 - start <= tol {
+        while j < sync.len() && sync[j].0 <= end {
+            end = end.max(sync[j].0 + sync[j].2 as u64);
             j += 1;
         }
-        let mut f = decide(&sync[i..j], hz, &mut stretch, &mut scratch);
+        let mut f = decide(&sync[i..j], hz, &mut stretch);
+        f.end = end;
         f.t0 = p.seconds(f.rise);
-        if let Some(prev) = flashes.last() {
-            if f.t0 - prev.t0 < SECOND_STATION_S {
-                f.slot = Slot::Second;
-            }
-        }
         flashes.push(f);
         i = j;
     }
     flashes
 }
 
-/// Buffers [`decide`] reuses from flash to flash: a recording has ~120 flashes a second, and
-/// allocating three vectors per flash cost more than deciding it.
-#[derive(Default)]
-struct Scratch {
-    lengths: Vec<f64>,
-    corrected: Vec<f64>,
-    rises: Vec<f64>,
+/// Pulse lengths, in ticks of `hz`, that can be sync pulses.
+pub fn sync_range(hz: f64) -> (u64, u64) {
+    ((SYNC_MIN_S * hz) as u64, (SYNC_MAX_S * hz).ceil() as u64)
 }
 
-/// Decides one flash from its sensors' pulses and updates the stretch estimates.
-fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch, buf: &mut Scratch) -> Flash {
-    let mut votes = [0u8; 8];
-    buf.lengths.clear();
-    buf.corrected.clear();
-    buf.rises.clear();
-    for &(rise, ch, w) in group {
+/// Decides one flash from its pulses (sorted by rise) and updates the stretch estimates.
+fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch) -> Flash {
+    // The longest pulse; the first of equals (the earliest rise).
+    let &(_, ch, w) = group
+        .iter()
+        .reduce(|a, b| if b.2 > a.2 { b } else { a })
+        .expect("a flash has at least one pulse");
+    let length = w as f64 / hz;
+    let (code, _) = SyncCode::nearest(length - stretch.of(ch));
+    let mut agreeing = 0u8;
+    for &(_, c, w) in group {
         let len = w as f64 / hz;
-        buf.lengths.push(len);
-        let corrected = len - stretch.of(ch);
-        buf.corrected.push(corrected);
-        buf.rises.push(rise as f64);
-        let (code, _) = SyncCode::nearest(corrected);
-        votes[code.index() as usize] += 1;
-    }
-    // Majority; a tie goes to the code nearest the median stretch-corrected length.
-    let best = *votes.iter().max().unwrap_or(&0);
-    let (median_code, _) = SyncCode::nearest(median_in_place(&mut buf.corrected));
-    let index = if votes[median_code.index() as usize] == best {
-        median_code.index()
-    } else {
-        votes.iter().position(|&v| v == best).unwrap_or(0) as u8
-    };
-    let code = SyncCode::from_index(index);
-    for &(_, ch, w) in group {
-        stretch.record(ch, w as f64 / hz - code.nominal_length_s());
+        let (own, _) = SyncCode::nearest(len - stretch.of(c));
+        if own == code {
+            agreeing = agreeing.saturating_add(1);
+            // Only pulses that agree say how much this channel stretches: a late, truncated
+            // pulse would drag the estimate down.
+            stretch.record(c, len - code.nominal_length_s());
+        }
     }
     Flash {
-        rise: median_in_place(&mut buf.rises),
+        rise: group[0].0 as f64,
         t0: 0.0,
-        length: median_in_place(&mut buf.lengths),
+        end: 0,
+        length,
         code,
         sensors: group.len().min(255) as u8,
-        agreeing: best,
+        agreeing,
         slot: Slot::First,
     }
 }
@@ -128,7 +126,7 @@ pub fn median_in_place(v: &mut [f64]) -> f64 {
 }
 
 /// [`median`] of values already sorted by `total_cmp`.
-fn median_of_sorted(s: &[f64]) -> f64 {
+pub(crate) fn median_of_sorted(s: &[f64]) -> f64 {
     let n = s.len();
     if n == 0 {
         0.0
@@ -143,7 +141,7 @@ fn median_of_sorted(s: &[f64]) -> f64 {
 ///
 /// Each channel keeps its last [`STRETCH_HISTORY`] residuals in arrival order and the same
 /// values sorted, updated by one removal and one insertion per pulse, so the median costs no
-/// sort (re-sorting the history for every sync pulse was a fifth of the decoding time).
+/// sort.
 #[derive(Default)]
 struct Stretch {
     history: Vec<std::collections::VecDeque<f64>>,
@@ -183,40 +181,64 @@ mod tests {
     use super::*;
     use lighthouse_wire::Pulse;
 
+    const HZ: f64 = 48e6;
+
     fn pulses_of(list: &[(u8, u64, u16)]) -> Pulses {
         Pulses {
             pulses: list
                 .iter()
                 .map(|&(channel, rise, width)| Pulse { channel, rise, width })
                 .collect(),
-            clock_hz: 50e6,
+            clock_hz: HZ,
             first_stamp: Some(0),
             ..Default::default()
         }
     }
 
     fn ticks(code: u8, stretch_us: f64) -> u16 {
-        ((SyncCode::from_index(code).nominal_length_s() + stretch_us * 1e-6) * 50e6).round() as u16
+        ((SyncCode::from_index(code).nominal_length_s() + stretch_us * 1e-6) * HZ).round() as u16
     }
 
     #[test]
-    fn majority_and_median_rise() {
-        // Four sensors; one reads a code too long (a reflection); rises differ by a tick.
+    fn late_weak_sensors_join_by_overlap_and_the_longest_pulse_decides() {
+        // A code-5 flash: the strong sensor rises first; weak ones rise up to 3,000 ticks late
+        // and fall with it, so their pulses are shorter and round to lower codes (a majority of
+        // them says code 1). One late pulse is as short as a sweep hit.
+        let long = ticks(5, 1.0) as u64;
+        let fall = 10_000 + long;
         let p = pulses_of(&[
-            (0, 1000, ticks(3, 1.0)),
-            (1, 1001, ticks(3, 1.5)),
-            (2, 1001, ticks(5, 0.0)),
-            (3, 1002, ticks(3, 0.5)),
-            (0, 1000 + 416_667, ticks(2, 0.0)),
+            (0, 10_000, long as u16),
+            (1, 11_900, (fall - 11_900 + 20) as u16),
+            (2, 12_000, (fall - 12_000) as u16),
+            (3, 12_050, (fall - 12_050 - 30) as u16),
+            (4, fall - 300, 300),
+            (0, 410_000, ticks(2, 0.0)),
         ]);
         let f = group(&p);
         assert_eq!(f.len(), 2);
-        assert_eq!(f[0].code, SyncCode::from_index(3));
-        assert_eq!(f[0].sensors, 4);
-        assert_eq!(f[0].agreeing, 3);
-        assert_eq!(f[0].rise, 1001.0);
+        assert_eq!(f[0].code, SyncCode::from_index(5));
+        assert_eq!(f[0].rise, 10_000.0);
+        assert_eq!(f[0].end, fall + 20);
+        assert_eq!((f[0].sensors, f[0].agreeing), (4, 1));
+        assert!((f[0].length - long as f64 / HZ).abs() < 1e-12);
         assert_eq!(f[1].code, SyncCode::from_index(2));
-        assert_eq!(f[1].slot, Slot::First);
+    }
+
+    #[test]
+    fn flashes_of_two_stations_stay_apart() {
+        // The second station's flash 20,000 ticks after the first: two flashes.
+        let p = pulses_of(&[
+            (0, 0, ticks(4, 0.0)),
+            (1, 1500, ticks(1, 0.0)),
+            (0, 20_000, ticks(0, 0.0)),
+            (0, 400_000, ticks(1, 0.0)),
+        ]);
+        let f = group(&p);
+        assert_eq!(
+            f.iter().map(|x| x.rise).collect::<Vec<_>>(),
+            vec![0.0, 20_000.0, 400_000.0]
+        );
+        assert_eq!(f[0].code, SyncCode::from_index(4));
     }
 
     #[test]
@@ -226,27 +248,13 @@ mod tests {
         let mut list = Vec::new();
         for k in 0..200u64 {
             let s = 7.0 * k as f64 / 200.0;
-            list.push((0u8, k * 416_667, ticks((k % 4) as u8, s)));
+            list.push((0u8, k * 400_000, ticks((k % 4) as u8, s)));
         }
         let f = group(&pulses_of(&list));
         assert_eq!(f.len(), 200);
         for (k, fl) in f.iter().enumerate() {
             assert_eq!(fl.code.index(), (k % 4) as u8, "flash {k}");
         }
-    }
-
-    #[test]
-    fn second_station_flash_gets_slot_one() {
-        let p = pulses_of(&[
-            (0, 0, ticks(4, 0.0)),
-            (0, 20_000, ticks(0, 0.0)),
-            (0, 416_667, ticks(1, 0.0)),
-        ]);
-        let f = group(&p);
-        assert_eq!(
-            f.iter().map(|x| x.slot).collect::<Vec<_>>(),
-            vec![Slot::First, Slot::Second, Slot::First]
-        );
     }
 
     #[test]

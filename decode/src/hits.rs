@@ -1,12 +1,15 @@
 //! Sweep pulses → angles.
 //!
-//! A hit belongs to the latest window opened before it; its time is the pulse centre (rise +
-//! width/2) and its angle `π·(t − t_sync)/period − π/2` with the window's measured period.
+//! A hit belongs to the latest window whose sweep started at or before it; its time is the
+//! pulse centre (rise + width/2) and its angle `π·(t − t_sync)/period − π/2` with the sweeping
+//! station's measured period. Pulses that start inside a flash (late, truncated sync pulses of
+//! weakly lit sensors are as short as hits) are part of that flash, not hits. A sensor keeps its
+//! longest sweep pulse of a window: a reflection is weaker, hence shorter, than the direct hit.
 
-use crate::period::Window;
+use crate::flashes::{sync_range, Flash};
 use crate::pulses::Pulses;
-use crate::Flash;
-use lighthouse_lh1::{sweep_angle, Axis, Slot, FIELD_OF_VIEW, SYNC_MAX_S, SYNC_MIN_S};
+use crate::windows::Window;
+use lighthouse_lh1::{sweep_angle, Axis, Slot, FIELD_OF_VIEW};
 
 /// One sweep hit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,36 +29,60 @@ pub struct Hit {
     pub width: f64,
 }
 
-/// Pulses that are neither sync pulses nor usable hits.
+/// Pulses that are neither part of a flash nor usable hits.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Rejected {
     /// Longer than any sync pulse: sunlight, a stuck input.
     pub too_long: u64,
-    /// Before the first window, or more than a period after the last one.
+    /// Sync-length but in no flash (a flash that fit no base station's phase).
+    pub stray_sync: u64,
+    /// Before the first window, or more than a period after the start of its window.
     pub outside_window: u64,
-    /// During the sync flash that opens its window.
+    /// Started inside a flash: a late, truncated sync pulse.
     pub in_flash: u64,
     /// Angle outside the field of view: reflections or noise.
     pub out_of_view: u64,
+    /// A second, shorter pulse of the same sensor in the same window (a reflection).
+    pub duplicate: u64,
 }
 
-/// Classifies the non-sync pulses of a recording into hits.
-pub fn classify(p: &Pulses, _flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>, Rejected) {
+impl Rejected {
+    /// All rejected pulses.
+    pub fn total(&self) -> u64 {
+        self.too_long
+            + self.stray_sync
+            + self.outside_window
+            + self.in_flash
+            + self.out_of_view
+            + self.duplicate
+    }
+}
+
+/// Classifies the pulses of a recording that are not sync pulses into hits, in time order.
+pub fn classify(p: &Pulses, flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>, Rejected) {
     let hz = p.clock_hz;
-    let (min, max) = ((SYNC_MIN_S * hz) as u64, (SYNC_MAX_S * hz).ceil() as u64);
+    let (min, max) = sync_range(hz);
     let mut rejected = Rejected::default();
-    let mut hits = Vec::new();
+    let mut hits: Vec<(Hit, u16)> = Vec::with_capacity(p.pulses.len() / 2);
     for q in &p.pulses {
         let w = q.width as u64;
         if w > max {
             rejected.too_long += 1;
             continue;
         }
-        if w >= min {
-            continue; // a sync pulse
-        }
         let rise = q.rise as f64;
-        // Latest window whose flash started at or before this rise.
+        // The latest flash that started at or before this rise: inside it, the pulse is its.
+        let f = flashes.partition_point(|f| f.rise <= rise);
+        if f > 0 && q.rise <= flashes[f - 1].end {
+            if w < min {
+                rejected.in_flash += 1;
+            }
+            continue;
+        }
+        if w >= min {
+            rejected.stray_sync += 1;
+            continue;
+        }
         let k = windows.partition_point(|win| win.rise <= rise);
         if k == 0 {
             rejected.outside_window += 1;
@@ -68,16 +95,12 @@ pub fn classify(p: &Pulses, _flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>
             rejected.outside_window += 1;
             continue;
         }
-        if (rise - win.rise) / hz < win.length {
-            rejected.in_flash += 1;
-            continue;
-        }
         let angle = sweep_angle(dt, win.period);
         if angle.abs() > FIELD_OF_VIEW {
             rejected.out_of_view += 1;
             continue;
         }
-        hits.push(Hit {
+        let hit = Hit {
             window: win.number,
             channel: q.channel,
             axis: win.axis,
@@ -85,8 +108,120 @@ pub fn classify(p: &Pulses, _flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>
             angle,
             time: p.seconds(centre),
             width: q.width as f64 / hz,
-        });
+        };
+        hits.push((hit, q.width));
     }
+    // One hit per sensor and window: the longest (the first of equals, in stream order).
+    hits.sort_by(|a, b| {
+        (a.0.window, a.0.channel)
+            .cmp(&(b.0.window, b.0.channel))
+            .then(b.1.cmp(&a.1))
+    });
+    let before = hits.len();
+    hits.dedup_by(|b, a| (a.0.window, a.0.channel) == (b.0.window, b.0.channel));
+    rejected.duplicate = (before - hits.len()) as u64;
+    let mut hits: Vec<Hit> = hits.into_iter().map(|h| h.0).collect();
     hits.sort_by(|a, b| a.time.total_cmp(&b.time).then(a.channel.cmp(&b.channel)));
     (hits, rejected)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::windows::SyncSource;
+    use lighthouse_lh1::{sweep_time, SyncCode};
+    use lighthouse_wire::Pulse;
+
+    const HZ: f64 = 48e6;
+
+    #[test]
+    fn angles_from_the_centre_flash_members_skipped_longest_kept() {
+        let period = 400_000.0 / HZ;
+        let flash = Flash {
+            rise: 1000.0,
+            t0: 1000.0 / HZ,
+            end: 5000,
+            length: 4000.0 / HZ,
+            code: SyncCode::default(),
+            sensors: 2,
+            agreeing: 1,
+            slot: Slot::Second,
+        };
+        let win = Window {
+            number: 7,
+            slot: Slot::Second,
+            axis: Axis::Phi,
+            rise: 1000.0,
+            t0: 1000.0 / HZ,
+            period,
+            sync: SyncSource::Flash,
+            flash: Some(0),
+        };
+        let at = |angle: f64| 1000 + (sweep_time(angle, period) * HZ) as u64;
+        let pulses = vec![
+            Pulse {
+                channel: 0,
+                rise: 1000,
+                width: 4000,
+            },
+            // A late, truncated sync pulse, as short as a hit.
+            Pulse {
+                channel: 1,
+                rise: 4800,
+                width: 200,
+            },
+            Pulse {
+                channel: 2,
+                rise: at(0.1),
+                width: 300,
+            },
+            // A weaker reflection of channel 2 later in the window.
+            Pulse {
+                channel: 2,
+                rise: at(0.5),
+                width: 120,
+            },
+            Pulse {
+                channel: 3,
+                rise: at(1.2),
+                width: 100,
+            },
+            Pulse {
+                channel: 4,
+                rise: 1000 + 410_000,
+                width: 100,
+            },
+            Pulse {
+                channel: 5,
+                rise: at(0.0),
+                width: 5000,
+            },
+        ];
+        let p = Pulses {
+            pulses,
+            clock_hz: HZ,
+            first_stamp: Some(0),
+            ..Default::default()
+        };
+        let (hits, r) = classify(&p, &[flash], &[win]);
+        assert_eq!(hits.len(), 1);
+        let h = hits[0];
+        assert_eq!(
+            (h.window, h.channel, h.axis, h.slot),
+            (7, 2, Axis::Phi, Slot::Second)
+        );
+        let centre = (at(0.1) as f64 + 150.0 - 1000.0) / HZ;
+        assert!((h.angle - sweep_angle(centre, period)).abs() < 1e-15);
+        assert_eq!(
+            r,
+            Rejected {
+                too_long: 0,
+                stray_sync: 1,
+                outside_window: 1,
+                in_flash: 1,
+                out_of_view: 1,
+                duplicate: 1,
+            }
+        );
+    }
 }

@@ -5,10 +5,11 @@
 //! modules in this order:
 //!
 //! * [`pulses`]: wire events with 64-bit ticks, the time origin and the link's health;
-//! * [`flashes`]: sync pulses of all sensors grouped into flashes, their codes decided, each
-//!   sensor's sync-pulse stretch tracked so the nearest code stays right;
-//! * [`period`]: the sweep windows and their period measured from the flashes (a running robust
-//!   mean), which absorbs the crystal mismatch between the base station and the capture board;
+//! * [`flashes`]: sync pulses of all sensors grouped by overlap into flashes, each with the code
+//!   of its longest pulse and the time of its earliest rise;
+//! * [`slots`]: one base station or two, and which one each flash came from;
+//! * [`windows`]: the sweep windows — which station swept, about which axis, from when (lost
+//!   flashes inferred from the station's own previous flash) and over what measured period;
 //! * [`hits`]: sweep pulses turned into angles from their centre;
 //! * [`samples`]: θ and φ of each sensor paired into samples;
 //! * [`stations`]: OOTX frames of each base station into its info block;
@@ -20,18 +21,21 @@
 
 pub mod flashes;
 pub mod hits;
-pub mod period;
 pub mod pulses;
 pub mod samples;
+pub mod slots;
 pub mod station_samples;
 pub mod stations;
+pub mod windows;
 
 pub use flashes::Flash;
 pub use hits::Hit;
 pub use pulses::Pulses;
 pub use samples::{samples, Pairing, Sample, SensorSample};
+pub use slots::Mode;
 pub use station_samples::{busiest_slot, correct_fcal, FcalApplied, SampleOptions, StationSamples};
 pub use stations::BaseStation;
+pub use windows::{SyncSource, Window};
 
 use lighthouse_lh1::BaseStationInfo;
 use lighthouse_wire::{DecodeStats, Pulse};
@@ -49,16 +53,24 @@ pub struct Decoded {
     pub pulses: Vec<Pulse>,
     /// Tick of the first intact frame: time zero of every `time` in this struct.
     pub origin: u64,
-    /// Sync flashes in time order.
+    /// Sync flashes in time order (those that fit no base station dropped).
     pub flashes: Vec<Flash>,
+    /// One base station or two.
+    pub mode: Mode,
+    /// Median time from slot 0's flash to slot 1's in a window, seconds (0 with one station).
+    pub slot_offset: f64,
+    /// Flashes dropped because they fit neither slot.
+    pub stray_flashes: usize,
     /// Sweep hits in time order.
     pub hits: Vec<Hit>,
     /// Pulses that were neither sync pulses nor usable hits, by reason.
     pub rejected: hits::Rejected,
-    /// Number of sweep windows (flashes of a sweeping base station).
-    pub windows: usize,
-    /// Measured window period, seconds (median over the recording).
+    /// Sweep windows in time order.
+    pub windows: Vec<Window>,
+    /// Measured window period, seconds (median over the recording's windows).
     pub window_period: f64,
+    /// Per slot: the median of its measured window periods, seconds.
+    pub station_periods: [Option<f64>; 2],
     /// Base stations seen, by slot (0: the first flash of a window; 1: the second one).
     pub base_stations: Vec<BaseStation>,
     /// Seconds from the first to the last frame stamp.
@@ -94,10 +106,11 @@ pub fn decode_recording(bytes: &[u8]) -> Decoded {
 
 /// Runs the LH1 stages on already collected pulses.
 pub fn decode_pulses(p: Pulses) -> Decoded {
-    let flashes = flashes::group(&p);
-    let windows = period::measure(&flashes);
-    let (hits, rejected) = hits::classify(&p, &flashes, &windows);
-    let base_stations = stations::decode(&flashes);
+    let mut flashes = flashes::group(&p);
+    let layout = slots::assign(&mut flashes, p.clock_hz);
+    let built = windows::build(&flashes, &layout, p.clock_hz, |t| p.seconds(t));
+    let (hits, rejected) = hits::classify(&p, &flashes, &built.windows);
+    let base_stations = stations::decode(&flashes, &built.numbers);
     let duration = match (p.first_stamp, p.last_stamp) {
         (Some(a), Some(b)) => b.saturating_sub(a) as f64 / p.clock_hz,
         _ => 0.0,
@@ -108,10 +121,14 @@ pub fn decode_pulses(p: Pulses) -> Decoded {
         dropped: p.dropped,
         origin: p.origin(),
         flashes,
+        mode: layout.mode,
+        slot_offset: layout.offset / p.clock_hz,
+        stray_flashes: layout.stray,
         hits,
         rejected,
-        windows: windows.len(),
-        window_period: period::overall(&windows),
+        window_period: windows::overall(&built.windows),
+        station_periods: built.periods,
+        windows: built.windows,
         base_stations,
         duration,
         pulses: p.pulses,

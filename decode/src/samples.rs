@@ -131,24 +131,22 @@ pub fn samples(hits: &[Hit], pairing: Pairing) -> Vec<Sample> {
         if list.is_empty() {
             continue;
         }
-        // A station sweeps every window (one station) or every other window (two stations):
-        // its own windows step by `stride`.
-        let stride = station_stride(list);
-        let find = |num: u64, axis: Axis| {
-            list.binary_search_by_key(&num, |w| w.num)
-                .ok()
-                .map(|i| &list[i])
-                .filter(|w| w.axis == axis)
-        };
-        for theta_hits in list {
+        // A station's θ sweeps come every `cycle` windows (2 with one station: A0 A1; 4 with
+        // two: A0 A1 B0 B1); its φ sweep is its first window after a θ one, within the cycle.
+        let cycle = theta_cycle(list);
+        let at = |num: u64| list.binary_search_by_key(&num, |w| w.num).ok().map(|i| &list[i]);
+        for (i, theta_hits) in list.iter().enumerate() {
             if theta_hits.axis != Axis::Theta {
                 continue;
             }
             let num = theta_hits.num;
-            let Some(phi_hits) = find(num + stride, Axis::Phi) else {
+            let Some(phi_hits) = list
+                .get(i + 1)
+                .filter(|w| w.axis == Axis::Phi && w.num < num + cycle)
+            else {
                 continue;
             };
-            let next_theta = find(num + 2 * stride, Axis::Theta);
+            let next_theta = at(num + cycle).filter(|w| w.axis == Axis::Theta);
             let mut sensors = Vec::with_capacity(phi_hits.hits.len());
             for ph in &phi_hits.hits {
                 let ch = ph.channel;
@@ -186,16 +184,20 @@ pub fn samples(hits: &[Hit], pairing: Pairing) -> Vec<Sample> {
     out
 }
 
-/// The most common step between a station's successive window numbers.
-fn station_stride(list: &[WindowHits]) -> u64 {
+/// The most common step between a station's successive θ windows.
+fn theta_cycle(list: &[WindowHits]) -> u64 {
     let mut counts: BTreeMap<u64, usize> = BTreeMap::new();
-    for w in list.windows(2) {
-        *counts.entry(w[1].num - w[0].num).or_default() += 1;
+    let mut last = None;
+    for w in list.iter().filter(|w| w.axis == Axis::Theta) {
+        if let Some(l) = last {
+            *counts.entry(w.num - l).or_default() += 1;
+        }
+        last = Some(w.num);
     }
     counts
         .into_iter()
         .max_by_key(|&(step, n)| (n, std::cmp::Reverse(step)))
-        .map_or(1, |(s, _)| s.max(1))
+        .map_or(2, |(s, _)| s.max(2))
 }
 
 #[cfg(test)]

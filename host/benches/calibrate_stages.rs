@@ -10,7 +10,7 @@
 
 use lighthouse::calibrate::{calibrate_decoded, Options as CalOptions};
 use lighthouse::validate::{validate_decoded, Options as ValOptions};
-use lighthouse_decode::{self as lh1, flashes, hits, period, pulses, stations, Decoded};
+use lighthouse_decode::{self as lh1, flashes, hits, pulses, slots, stations, windows, Decoded};
 use lighthouse_sim::{simulate, Scene, SimOptions};
 use nix::time::{clock_gettime, ClockId};
 use std::hint::black_box;
@@ -52,8 +52,19 @@ fn main() {
         .map(|(l, b)| (l.clone(), lh1::decode_recording(b)))
         .collect();
     let collected: Vec<pulses::Pulses> = recs.iter().map(|r| pulses::collect(&r.1)).collect();
-    let fl: Vec<Vec<lh1::Flash>> = collected.iter().map(flashes::group).collect();
-    let wins: Vec<Vec<period::Window>> = fl.iter().map(|f| period::measure(f)).collect();
+    let fl: Vec<(Vec<lh1::Flash>, slots::Layout)> = collected
+        .iter()
+        .map(|p| {
+            let mut f = flashes::group(p);
+            let l = slots::assign(&mut f, p.clock_hz);
+            (f, l)
+        })
+        .collect();
+    let wins: Vec<windows::Windows> = collected
+        .iter()
+        .zip(&fl)
+        .map(|(p, (f, l))| windows::build(f, l, p.clock_hz, |t| p.seconds(t)))
+        .collect();
     let runs: Vec<(&str, &Decoded, Option<&str>)> =
         decoded.iter().map(|(l, d)| (l.as_str(), d, None)).collect();
     let vruns: Vec<(&str, &Decoded)> = decoded.iter().map(|(l, d)| (l.as_str(), d)).collect();
@@ -80,9 +91,17 @@ fn main() {
             }),
         ),
         (
-            "window period (period::measure)",
+            "slots and windows (slots::assign, windows::build)",
             time(repeats, || {
-                fl.iter().map(|f| period::measure(f)).collect::<Vec<_>>()
+                collected
+                    .iter()
+                    .zip(&fl)
+                    .map(|(p, (f, _))| {
+                        let mut f = f.clone();
+                        let l = slots::assign(&mut f, p.clock_hz);
+                        windows::build(&f, &l, p.clock_hz, |t| p.seconds(t))
+                    })
+                    .collect::<Vec<_>>()
             }),
         ),
         (
@@ -92,14 +111,17 @@ fn main() {
                     .iter()
                     .zip(&fl)
                     .zip(&wins)
-                    .map(|((p, f), w)| hits::classify(p, f, w))
+                    .map(|((p, (f, _)), w)| hits::classify(p, f, &w.windows))
                     .collect::<Vec<_>>()
             }),
         ),
         (
             "OOTX info blocks (stations::decode)",
             time(repeats, || {
-                fl.iter().map(|f| stations::decode(f)).collect::<Vec<_>>()
+                fl.iter()
+                    .zip(&wins)
+                    .map(|((f, _), w)| stations::decode(f, &w.numbers))
+                    .collect::<Vec<_>>()
             }),
         ),
         (

@@ -1,13 +1,14 @@
-//! The machine-readable summary of a decoded recording (`decode --json`), and its CSV of hits.
+//! What `lighthouse decode` reports: the summary (`decode --json` and the terminal text), the
+//! CSV of hits and the CSV of pulses.
 
-use lighthouse_decode::Decoded;
+use lighthouse_decode::{Decoded, Mode, Pairing, SyncSource};
 use lighthouse_lh1::{Fcal, Slot};
 use serde::Serialize;
 use std::fmt::Write as _;
 
 /// `decode --json`: the keys of `shared/spec/cli-and-files.md`, then extras.
 #[derive(Debug, Clone, Serialize)]
-pub struct Summary {
+pub struct DecodeReport {
     pub bytes: u64,
     pub frames: u64,
     pub bad_frames: u64,
@@ -15,18 +16,28 @@ pub struct Summary {
     pub dropped: u32,
     pub clock_hz: f64,
     pub duration: f64,
+    /// Sweep windows, and how many of them had their flash time inferred (a lost flash).
     pub windows: usize,
+    pub inferred_windows: usize,
     pub window_period: f64,
-    pub base_stations: Vec<StationSummary>,
+    /// One base station or two.
+    pub mode: Mode,
+    /// Slot 0's flash to slot 1's in a window, seconds (two stations only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slot_offset: Option<f64>,
+    pub base_stations: Vec<StationReport>,
     pub bad_frames_by_cause: BadFrames,
     pub pulses_per_channel: Vec<u64>,
     pub flashes: usize,
+    /// Flashes that fit neither base station's phase (dropped).
+    pub stray_flashes: usize,
     pub hits: usize,
     pub rejected_pulses: lighthouse_decode::hits::Rejected,
 }
 
+/// One base station of a recording: its OOTX identity and what it contributed.
 #[derive(Debug, Clone, Serialize)]
-pub struct StationSummary {
+pub struct StationReport {
     pub slot: Slot,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub id: Option<u32>,
@@ -36,6 +47,17 @@ pub struct StationSummary {
     pub fcal: Option<Fcal>,
     pub ootx_frames: u32,
     pub ootx_bad_frames: u32,
+    pub flashes: u64,
+    pub lost_flashes: u64,
+    /// Windows this station swept, and of those how many had their flash time inferred.
+    pub windows: usize,
+    pub inferred_windows: usize,
+    /// The station's measured window period, seconds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub window_period: Option<f64>,
+    pub hits: usize,
+    /// θ window + φ window samples (default pairing).
+    pub samples: usize,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -47,10 +69,12 @@ pub struct BadFrames {
     pub truncated: u64,
 }
 
-impl Summary {
-    pub fn of(d: &Decoded) -> Summary {
+impl DecodeReport {
+    pub fn of(d: &Decoded) -> DecodeReport {
         let s = &d.stats;
-        Summary {
+        let samples = lighthouse_decode::samples(&d.hits, Pairing::InterpolateTheta);
+        let inferred = |w: &&lighthouse_decode::Window| w.sync == SyncSource::Inferred;
+        DecodeReport {
             bytes: s.bytes,
             frames: s.frames,
             bad_frames: s.bad_frames(),
@@ -58,18 +82,31 @@ impl Summary {
             dropped: d.dropped,
             clock_hz: d.clock_hz,
             duration: d.duration,
-            windows: d.windows,
+            windows: d.windows.len(),
+            inferred_windows: d.windows.iter().filter(inferred).count(),
             window_period: d.window_period,
+            mode: d.mode,
+            slot_offset: (d.mode == Mode::TwoStations).then_some(d.slot_offset),
             base_stations: d
                 .base_stations
                 .iter()
-                .map(|b| StationSummary {
-                    slot: b.slot,
-                    id: b.info.as_ref().map(|i| i.id),
-                    fw_version: b.info.as_ref().map(|i| i.fw_version),
-                    fcal: b.info.as_ref().map(|i| i.fcal),
-                    ootx_frames: b.frames,
-                    ootx_bad_frames: b.bad_frames,
+                .map(|b| {
+                    let swept = || d.windows.iter().filter(|w| w.slot == b.slot);
+                    StationReport {
+                        slot: b.slot,
+                        id: b.info.as_ref().map(|i| i.id),
+                        fw_version: b.info.as_ref().map(|i| i.fw_version),
+                        fcal: b.info.as_ref().map(|i| i.fcal),
+                        ootx_frames: b.frames,
+                        ootx_bad_frames: b.bad_frames,
+                        flashes: b.flashes,
+                        lost_flashes: b.lost_flashes,
+                        windows: swept().count(),
+                        inferred_windows: swept().filter(inferred).count(),
+                        window_period: d.station_periods[b.slot.index()],
+                        hits: d.hits.iter().filter(|h| h.slot == b.slot).count(),
+                        samples: samples.iter().filter(|x| x.slot == b.slot).count(),
+                    }
                 })
                 .collect(),
             bad_frames_by_cause: BadFrames {
@@ -81,6 +118,7 @@ impl Summary {
             },
             pulses_per_channel: d.pulses_per_channel(),
             flashes: d.flashes.len(),
+            stray_flashes: d.stray_flashes,
             hits: d.hits.len(),
             rejected_pulses: d.rejected,
         }
@@ -111,7 +149,18 @@ impl Summary {
             let _ = writeln!(t, "  channel {ch:>2}   {n:>8}  ({rate:.1}/s)");
         }
         let _ = writeln!(t, "flashes        {}", self.flashes);
-        let _ = writeln!(t, "windows        {}", self.windows);
+        if self.stray_flashes > 0 {
+            let _ = writeln!(
+                t,
+                "  dropped       {} that fit neither base station",
+                self.stray_flashes
+            );
+        }
+        let _ = writeln!(
+            t,
+            "windows        {} ({} with the flash time inferred from the station's previous flash)",
+            self.windows, self.inferred_windows
+        );
         let _ = writeln!(
             t,
             "window period  {:.6} ms ({:+.1} ppm from nominal)",
@@ -120,42 +169,49 @@ impl Summary {
         );
         let _ = writeln!(t, "sweep hits     {}", self.hits);
         let r = &self.rejected_pulses;
-        if r.too_long + r.outside_window + r.in_flash + r.out_of_view > 0 {
+        if r.total() > 0 {
             let _ = writeln!(
                 t,
-                "  not hits      too long {}, outside a window {}, during a flash {}, out of view {}",
-                r.too_long, r.outside_window, r.in_flash, r.out_of_view
+                "  not hits      too long {}, stray sync {}, outside a window {}, during a flash {}, out of view {}, \
+                 duplicate {}",
+                r.too_long, r.stray_sync, r.outside_window, r.in_flash, r.out_of_view, r.duplicate
             );
         }
-        if self.base_stations.is_empty() {
-            let _ = writeln!(t, "base stations  none seen");
-        }
+        let mode = match self.mode {
+            Mode::NoStation => "none seen".to_string(),
+            Mode::OneStation => "one (mode A)".to_string(),
+            Mode::TwoStations => format!(
+                "two, the second flashing {:.1} µs after the first",
+                self.slot_offset.unwrap_or(0.0) * 1e6
+            ),
+        };
+        let _ = writeln!(t, "base stations  {mode}");
         for b in &self.base_stations {
-            match b.id {
-                Some(id) => {
-                    let _ = writeln!(
-                        t,
-                        "base station   slot {}: id {id} (0x{id:08X}), firmware {}, {} OOTX frames",
-                        b.slot,
-                        b.fw_version.unwrap_or(0),
-                        b.ootx_frames
-                    );
-                }
-                None => {
-                    let _ = writeln!(t, "base station   slot {}: no complete OOTX frame yet", b.slot);
-                }
-            }
+            let who = match b.id {
+                Some(id) => format!("id {id} (0x{id:08X}), firmware {}", b.fw_version.unwrap_or(0)),
+                None => "no complete OOTX frame yet".to_string(),
+            };
+            let _ = writeln!(
+                t,
+                "  slot {}        {who}; {} OOTX frames ({} broken), {} flashes ({} lost), {} windows swept, \
+                 {} hits, {} samples",
+                b.slot, b.ootx_frames, b.ootx_bad_frames, b.flashes, b.lost_flashes, b.windows, b.hits, b.samples
+            );
         }
         t
     }
 }
 
-/// `decode --csv`: one row per sweep hit, `time,channel,axis,angle,width`.
+/// `decode --csv`: one row per sweep hit, `time,channel,axis,angle,width,station`.
 pub fn hits_csv(d: &Decoded) -> String {
-    let mut s = String::with_capacity(d.hits.len() * 48 + 32);
-    s.push_str("time,channel,axis,angle,width\n");
+    let mut s = String::with_capacity(d.hits.len() * 52 + 40);
+    s.push_str("time,channel,axis,angle,width,station\n");
     for h in &d.hits {
-        let _ = writeln!(s, "{},{},{},{},{}", h.time, h.channel, h.axis, h.angle, h.width);
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{}",
+            h.time, h.channel, h.axis, h.angle, h.width, h.slot
+        );
     }
     s
 }

@@ -102,6 +102,19 @@ fn angles_agree_with_the_vector_within_the_tick_quantisation() {
     assert!(worst < 10e-6, "worst angle error {worst:e} rad");
 }
 
+/// E[min of `n` standard normal draws]: ∫ x·n·φ(x)·(1 − Φ(x))^(n−1) dx, with Φ summed along.
+fn expected_minimum_of_normals(n: i32) -> f64 {
+    let h = 1e-4;
+    let phi = |x: f64| (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    let (mut cdf, mut sum) = (0.0, 0.0);
+    for k in -100_000..100_000 {
+        let x = (k as f64 + 0.5) * h;
+        cdf += phi(x) * h;
+        sum += x * n as f64 * phi(x) * (1.0 - cdf + 0.5 * phi(x) * h).powi(n - 1) * h;
+    }
+    sum
+}
+
 #[test]
 fn noisy_angles_scatter_as_the_vector_says() {
     // The vector's README: ~21.2 µrad RMS from 40 ns edge jitter.
@@ -109,7 +122,17 @@ fn noisy_angles_scatter_as_the_vector_says() {
     let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt();
     let mean = e.iter().sum::<f64>() / e.len() as f64;
     assert!(rms < 30e-6 && rms > 10e-6, "rms {rms:e}");
-    assert!(mean.abs() < 2e-6, "bias {mean:e}");
+    // The flash time is the earliest rise of the flash (the corrected contract: real sensors
+    // trigger late, never early, and the factory calibration's phase is defined so). This
+    // generator jitters every rise by 40 ns around the true flash start, so the earliest of the
+    // four sensors' rises is early by the expected minimum of four normal draws, and every angle
+    // late by ω times that.
+    let omega = std::f64::consts::PI / lighthouse_lh1::WINDOW_S;
+    let expected = -omega * 40e-9 * expected_minimum_of_normals(4);
+    assert!(
+        (mean - expected).abs() < 2e-6,
+        "bias {mean:e}, expected {expected:e}"
+    );
 }
 
 #[test]
@@ -150,7 +173,10 @@ fn json_and_csv_have_the_contract_keys_and_columns() {
     }
     assert_eq!(j["bad_frames"], 0);
     let text = std::fs::read_to_string(&csv).unwrap();
-    assert_eq!(text.lines().next().unwrap(), "time,channel,axis,angle,width");
+    assert_eq!(
+        text.lines().next().unwrap(),
+        "time,channel,axis,angle,width,station"
+    );
     assert_eq!(text.lines().count() - 1, j["hits"].as_u64().unwrap() as usize);
     let stdout = String::from_utf8_lossy(&o.stdout);
     for word in [
@@ -230,7 +256,7 @@ fn empty_truncated_and_random_files_decode_with_honest_counts() {
         std::fs::write(&path, &bytes).unwrap();
         let json = dir.path().join(format!("{name}.json"));
         let o = lighthouse(&["decode", path.to_str().unwrap(), "--json", json.to_str().unwrap()]);
-        let s = summary::Summary::of(&decode_recording(&bytes));
+        let s = summary::DecodeReport::of(&decode_recording(&bytes));
         if name == "truncated" {
             assert_eq!(
                 o.status.code(),

@@ -28,8 +28,8 @@ pub const WINDOW_S: f64 = 1.0 / (2.0 * ROTOR_HZ);
 pub const SYNC_CLOCK_HZ: f64 = 48e6;
 /// Field of view per axis (±): hits farther out are reflections or noise.
 pub const FIELD_OF_VIEW: f64 = PI / 3.0;
-/// Sync pulses are longer than this …
-pub const SYNC_MIN_S: f64 = 50e-6;
+/// Sync pulses are longer than this (`shared/spec/lighthouse-v1.md`: ~45 µs) …
+pub const SYNC_MIN_S: f64 = 45e-6;
 /// … and shorter than this (anything longer is sunlight or a stuck input).
 pub const SYNC_MAX_S: f64 = 145e-6;
 

@@ -73,6 +73,11 @@ impl OotxDecoder {
         Self::default()
     }
 
+    /// Whether a frame is in progress (its preamble seen, not yet complete or broken).
+    pub fn in_frame(&self) -> bool {
+        self.in_frame
+    }
+
     /// Feeds one bit. Returns `Some(Ok(payload))` when a frame completes with a good CRC,
     /// `Some(Err(_))` when a frame breaks, `None` otherwise.
     pub fn push(&mut self, bit: bool) -> Option<Result<Vec<u8>, OotxError>> {

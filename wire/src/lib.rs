@@ -8,11 +8,13 @@
 //! * [`Frame`]: the typed payloads and their encoder.
 //! * [`StreamDecoder`]: bytes in chunks of any size → frames, with bad frames counted by cause.
 //! * [`Unwrapper`] and [`EventDecoder`]: 32-bit tick stamps → 64-bit running ticks.
+//! * [`recording`]: pulses from elsewhere (an import) → the byte stream the board would send.
 
 pub mod cobs;
 pub mod crc8;
 mod decoder;
 mod frame;
+pub mod recording;
 mod unwrap;
 
 pub use decoder::{decode_all, DecodeError, DecodeStats, FrameError, StreamDecoder};

@@ -14,7 +14,7 @@ pub struct Args {
     /// Write the summary as JSON (keys as in shared/spec/cli-and-files.md).
     #[arg(long, value_name = "OUT")]
     pub json: Option<PathBuf>,
-    /// Write one CSV row per sweep hit: time,channel,axis,angle,width.
+    /// Write one CSV row per sweep hit: time,channel,axis,angle,width,station.
     #[arg(long, value_name = "OUT")]
     pub csv: Option<PathBuf>,
     /// Write every pulse as CSV: channel,rise,width (rise in ticks from the first intact frame).
@@ -28,7 +28,7 @@ pub fn run(args: Args) -> Result<i32> {
     if let Some(why) = crate::io::recording::unusable(&decoded) {
         anyhow::bail!("{}: {why}", args.file.display());
     }
-    let s = summary::Summary::of(&decoded);
+    let s = summary::DecodeReport::of(&decoded);
     print!("{}", s.text());
     // All outputs or none: a second one that cannot be written takes the first one with it.
     let mut files: Vec<(&PathBuf, String)> = Vec::new();

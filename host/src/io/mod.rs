@@ -2,6 +2,7 @@
 
 pub mod atomic;
 pub mod frame_file;
+pub mod libsurvive;
 pub mod recording;
 pub mod serial;
 pub mod swivel_args;
