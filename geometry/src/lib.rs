@@ -5,7 +5,14 @@
 //! * [`rig`]: the mobile frame as the user describes it (sensors, legs, measured distances).
 //! * [`conic`], [`circle`], [`legs`], [`swivel`]: the calibration — ellipse fit, circle from its
 //!   image and radius ratios, leg positions from distances, sensor positions from ratios.
-//! * [`refine`]: bundle adjustment of the swivel runs (every image point, not only the ratios).
+//! * [`refine`]: bundle adjustment of the swivel runs (every image point, not only the ratios):
+//!   - [`refine::model`]: the projection of one image point and its analytic Jacobian;
+//!   - [`refine::start`]: a run's start values from the per-sample poses;
+//!   - [`refine::priors`]: the measured leg distances and the gauge conditions;
+//!   - [`refine::solver`]: Levenberg–Marquardt, the headings eliminated by a Schur complement;
+//!   - [`refine::outliers`]: the passes that drop outlying image points and solve again;
+//!   - `refine::tests`: a simulated frame, the Jacobian against finite differences, recovery of
+//!     the true frame.
 //! * [`so3`], [`pose`]: rotations on SO(3); the pose of frame B in frame C from image points.
 //! * [`kappa`]: relative condition number of the sensor positions (section 4, appendix A).
 //! * [`validation`]: the swivel point's reconstructed path and its spread (section 7).

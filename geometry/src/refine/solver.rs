@@ -1,0 +1,417 @@
+//! Levenberg–Marquardt on the whole bundle, the headings eliminated by a Schur complement.
+//!
+//! Every sample has a heading of its own, so a recording brings thousands of unknowns; but a
+//! heading touches only its own sample's image points, so its row and column of the normal
+//! equations are zero outside one diagonal entry and the shared unknowns. Eliminating the
+//! headings (a Schur complement, then back-substitution) leaves every step a dense system of
+//! `3 · sensors + 2 · legs + 5 · runs` unknowns (two more with the frame tilt), whatever the
+//! number of samples; the damping is applied before the elimination, so the step is the one of
+//! the full damped system.
+//!
+//! Coordinates are centred on the legs' start centroid while solving, so a frame file with a
+//! far-away origin conditions the same as one centred on the frame.
+
+use super::priors::Gauge;
+use super::{
+    point_jacobian, BundleInput, BundleSolution, Observation, PointInputs, RefineError, RunSolution,
+    SwivelRun,
+};
+use crate::so3::{exp, nearest_rotation};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+/// The unknowns in the solver's (centred) coordinates.
+#[derive(Debug, Clone)]
+pub(super) struct State {
+    pub(super) sensors: Vec<Vector3<f64>>,
+    pub(super) frame: Matrix3<f64>,
+    pub(super) legs: Vec<Vector3<f64>>,
+    pub(super) tilts: Vec<Matrix3<f64>>,
+    pub(super) anchors: Vec<Vector3<f64>>,
+    pub(super) headings: Vec<Vec<f64>>,
+}
+
+impl State {
+    /// Where observation `obs` of sample `n` of run `j` is evaluated.
+    pub(super) fn point<'a>(
+        &'a self,
+        j: usize,
+        run: &SwivelRun,
+        n: usize,
+        obs: &'a Observation,
+    ) -> PointInputs<'a> {
+        PointInputs {
+            sensor: &self.sensors[obs.sensor],
+            leg: &self.legs[run.leg],
+            frame: &self.frame,
+            tilt: &self.tilts[j],
+            anchor: &self.anchors[j],
+            heading: self.headings[j][n],
+            rate: run.samples[n].rate,
+            obs,
+        }
+    }
+}
+
+/// A sum of squares and the number of its terms.
+pub(super) type SumCount = (f64, usize);
+
+/// One adjustment's constants and the layout of its reduced unknowns: per sensor x, y, z, per
+/// leg x, y, the frame tilt's two (when estimated), then five per run.
+pub(super) struct Problem<'a> {
+    pub(super) input: &'a BundleInput<'a>,
+    /// Centre subtracted from every B coordinate (x, y only).
+    pub(super) centre: Vector3<f64>,
+    /// What the gauge conditions hold (see [`super::priors`]).
+    pub(super) gauge: Gauge,
+    pub(super) n_sensors: usize,
+    pub(super) n_legs: usize,
+    /// Columns of the frame tilt: 2 when estimated, else 0.
+    pub(super) n_frame: usize,
+}
+
+impl<'a> Problem<'a> {
+    /// The problem and its start state, the frame tilt starting at `frame0`, the heights' gauge
+    /// referring to `heights_ref` (see [`solve`]).
+    pub(super) fn new(
+        input: &'a BundleInput<'a>,
+        frame0: Matrix3<f64>,
+        heights_ref: &[[f64; 3]],
+    ) -> (Problem<'a>, State) {
+        let nl = input.legs.len();
+        let mut centre = input.legs.iter().map(|p| Vector3::from(*p)).sum::<Vector3<f64>>() / nl as f64;
+        centre.z = 0.0;
+        // The runs' anchors are in C; moving B's origin by `centre` moves p_j by −centre and leaves
+        // `c_j` (the leg tip in C) where it is.
+        let st0 = State {
+            sensors: input.sensors.iter().map(|p| Vector3::from(*p) - centre).collect(),
+            legs: input.legs.iter().map(|p| Vector3::from(*p) - centre).collect(),
+            frame: if input.frame_tilt {
+                nearest_rotation(&frame0)
+            } else {
+                Matrix3::identity()
+            },
+            tilts: input.runs.iter().map(|r| nearest_rotation(&r.tilt)).collect(),
+            anchors: input.runs.iter().map(|r| r.anchor).collect(),
+            headings: input
+                .runs
+                .iter()
+                .map(|r| r.samples.iter().map(|s| s.heading).collect())
+                .collect(),
+        };
+        let pb = Problem {
+            input,
+            centre,
+            gauge: Gauge::new(st0.legs.clone(), heights_ref),
+            n_sensors: input.sensors.len(),
+            n_legs: nl,
+            n_frame: if input.frame_tilt { 2 } else { 0 },
+        };
+        (pb, st0)
+    }
+}
+
+impl Problem<'_> {
+    pub(super) fn n_shared(&self) -> usize {
+        3 * self.n_sensors + 2 * self.n_legs + self.n_frame
+    }
+
+    pub(super) fn leg_col(&self, l: usize) -> usize {
+        3 * self.n_sensors + 2 * l
+    }
+
+    pub(super) fn frame_col(&self) -> usize {
+        3 * self.n_sensors + 2 * self.n_legs
+    }
+
+    pub(super) fn n_reduced(&self) -> usize {
+        self.n_shared() + 5 * self.input.runs.len()
+    }
+
+    /// Sum of squared image residuals and their count, in total and per run.
+    pub(super) fn image_cost(&self, st: &State) -> Option<(f64, usize, Vec<SumCount>)> {
+        let mut total = 0.0;
+        let mut count = 0;
+        let mut per_run = Vec::new();
+        for (j, run) in self.input.runs.iter().enumerate() {
+            let (mut c, mut m) = (0.0, 0);
+            for (n, smp) in run.samples.iter().enumerate() {
+                for o in &smp.observations {
+                    let pj = point_jacobian(&st.point(j, run, n, o))?;
+                    c += pj.residual[0].powi(2) + pj.residual[1].powi(2);
+                    m += 2;
+                }
+            }
+            total += c;
+            count += m;
+            per_run.push((c, m));
+        }
+        Some((total, count, per_run))
+    }
+
+    pub(super) fn cost(&self, st: &State) -> Option<f64> {
+        let (img, _, _) = self.image_cost(st)?;
+        let w = 1.0 / self.input.sigma_image.powi(2);
+        let pri: f64 = self.priors(st).iter().map(|(r, _)| r * r).sum();
+        Some(img * w + pri)
+    }
+
+    /// The reduced normal equations (headings eliminated) with damping `lambda`, and the
+    /// pieces to recover the heading steps.
+    #[allow(clippy::type_complexity)]
+    pub(super) fn step(&self, st: &State, lambda: f64) -> Result<(DVector<f64>, Vec<Vec<f64>>), RefineError> {
+        let nr = self.n_reduced();
+        let ns = self.n_shared();
+        let wi = 1.0 / self.input.sigma_image;
+        let mut h = DMatrix::<f64>::zeros(nr, nr);
+        let mut g = DVector::<f64>::zeros(nr);
+        // Per sample: (h_ψψ, h_bψ as sparse, g_ψ) for back-substitution.
+        let mut heading_blocks: Vec<Vec<(f64, Vec<(usize, f64)>, f64)>> = Vec::new();
+        for (j, run) in self.input.runs.iter().enumerate() {
+            let mut blocks = Vec::with_capacity(run.samples.len());
+            for (n, smp) in run.samples.iter().enumerate() {
+                // Sparse rows of this sample over the reduced unknowns.
+                let mut hpp = 0.0;
+                let mut gp = 0.0;
+                let mut hbp: Vec<(usize, f64)> = Vec::new();
+                for o in &smp.observations {
+                    let pj = point_jacobian(&st.point(j, run, n, o)).ok_or(RefineError::Behind)?;
+                    for k in 0..2 {
+                        let mut row: Vec<(usize, f64)> = Vec::with_capacity(12);
+                        for c in 0..3 {
+                            row.push((3 * o.sensor + c, pj.d_sensor[k][c] * wi));
+                        }
+                        let lc = self.leg_col(run.leg);
+                        row.push((lc, pj.d_leg[k][0] * wi));
+                        row.push((lc + 1, pj.d_leg[k][1] * wi));
+                        for c in 0..self.n_frame {
+                            row.push((self.frame_col() + c, pj.d_frame[k][c] * wi));
+                        }
+                        for q in 0..5 {
+                            row.push((ns + 5 * j + q, pj.d_run[k][q] * wi));
+                        }
+                        let r = pj.residual[k] * wi;
+                        let jp = pj.d_heading[k] * wi;
+                        for &(a, va) in &row {
+                            g[a] += va * r;
+                            for &(b, vb) in &row {
+                                h[(a, b)] += va * vb;
+                            }
+                            hbp.push((a, va * jp));
+                        }
+                        hpp += jp * jp;
+                        gp += jp * r;
+                    }
+                }
+                blocks.push((hpp, hbp, gp));
+            }
+            heading_blocks.push(blocks);
+        }
+        for (r, grad) in self.priors(st) {
+            for &(a, va) in &grad {
+                g[a] += va * r;
+                for &(b, vb) in &grad {
+                    h[(a, b)] += va * vb;
+                }
+            }
+        }
+        // Marquardt damping on the diagonal, then the Schur complement of the headings.
+        let max_diag = (0..nr).map(|i| h[(i, i)]).fold(0.0, f64::max).max(1e-300);
+        for i in 0..nr {
+            let d = h[(i, i)].max(1e-12 * max_diag);
+            h[(i, i)] += lambda * d;
+        }
+        let mut damped = Vec::with_capacity(heading_blocks.len());
+        for blocks in &heading_blocks {
+            let mut v = Vec::with_capacity(blocks.len());
+            for (hpp, hbp, gp) in blocks {
+                let d = hpp * (1.0 + lambda) + 1e-300;
+                // Merge the sparse column (entries repeat per observation).
+                let mut col = DVector::<f64>::zeros(nr);
+                for &(a, x) in hbp {
+                    col[a] += x;
+                }
+                let nz: Vec<usize> = (0..nr).filter(|&a| col[a] != 0.0).collect();
+                for &a in &nz {
+                    g[a] -= col[a] * gp / d;
+                    for &b in &nz {
+                        h[(a, b)] -= col[a] * col[b] / d;
+                    }
+                }
+                v.push((d, nz.iter().map(|&a| (a, col[a])).collect::<Vec<_>>(), *gp));
+            }
+            damped.push(v);
+        }
+        let chol = h.cholesky().ok_or(RefineError::Singular)?;
+        let db = -chol.solve(&g);
+        if !db.iter().all(|x| x.is_finite()) {
+            return Err(RefineError::Singular);
+        }
+        let dpsi: Vec<Vec<f64>> = damped
+            .iter()
+            .map(|v| {
+                v.iter()
+                    .map(|(d, col, gp)| {
+                        let coupling: f64 = col.iter().map(|&(a, x)| x * db[a]).sum();
+                        -(gp + coupling) / d
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok((db, dpsi))
+    }
+
+    pub(super) fn apply(&self, st: &State, db: &DVector<f64>, dpsi: &[Vec<f64>]) -> State {
+        let mut out = st.clone();
+        for (i, s) in out.sensors.iter_mut().enumerate() {
+            for c in 0..3 {
+                s[c] += db[3 * i + c];
+            }
+        }
+        for (l, p) in out.legs.iter_mut().enumerate() {
+            p.x += db[self.leg_col(l)];
+            p.y += db[self.leg_col(l) + 1];
+        }
+        if self.n_frame > 0 {
+            let f = self.frame_col();
+            let d = Vector3::new(db[f], db[f + 1], 0.0);
+            out.frame = nearest_rotation(&(exp(&d) * out.frame));
+        }
+        let ns = self.n_shared();
+        for j in 0..self.input.runs.len() {
+            let d = Vector3::new(db[ns + 5 * j], db[ns + 5 * j + 1], 0.0);
+            out.tilts[j] = nearest_rotation(&(out.tilts[j] * exp(&d)));
+            out.anchors[j] += Vector3::new(db[ns + 5 * j + 2], db[ns + 5 * j + 3], db[ns + 5 * j + 4]);
+            for (psi, dp) in out.headings[j].iter_mut().zip(&dpsi[j]) {
+                *psi += dp;
+            }
+        }
+        out
+    }
+}
+
+fn check(input: &BundleInput) -> Result<(), RefineError> {
+    let (ns, nl) = (input.sensors.len(), input.legs.len());
+    let finite3 = |v: &[[f64; 3]]| v.iter().all(|p| p.iter().all(|x| x.is_finite()));
+    let positive = |x: f64| x > 0.0 && x.is_finite();
+    let ok = finite3(input.sensors)
+        && finite3(input.legs)
+        && positive(input.sigma_image)
+        && positive(input.sigma_distance);
+    if !ok {
+        return Err(RefineError::NotFinite);
+    }
+    if input.distances.is_empty() {
+        return Err(RefineError::NoScale);
+    }
+    for &(a, b, len) in input.distances {
+        if a >= nl || b >= nl {
+            return Err(RefineError::BadLeg(a.max(b), nl));
+        }
+        if !len.is_finite() {
+            return Err(RefineError::NotFinite);
+        }
+    }
+    if input.runs.iter().all(|r| r.samples.is_empty()) {
+        return Err(RefineError::NoData);
+    }
+    let mut seen = vec![false; ns];
+    for r in input.runs {
+        if r.leg >= nl {
+            return Err(RefineError::BadLeg(r.leg, nl));
+        }
+        if !(r.tilt.iter().all(|x| x.is_finite()) && r.anchor.iter().all(|x| x.is_finite())) {
+            return Err(RefineError::NotFinite);
+        }
+        for s in &r.samples {
+            if !(s.heading.is_finite() && s.rate.is_finite()) {
+                return Err(RefineError::NotFinite);
+            }
+            for o in &s.observations {
+                if o.sensor >= ns {
+                    return Err(RefineError::BadSensor(o.sensor, ns));
+                }
+                if !o.image.iter().chain(&o.dt).all(|x| x.is_finite()) {
+                    return Err(RefineError::NotFinite);
+                }
+                seen[o.sensor] = true;
+            }
+        }
+    }
+    if let Some(i) = seen.iter().position(|&x| !x) {
+        return Err(RefineError::Unseen(i));
+    }
+    Ok(())
+}
+
+/// One adjustment, the frame tilt starting at `frame0`, the heights' gauge (mean, and slope
+/// with the tilt) referring to `heights_ref` (one per sensor).
+pub(super) fn solve(
+    input: &BundleInput,
+    frame0: Matrix3<f64>,
+    heights_ref: &[[f64; 3]],
+) -> Result<BundleSolution, RefineError> {
+    check(input)?;
+    let (pb, st0) = Problem::new(input, frame0, heights_ref);
+    let (img0, count, _) = pb.image_cost(&st0).ok_or(RefineError::Behind)?;
+    let rms_before = (img0 / count.max(1) as f64).sqrt();
+    let mut st = st0;
+    let mut cost = pb.cost(&st).ok_or(RefineError::Behind)?;
+    let mut lambda = 1e-6;
+    let mut iterations = 0;
+    while iterations < input.max_iterations {
+        iterations += 1;
+        let (db, dpsi) = match pb.step(&st, lambda) {
+            Ok(x) => x,
+            Err(RefineError::Singular) if lambda < 1e6 => {
+                lambda *= 10.0;
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        let trial = pb.apply(&st, &db, &dpsi);
+        match pb.cost(&trial) {
+            Some(c) if c <= cost => {
+                let decrease = cost - c;
+                st = trial;
+                cost = c;
+                lambda = (lambda / 10.0).max(1e-12);
+                let step = db.amax();
+                if decrease <= 1e-14 * cost.max(1e-300) || step < 1e-13 {
+                    break;
+                }
+            }
+            _ => {
+                lambda *= 10.0;
+                if lambda > 1e8 {
+                    break;
+                }
+            }
+        }
+    }
+    let (img, _, per_run) = pb.image_cost(&st).ok_or(RefineError::Behind)?;
+    let back = |v: &Vector3<f64>| -> [f64; 3] { (v + pb.centre).into() };
+    let distance_residuals = input
+        .distances
+        .iter()
+        .map(|&(a, b, len)| (st.legs[a] - st.legs[b]).xy().norm() - len)
+        .collect();
+    Ok(BundleSolution {
+        sensors: st.sensors.iter().map(back).collect(),
+        legs: st.legs.iter().map(back).collect(),
+        frame_tilt: st.frame,
+        runs: (0..input.runs.len())
+            .map(|j| RunSolution {
+                tilt: st.tilts[j],
+                anchor: st.anchors[j],
+                headings: st.headings[j].clone(),
+                rms: (per_run[j].0 / per_run[j].1.max(1) as f64).sqrt(),
+            })
+            .collect(),
+        rms_before,
+        rms_after: (img / count.max(1) as f64).sqrt(),
+        distance_residuals,
+        observations: count / 2,
+        iterations,
+        rejected: 0,
+    })
+}

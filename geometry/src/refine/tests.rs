@@ -1,0 +1,502 @@
+//! Tests of the bundle adjustment, on a simulated square frame swivelled about each leg.
+
+use super::model::rz;
+use super::*;
+use crate::pose::testdata::Lcg;
+use crate::so3::exp;
+use nalgebra::{Matrix3, Vector3};
+
+struct World {
+    sensors: Vec<[f64; 3]>,
+    legs: Vec<[f64; 3]>,
+    distances: Vec<(usize, usize, f64)>,
+    runs: Vec<SwivelRun>,
+}
+
+fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (Vector3::from(*a) - Vector3::from(*b)).norm()
+}
+
+/// The seed paper's square frame, each leg swivelled in front of a lighthouse 1 m away,
+/// observations with θ and φ struck up to 0.6 ms after the sample time.
+fn world(rng: &mut Lcg, samples: usize) -> World {
+    world_with(rng, samples, &[0.035; 4], &Matrix3::identity())
+}
+
+/// [`world`] with the sensors at `heights` and the frame tilted by `frame` on the table.
+fn world_with(rng: &mut Lcg, samples: usize, heights: &[f64; 4], frame: &Matrix3<f64>) -> World {
+    let sensors = vec![
+        [0.0418, 0.0400, heights[0]],
+        [0.0406, 0.2736, heights[1]],
+        [0.2712, 0.2716, heights[2]],
+        [0.2729, 0.0403, heights[3]],
+    ];
+    let legs = vec![
+        [0.0, 0.0, 0.0],
+        [-0.0015, 0.3159, 0.0],
+        [0.3151, 0.3130, 0.0],
+        [0.3140, -0.0012, 0.0],
+    ];
+    let mut distances = Vec::new();
+    for a in 0..4 {
+        for b in a + 1..4 {
+            distances.push((a, b, dist(&legs[a], &legs[b])));
+        }
+    }
+    let mut runs = Vec::new();
+    for (leg, leg_pos) in legs.iter().enumerate() {
+        // Looking down at the table ~60° from its normal, the table normal roughly −y_C.
+        let tilt = exp(&Vector3::new(
+            -2.0 + rng.range(-0.1, 0.1),
+            rng.range(-0.2, 0.2),
+            rng.range(-0.3, 0.3),
+        ));
+        let anchor = Vector3::new(rng.range(-0.1, 0.1), rng.range(-0.1, 0.1), rng.range(0.9, 1.1));
+        let mut smp = Vec::new();
+        for n in 0..samples {
+            let t = n as f64 / 60.0;
+            let heading = 1.2 * (0.4 * t).sin() + 0.3;
+            let rate = 1.2 * 0.4 * (0.4 * t).cos();
+            let observations = (0..4)
+                .map(|i| {
+                    let dt = [rng.range(-3e-4, 3e-4), rng.range(-3e-4, 3e-4)];
+                    let mut image = [0.0; 2];
+                    for k in 0..2 {
+                        let a = heading + rate * dt[k];
+                        let q = tilt * rz(a) * frame * (Vector3::from(sensors[i]) - Vector3::from(*leg_pos))
+                            + anchor;
+                        image[k] = q[k] / q.z;
+                    }
+                    Observation { sensor: i, image, dt }
+                })
+                .collect();
+            smp.push(SwivelSample {
+                observations,
+                heading,
+                rate,
+            });
+        }
+        runs.push(SwivelRun {
+            leg,
+            tilt,
+            anchor,
+            samples: smp,
+        });
+    }
+    World {
+        sensors,
+        legs,
+        distances,
+        runs,
+    }
+}
+
+fn perturb(v: &[[f64; 3]], rng: &mut Lcg, by: f64) -> Vec<[f64; 3]> {
+    v.iter()
+        .map(|p| [p[0] + rng.range(-by, by), p[1] + rng.range(-by, by), p[2]])
+        .collect()
+}
+
+#[test]
+fn jacobian_matches_finite_differences() {
+    let mut rng = Lcg(7);
+    let w = world(&mut rng, 3);
+    let run = &w.runs[2];
+    let smp = &run.samples[1];
+    let o = &smp.observations[3];
+    let s = Vector3::from(w.sensors[3]);
+    let p = Vector3::from(w.legs[2]);
+    let frame = exp(&Vector3::new(0.01, -0.02, 0.3));
+    let eval_f =
+        |f: Matrix3<f64>, s: Vector3<f64>, p: Vector3<f64>, a: Matrix3<f64>, c: Vector3<f64>, psi: f64| {
+            point_jacobian(&PointInputs {
+                sensor: &s,
+                leg: &p,
+                frame: &f,
+                tilt: &a,
+                anchor: &c,
+                heading: psi,
+                rate: smp.rate,
+                obs: o,
+            })
+            .unwrap()
+            .residual
+        };
+    let eval = |s, p, a, c, psi| eval_f(frame, s, p, a, c, psi);
+    let j = point_jacobian(&PointInputs {
+        sensor: &s,
+        leg: &p,
+        frame: &frame,
+        tilt: &run.tilt,
+        anchor: &run.anchor,
+        heading: smp.heading + 0.1,
+        rate: smp.rate,
+        obs: o,
+    })
+    .unwrap();
+    let h = 1e-6;
+    let psi = smp.heading + 0.1;
+    let fd = |plus: [f64; 2], minus: [f64; 2], k: usize| (plus[k] - minus[k]) / (2.0 * h);
+    for k in 0..2 {
+        for (c, e) in [Vector3::x(), Vector3::y(), Vector3::z()].iter().enumerate() {
+            let ds = fd(
+                eval(s + e * h, p, run.tilt, run.anchor, psi),
+                eval(s - e * h, p, run.tilt, run.anchor, psi),
+                k,
+            );
+            assert!(
+                (ds - j.d_sensor[k][c]).abs() < 1e-7,
+                "sensor {k} {c}: {ds} {}",
+                j.d_sensor[k][c]
+            );
+            let dl = fd(
+                eval(s, p + e * h, run.tilt, run.anchor, psi),
+                eval(s, p - e * h, run.tilt, run.anchor, psi),
+                k,
+            );
+            if c < 2 {
+                assert!((dl - j.d_leg[k][c]).abs() < 1e-7);
+            }
+        }
+        assert!(j.d_sensor[k][2].abs() > 1e-3, "the height matters");
+        for c in 0..2 {
+            let mut d = Vector3::zeros();
+            d[c] = h;
+            let df = fd(
+                eval_f(exp(&d) * frame, s, p, run.tilt, run.anchor, psi),
+                eval_f(exp(&-d) * frame, s, p, run.tilt, run.anchor, psi),
+                k,
+            );
+            assert!(
+                (df - j.d_frame[k][c]).abs() < 1e-7,
+                "frame {k} {c}: {df} {}",
+                j.d_frame[k][c]
+            );
+            assert!(j.d_frame[k][c].abs() > 1e-4, "the frame tilt matters");
+        }
+        for c in 0..2 {
+            let mut d = Vector3::zeros();
+            d[c] = h;
+            let dd = fd(
+                eval(s, p, run.tilt * exp(&d), run.anchor, psi),
+                eval(s, p, run.tilt * exp(&-d), run.anchor, psi),
+                k,
+            );
+            assert!((dd - j.d_run[k][c]).abs() < 1e-7, "tilt {k} {c}");
+        }
+        for c in 0..3 {
+            let mut d = Vector3::zeros();
+            d[c] = h;
+            let dc = fd(
+                eval(s, p, run.tilt, run.anchor + d, psi),
+                eval(s, p, run.tilt, run.anchor - d, psi),
+                k,
+            );
+            assert!((dc - j.d_run[k][2 + c]).abs() < 1e-7, "anchor {k} {c}");
+        }
+        let dp = fd(
+            eval(s, p, run.tilt, run.anchor, psi + h),
+            eval(s, p, run.tilt, run.anchor, psi - h),
+            k,
+        );
+        assert!((dp - j.d_heading[k]).abs() < 1e-7);
+        assert!(j.d_heading[k].abs() > 1e-3, "the heading matters");
+    }
+}
+
+#[test]
+fn exact_swivel_data_give_back_the_true_frame() {
+    let mut rng = Lcg(42);
+    let mut w = world(&mut rng, 200);
+    let sensors0 = perturb(&w.sensors, &mut rng, 1e-4);
+    let legs0 = perturb(&w.legs, &mut rng, 1e-4);
+    let truth_runs = w.runs.clone();
+    for r in &mut w.runs {
+        r.tilt *= exp(&Vector3::new(1e-3, -2e-3, 1e-3));
+        r.anchor += Vector3::new(2e-4, -1e-4, 3e-4);
+        for s in &mut r.samples {
+            s.heading += 1e-3;
+        }
+    }
+    let input = BundleInput {
+        sensors: &sensors0,
+        legs: &legs0,
+        distances: &w.distances,
+        runs: &w.runs,
+        sigma_image: 1e-5,
+        sigma_distance: 2e-4,
+        max_iterations: 50,
+        frame_tilt: false,
+        reject_sigmas: None,
+    };
+    let t0 = std::time::Instant::now();
+    let sol = refine(&input).unwrap();
+    eprintln!(
+        "{} iterations in {:?}; rms {:.2e} → {:.2e}",
+        sol.iterations,
+        t0.elapsed(),
+        sol.rms_before,
+        sol.rms_after
+    );
+    assert!(sol.rms_before > 1e-5);
+    assert!(sol.rms_after < 1e-13, "{}", sol.rms_after);
+    assert_eq!(sol.observations, 4 * 4 * 200);
+    // The solution is the truth up to the gauge (a turn and shift in the plane): compare
+    // every distance between points of the frame.
+    let pts_true: Vec<[f64; 3]> = w.sensors.iter().chain(&w.legs).copied().collect();
+    let pts: Vec<[f64; 3]> = sol.sensors.iter().chain(&sol.legs).copied().collect();
+    let mut worst = 0.0f64;
+    for a in 0..pts.len() {
+        for b in a + 1..pts.len() {
+            worst = worst.max((dist(&pts[a], &pts[b]) - dist(&pts_true[a], &pts_true[b])).abs());
+        }
+    }
+    assert!(worst < 1e-9, "worst distance error {worst:e}");
+    // Equal heights at the start and in truth: measured, they come back.
+    for (s, t) in sol.sensors.iter().zip(&w.sensors) {
+        assert!((s[2] - t[2]).abs() < 1e-9, "z {} {}", s[2], t[2]);
+    }
+    assert_eq!(sol.frame_tilt, Matrix3::identity());
+    assert!(sol.distance_residuals.iter().all(|r| r.abs() < 1e-9));
+    // The gauge held: the legs' centroid did not move.
+    let c = |v: &[[f64; 3]]| v.iter().map(|p| Vector3::from(*p)).sum::<Vector3<f64>>() / 4.0;
+    assert!((c(&sol.legs) - c(&legs0)).norm() < 1e-9);
+    // The runs' axes and anchors are the truth's (the anchors do not depend on the gauge).
+    for (r, t) in sol.runs.iter().zip(&truth_runs) {
+        assert!((r.tilt.column(2) - t.tilt.column(2)).norm() < 1e-9);
+        assert!((r.anchor - t.anchor).norm() < 1e-9);
+        assert!(r.rms < 1e-13);
+    }
+}
+
+/// Unequal sensor heights and a frame that does not sit flat (0.3°): both measured. The
+/// start heights are the design's; the true heights differ from them by a pattern with
+/// no mean and no slope over the start x, y (the gauge: a common height is a shift along
+/// the axis, a common slope looks like the tilt), so the truth is the gauge's solution.
+#[test]
+fn unequal_heights_and_a_tilted_frame_are_measured() {
+    let mut rng = Lcg(23);
+    // Start x, y first (the gauge weights come from them), then the heights.
+    let design = world(&mut rng, 1);
+    let sensors0 = perturb(&design.sensors, &mut rng, 1e-4);
+    let legs0 = perturb(&design.legs, &mut rng, 1e-4);
+    let mut dev = [0.8e-3, -0.5e-3, 0.6e-3, -0.3e-3];
+    // Project out 1, x, y (Gram–Schmidt over the start positions).
+    let mut basis: Vec<[f64; 4]> = Vec::new();
+    for f in [|_: &[f64; 3]| 1.0, |p: &[f64; 3]| p[0], |p: &[f64; 3]| p[1]] {
+        let mut b: [f64; 4] = std::array::from_fn(|i| f(&sensors0[i]));
+        for e in &basis {
+            let d: f64 = (0..4).map(|i| b[i] * e[i]).sum();
+            (0..4).for_each(|i| b[i] -= d * e[i]);
+        }
+        let n = b.iter().map(|x| x * x).sum::<f64>().sqrt();
+        basis.push(b.map(|x| x / n));
+    }
+    for e in &basis {
+        let d: f64 = (0..4).map(|i| dev[i] * e[i]).sum();
+        (0..4).for_each(|i| dev[i] -= d * e[i]);
+    }
+    assert!(dev.iter().all(|d| d.abs() > 1e-4), "{dev:?}");
+    let heights: [f64; 4] = std::array::from_fn(|i| sensors0[i][2] + dev[i]);
+    let tilt_true = exp(&Vector3::new(
+        0.3f64.to_radians() * 0.6,
+        0.3f64.to_radians() * 0.8,
+        0.0,
+    ));
+    let w = world_with(&mut rng, 200, &heights, &tilt_true);
+    let input = BundleInput {
+        sensors: &sensors0,
+        legs: &legs0,
+        distances: &w.distances,
+        runs: &w.runs,
+        sigma_image: 1e-5,
+        sigma_distance: 2e-4,
+        max_iterations: 50,
+        frame_tilt: true,
+        reject_sigmas: None,
+    };
+    let sol = refine(&input).unwrap();
+    assert!(sol.rms_before > 1e-5);
+    assert!(sol.rms_after < 1e-13, "{}", sol.rms_after);
+    for (s, t) in sol.sensors.iter().zip(&w.sensors) {
+        assert!((s[2] - t[2]).abs() < 1e-9, "z {} {}", s[2], t[2]);
+    }
+    let pts_true: Vec<[f64; 3]> = w.sensors.iter().chain(&w.legs).copied().collect();
+    let pts: Vec<[f64; 3]> = sol.sensors.iter().chain(&sol.legs).copied().collect();
+    for a in 0..pts.len() {
+        for b in a + 1..pts.len() {
+            let e = (dist(&pts[a], &pts[b]) - dist(&pts_true[a], &pts_true[b])).abs();
+            assert!(e < 1e-9, "{a}–{b}: {e:e}");
+        }
+    }
+    // The axis in B: its angle from z is the truth's (its azimuth turns with the in-plane gauge).
+    let angle = |t: &Matrix3<f64>| (t.transpose() * Vector3::z()).z.acos();
+    assert!((angle(&sol.frame_tilt) - angle(&tilt_true)).abs() < 1e-9);
+    // Without the tilt the images still fit (a tilt and sloped heights look alike), but the
+    // frame is then the axis-aligned one: the heights take the slope.
+    let flat = refine(&BundleInput {
+        frame_tilt: false,
+        ..input
+    })
+    .unwrap();
+    let worst_z = flat
+        .sensors
+        .iter()
+        .zip(&w.sensors)
+        .map(|(s, t)| (s[2] - t[2]).abs())
+        .fold(0.0, f64::max);
+    assert!(worst_z > 1e-4, "{worst_z}");
+}
+
+#[test]
+fn outlying_image_points_are_dropped() {
+    let mut rng = Lcg(11);
+    let mut w = world(&mut rng, 150);
+    let bad = [
+        (0usize, 10usize, 2usize, 1e-2),
+        (1, 40, 0, 3e-3),
+        (3, 77, 3, -5e-3),
+    ];
+    for &(j, n, i, by) in &bad {
+        w.runs[j].samples[n].observations[i].image[1] += by;
+    }
+    let sensors0 = perturb(&w.sensors, &mut rng, 1e-4);
+    let legs0 = perturb(&w.legs, &mut rng, 1e-4);
+    let input = BundleInput {
+        sensors: &sensors0,
+        legs: &legs0,
+        distances: &w.distances,
+        runs: &w.runs,
+        sigma_image: 1e-5,
+        sigma_distance: 2e-4,
+        max_iterations: 50,
+        frame_tilt: true,
+        reject_sigmas: Some(5.0),
+    };
+    let sol = refine(&input).unwrap();
+    assert_eq!(sol.rejected, bad.len());
+    assert_eq!(sol.observations, 4 * 4 * 150 - sol.rejected);
+    assert!(sol.rms_after < 1e-13, "{}", sol.rms_after);
+    let pts_true: Vec<[f64; 3]> = w.sensors.iter().chain(&w.legs).copied().collect();
+    let pts: Vec<[f64; 3]> = sol.sensors.iter().chain(&sol.legs).copied().collect();
+    for a in 0..pts.len() {
+        for b in a + 1..pts.len() {
+            let e = (dist(&pts[a], &pts[b]) - dist(&pts_true[a], &pts_true[b])).abs();
+            assert!(e < 1e-9, "{a}–{b}: {e:e}");
+        }
+    }
+    // Without the rejection the outliers pull the frame off.
+    let kept = refine(&BundleInput {
+        reject_sigmas: None,
+        ..input
+    })
+    .unwrap();
+    assert_eq!(kept.rejected, 0);
+    assert!(kept.rms_after > 1e-5);
+
+    // Gaussian-like noise (σ = 1e-5 per coordinate, sum of uniforms) plus the outliers: only
+    // the outliers go.
+    let mut noisy = world(&mut rng, 150);
+    for r in &mut noisy.runs {
+        for smp in &mut r.samples {
+            for o in &mut smp.observations {
+                for v in &mut o.image {
+                    *v += (0..12).map(|_| rng.range(-1e-5, 1e-5)).sum::<f64>() / 2.0;
+                }
+            }
+        }
+    }
+    for &(j, n, i, by) in &bad {
+        noisy.runs[j].samples[n].observations[i].image[1] += by;
+    }
+    let sol = refine(&BundleInput {
+        runs: &noisy.runs,
+        ..input
+    })
+    .unwrap();
+    assert!(
+        sol.rejected >= bad.len() && sol.rejected <= bad.len() + 2,
+        "{} rejected",
+        sol.rejected
+    );
+    assert!(sol.rms_after < 1.5e-5, "{}", sol.rms_after);
+}
+
+#[test]
+fn start_values_come_from_per_sample_poses() {
+    let mut rng = Lcg(3);
+    let w = world(&mut rng, 50);
+    let run = &w.runs[1];
+    let p = Vector3::from(w.legs[run.leg]);
+    let poses: Vec<(Matrix3<f64>, Vector3<f64>)> = run
+        .samples
+        .iter()
+        .map(|s| {
+            let r = run.tilt * rz(s.heading);
+            (r, run.anchor - r * p)
+        })
+        .collect();
+    let (tilt, anchor, headings) = start_run(&poses, &w.legs[run.leg]).unwrap();
+    assert!((tilt.column(2) - run.tilt.column(2)).norm() < 1e-12);
+    assert!((anchor - run.anchor).norm() < 1e-12);
+    // The headings are the truth's up to one constant (the choice of A about its axis).
+    let off = headings[0] - run.samples[0].heading;
+    for (h, s) in headings.iter().zip(&run.samples) {
+        assert!((h - s.heading - off).abs() < 1e-12);
+    }
+    assert_eq!(start_run(&poses[..1], &w.legs[0]), Err(RefineError::TooFewPoses));
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let mut rng = Lcg(5);
+    let w = world(&mut rng, 5);
+    let base = BundleInput {
+        sensors: &w.sensors,
+        legs: &w.legs,
+        distances: &w.distances,
+        runs: &w.runs,
+        sigma_image: 1e-5,
+        sigma_distance: 2e-4,
+        max_iterations: 10,
+        frame_tilt: true,
+        reject_sigmas: None,
+    };
+    assert_eq!(
+        refine(&BundleInput {
+            distances: &[],
+            ..base
+        }),
+        Err(RefineError::NoScale)
+    );
+    assert_eq!(
+        refine(&BundleInput {
+            sensors: &w.sensors[..3],
+            ..base
+        }),
+        Err(RefineError::BadSensor(3, 3))
+    );
+    assert_eq!(
+        refine(&BundleInput {
+            sigma_image: 0.0,
+            ..base
+        }),
+        Err(RefineError::NotFinite)
+    );
+    assert_eq!(
+        refine(&BundleInput { runs: &[], ..base }),
+        Err(RefineError::NoData)
+    );
+    let mut five = w.sensors.clone();
+    five.push([0.1, 0.1, 0.035]);
+    assert_eq!(
+        refine(&BundleInput {
+            sensors: &five,
+            ..base
+        }),
+        Err(RefineError::Unseen(4))
+    );
+    // Exact start: nothing to do, and it says so.
+    let sol = refine(&base).unwrap();
+    assert!(sol.rms_before < 1e-14 && sol.rms_after < 1e-14);
+}
