@@ -11,8 +11,8 @@
 //!   - [`refine::priors`]: the measured leg distances and the gauge conditions;
 //!   - [`refine::solver`]: Levenberg–Marquardt, the headings eliminated by a Schur complement;
 //!   - [`refine::outliers`]: the passes that drop outlying image points and solve again;
-//!   - `refine::tests`: a simulated frame, the Jacobian against finite differences, recovery of
-//!     the true frame.
+//!   - `refine::tests`: a simulated frame, the Jacobians against finite differences, the Schur
+//!     step against the full solve, recovery of the true frame.
 //! * [`so3`], [`pose`]: rotations on SO(3); the pose of frame B in frame C from image points.
 //! * [`kappa`]: relative condition number of the sensor positions (section 4, appendix A).
 //! * [`validation`]: the swivel point's reconstructed path and its spread (section 7).

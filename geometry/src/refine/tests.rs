@@ -1,10 +1,11 @@
 //! Tests of the bundle adjustment, on a simulated square frame swivelled about each leg.
 
 use super::model::rz;
+use super::solver::{Problem, State};
 use super::*;
 use crate::pose::testdata::Lcg;
 use crate::so3::exp;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 struct World {
     sensors: Vec<[f64; 3]>,
@@ -499,4 +500,156 @@ fn bad_input_is_an_error_not_a_panic() {
     // Exact start: nothing to do, and it says so.
     let sol = refine(&base).unwrap();
     assert!(sol.rms_before < 1e-14 && sol.rms_after < 1e-14);
+}
+
+/// Away from the start (so that no gauge residual is zero): the problem of `w` with the
+/// frame tilt estimated, and a state with every sensor and leg moved by up to `by`.
+fn moved_state<'a>(input: &'a BundleInput<'a>, rng: &mut Lcg, by: f64) -> (Problem<'a>, State) {
+    let (pb, mut st) = Problem::new(input, exp(&Vector3::new(2e-3, -1e-3, 0.0)), input.sensors);
+    for s in &mut st.sensors {
+        *s += Vector3::new(rng.range(-by, by), rng.range(-by, by), rng.range(-by, by));
+    }
+    for p in &mut st.legs {
+        *p += Vector3::new(rng.range(-by, by), rng.range(-by, by), 0.0);
+    }
+    (pb, st)
+}
+
+/// The priors' gradients (distances and gauge conditions) against central differences, over
+/// every shared unknown.
+#[test]
+fn prior_gradients_match_finite_differences() {
+    let mut rng = Lcg(13);
+    let w = world(&mut rng, 2);
+    let input = BundleInput {
+        sensors: &w.sensors,
+        legs: &w.legs,
+        distances: &w.distances,
+        runs: &w.runs,
+        sigma_image: 1e-5,
+        sigma_distance: 2e-4,
+        max_iterations: 1,
+        frame_tilt: true,
+        reject_sigmas: None,
+    };
+    let (pb, st) = moved_state(&input, &mut rng, 2e-3);
+    let priors = pb.priors(&st);
+    // 6 distances, centroid (2), bearing, mean height, height slope (2).
+    assert_eq!(priors.len(), 6 + 2 + 1 + 1 + 2);
+    assert!(priors.iter().all(|(r, _)| r.abs() > 1e-3), "{priors:?}");
+    let (ns, nl) = (w.sensors.len(), w.legs.len());
+    let h = 1e-7;
+    for col in 0..pb.n_shared() {
+        let moved = |by: f64| {
+            let mut t = st.clone();
+            if col < 3 * ns {
+                t.sensors[col / 3][col % 3] += by;
+            } else if col < pb.leg_col(nl) {
+                let l = col - pb.leg_col(0);
+                t.legs[l / 2][l % 2] += by;
+            } // else a frame-tilt column, on which no prior depends
+            pb.priors(&t)
+        };
+        let (plus, minus) = (moved(h), moved(-h));
+        for (i, (_, grad)) in priors.iter().enumerate() {
+            let numeric = (plus[i].0 - minus[i].0) / (2.0 * h);
+            let analytic: f64 = grad.iter().filter(|&&(c, _)| c == col).map(|&(_, v)| v).sum();
+            assert!(
+                (numeric - analytic).abs() < 1e-6 * (1.0 + analytic.abs()),
+                "prior {i}, column {col}: {numeric} vs {analytic}"
+            );
+        }
+    }
+}
+
+/// The step with the headings eliminated is the step of the full damped normal equations,
+/// assembled densely here over every unknown, headings included.
+#[test]
+fn schur_step_is_the_full_damped_solve() {
+    let mut rng = Lcg(17);
+    let mut w = world(&mut rng, 5);
+    for r in &mut w.runs {
+        r.tilt *= exp(&Vector3::new(1e-3, -2e-3, 1e-3));
+        r.anchor += Vector3::new(2e-4, -1e-4, 3e-4);
+        for s in &mut r.samples {
+            s.heading += 1e-3;
+        }
+    }
+    let input = BundleInput {
+        sensors: &w.sensors,
+        legs: &w.legs,
+        distances: &w.distances,
+        runs: &w.runs,
+        sigma_image: 1e-5,
+        sigma_distance: 2e-4,
+        max_iterations: 1,
+        frame_tilt: true,
+        reject_sigmas: None,
+    };
+    let (pb, st) = moved_state(&input, &mut rng, 1e-3);
+    let lambda = 1e-3;
+    let (db, dpsi) = pb.step(&st, lambda).unwrap();
+
+    let (nr, ns) = (pb.n_reduced(), pb.n_shared());
+    let n_headings: usize = w.runs.iter().map(|r| r.samples.len()).sum();
+    let n = nr + n_headings;
+    let wi = 1.0 / input.sigma_image;
+    let mut rows: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut heading_col = nr;
+    for (j, run) in w.runs.iter().enumerate() {
+        for (k_smp, smp) in run.samples.iter().enumerate() {
+            for o in &smp.observations {
+                let pj = point_jacobian(&st.point(j, run, k_smp, o)).unwrap();
+                for k in 0..2 {
+                    let mut row = vec![0.0; n];
+                    for c in 0..3 {
+                        row[3 * o.sensor + c] = pj.d_sensor[k][c];
+                    }
+                    for c in 0..2 {
+                        row[pb.leg_col(run.leg) + c] = pj.d_leg[k][c];
+                        row[pb.frame_col() + c] = pj.d_frame[k][c];
+                    }
+                    for q in 0..5 {
+                        row[ns + 5 * j + q] = pj.d_run[k][q];
+                    }
+                    row[heading_col] = pj.d_heading[k];
+                    rows.push((pj.residual[k] * wi, row.iter().map(|x| x * wi).collect()));
+                }
+            }
+            heading_col += 1;
+        }
+    }
+    for (r, grad) in pb.priors(&st) {
+        let mut row = vec![0.0; n];
+        for (c, v) in grad {
+            row[c] += v;
+        }
+        rows.push((r, row));
+    }
+    let jac = DMatrix::from_fn(rows.len(), n, |i, c| rows[i].1[c]);
+    let res = DVector::from_iterator(rows.len(), rows.iter().map(|(r, _)| *r));
+    let mut hess = jac.transpose() * &jac;
+    let grad = jac.transpose() * res;
+    // The damping of `step`: relative to the diagonal (floored) for the shared and run
+    // unknowns, plain Marquardt for the headings.
+    let max_diag = (0..nr).map(|i| hess[(i, i)]).fold(0.0, f64::max);
+    for i in 0..n {
+        let d = if i < nr {
+            hess[(i, i)].max(1e-12 * max_diag)
+        } else {
+            hess[(i, i)]
+        };
+        hess[(i, i)] += lambda * d;
+    }
+    let full = -hess.lu().solve(&grad).unwrap();
+    let scale = full.amax();
+    assert!(scale > 1e-6, "a step worth comparing: {scale:e}");
+    let schur: Vec<f64> = db.iter().copied().chain(dpsi.iter().flatten().copied()).collect();
+    assert_eq!(schur.len(), n);
+    for (i, (a, b)) in schur.iter().zip(full.iter()).enumerate() {
+        assert!(
+            (a - b).abs() < 1e-7 * scale,
+            "unknown {i}: Schur {a:e}, full {b:e}"
+        );
+    }
 }
