@@ -3,8 +3,10 @@
 //! Pure functions on `f64`: nothing here knows about files, serial ports or the terminal.
 //!
 //! * [`rig`]: the mobile frame as the user describes it (sensors, legs, measured distances).
-//! * [`conic`], [`circle`], [`legs`], [`swivel`]: the calibration — ellipse fit, circle from its
-//!   image and radius ratios, leg positions from distances, sensor positions from ratios.
+//! * [`conic`], [`circle`], [`legs`], [`swivel`]: the calibration — ellipse fit (the curve in
+//!   [`conic::curve`], the solvers in [`conic::fit`], outlier rejection in [`conic::robust`]),
+//!   circle from its image and radius ratios, leg positions from distances, sensor positions
+//!   from ratios.
 //! * [`refine`]: bundle adjustment of the swivel runs (every image point, not only the ratios):
 //!   - [`refine::model`]: the projection of one image point and its analytic Jacobian;
 //!   - [`refine::start`]: a run's start values from the per-sample poses;
