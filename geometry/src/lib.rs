@@ -6,7 +6,7 @@
 //! * [`conic`], [`circle`], [`legs`], [`swivel`]: the calibration — ellipse fit (the curve in
 //!   [`conic::curve`], the solvers in [`conic::fit`], outlier rejection in [`conic::robust`]),
 //!   circle from its image and radius ratios, leg positions from distances, sensor positions
-//!   from ratios.
+//!   from ratios (one by one in [`swivel::sensor`], with the legs in [`swivel::joint`]).
 //! * [`refine`]: bundle adjustment of the swivel runs (every image point, not only the ratios):
 //!   - [`refine::model`]: the projection of one image point and its analytic Jacobian;
 //!   - [`refine::start`]: a run's start values from the per-sample poses;
