@@ -3,10 +3,10 @@
 //! The adjustment is non-linear in every rotation and must start near its solution. The caller
 //! already has a pose of the frame for every sample with enough sensors (`pose::solve` on the
 //! ratio solution), each one close but each with its own axis and swivel point; the run's model
-//! has a single axis, a single swivel point and one heading per sample. So the start is the
-//! model nearest to those poses, found in closed form: the mean axis, the least-squares swivel
-//! point, and the heading of each pose about that axis — unwrapped along the samples, since a
-//! run turns the frame back and forth through more than one branch of `atan2`.
+//! has a single axis, a single swivel point and one heading per sample. So the start is that
+//! model fitted to the poses in closed form, with no iteration to fail: the mean axis, the
+//! least-squares swivel point, and the heading of each pose about that axis — unwrapped along
+//! the samples, since a run can turn the frame through more than one branch of `atan2`.
 
 use super::RefineError;
 use crate::so3::{exp, nearest_rotation};
