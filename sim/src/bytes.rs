@@ -3,10 +3,10 @@
 //! The simulator's job ends at the pins: a list of light intervals per input in gateware ticks.
 //! Turning those into bytes is the gateware's business, done either by its fast software model
 //! or by simulating the real top level (`lighthouse_gateware::{model_bytes, simulate_top}`).
-//! This module is the one seam between the two crates, so a change of the gateware API
-//! touches only this file.
-
-use crate::scene::Scene;
+//! This module is the one seam between the two crates: every gateware name the simulator uses
+//! comes through it, so a change of the gateware API touches only this file (and, if the build
+//! parameters themselves change, `Scene::gateware_params`, which fills them in from a scene's
+//! `[gateware]` section). It knows nothing of scenes: the dependency runs scene → bytes only.
 
 pub use lighthouse_gateware::{GatewareParams as Params, PinPulse};
 
@@ -18,18 +18,6 @@ pub enum Backend {
     Model,
     /// The rust-hdl simulation of the real top level (slow; must give identical bytes).
     Gateware,
-}
-
-pub(crate) fn gateware_params(scene: &Scene) -> Params {
-    let g = &scene.gateware;
-    Params {
-        sensors: scene.gateware_sensors(),
-        baud: g.baud,
-        active_high: g.active_high,
-        fifo_depth_log2: g.fifo_depth_log2,
-        glitch_ticks: g.glitch_ticks,
-        clock_hz: g.clock_hz,
-    }
 }
 
 /// Refuses parameters the gateware would refuse, with its message.

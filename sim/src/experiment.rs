@@ -8,7 +8,7 @@ use lighthouse_lh1::Fcal;
 use serde::Serialize;
 
 use crate::body::Body;
-use crate::bytes::{gateware_params, make_bytes, Backend};
+use crate::bytes::{make_bytes, Backend};
 use crate::render::{Run, World};
 use crate::scene::Scene;
 use crate::station::{build_stations, Station};
@@ -196,7 +196,7 @@ pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError
     let (seed, turns, legs) = (prep.seed, prep.turns, &prep.legs);
     let (body, stations) = (&prep.body, &prep.stations);
     let frame = body.frame_spec(scene, seed);
-    let params = gateware_params(scene);
+    let params = scene.gateware_params();
     let backend = if opts.gateware {
         Backend::Gateware
     } else {

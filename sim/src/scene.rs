@@ -81,6 +81,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::bytes;
 use crate::SimError;
 
 /// The shipped paper scene (seed paper, section 6).
@@ -378,6 +379,19 @@ impl Scene {
         })
     }
 
+    /// The gateware build this scene's `[gateware]` section describes.
+    pub fn gateware_params(&self) -> bytes::Params {
+        let g = &self.gateware;
+        bytes::Params {
+            sensors: self.gateware_sensors(),
+            baud: g.baud,
+            active_high: g.active_high,
+            fifo_depth_log2: g.fifo_depth_log2,
+            glitch_ticks: g.glitch_ticks,
+            clock_hz: g.clock_hz,
+        }
+    }
+
     /// Checks everything a simulation relies on, so that `simulate` itself cannot fail on the
     /// scene's account.
     pub fn validate(&self) -> Result<(), SimError> {
@@ -528,8 +542,7 @@ impl Scene {
         if !g.clock_ppm.is_finite() || g.clock_ppm.abs() > 1000.0 {
             return bad(format!("gateware.clock_ppm {} is beyond ±1000", g.clock_ppm));
         }
-        let params = crate::bytes::gateware_params(self);
-        crate::bytes::validate_params(&params).map_err(SimError::Scene)?;
+        bytes::validate_params(&self.gateware_params()).map_err(SimError::Scene)?;
         let top = f.sensors.iter().map(|s| s.channel as usize).max().unwrap_or(0);
         if top >= self.gateware_sensors() {
             return bad(format!(
