@@ -95,9 +95,11 @@ pub struct Config {
 pub const MAX_POINTS: usize = 1_000_000;
 
 impl Config {
+    /// Parses and checks a config; `file` names it in errors, which also name the line and key
+    /// path of a TOML mistake (`lighthouse_toml`).
     pub fn parse(text: &str, file: &str) -> Result<Config> {
-        let c: Config = crate::io::toml_located::from_str(text)
-            .with_context(|| format!("{file}: not a valid kappa config"))?;
+        let c: Config =
+            lighthouse_toml::from_str(text).with_context(|| format!("{file}: not a valid kappa config"))?;
         c.check()
             .with_context(|| format!("{file}: invalid kappa config"))?;
         Ok(c)

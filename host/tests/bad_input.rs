@@ -449,9 +449,10 @@ fn cases() -> Vec<Case> {
         ),
         kc(
             "kappa: truncated",
-            &[leak(format!(
-                "k.toml: not a valid kappa config: line {k_cline}: not valid TOML"
-            ))],
+            &[
+                leak(format!("k.toml: not a valid kappa config: line {k_cline}, column ")),
+                ": not valid TOML: ",
+            ],
         )
         .with("k.toml", k_cut),
         kc(
@@ -537,9 +538,10 @@ fn cases() -> Vec<Case> {
         ),
         sc(
             "simulate: truncated",
-            &[leak(format!(
-                "scene s.toml: bad scene: line {s_cline}: not valid TOML"
-            ))],
+            &[
+                leak(format!("scene s.toml: bad scene: line {s_cline}, column ")),
+                ": not valid TOML: ",
+            ],
         )
         .with("s.toml", s_cut),
         sc(

@@ -3,7 +3,8 @@
 //! A scene is the *truth* a user never sees: the design of the frame plus how it came out of
 //! the workshop, where the base station stands, how the hand pushes the frame. Every section
 //! but `[frame]` has defaults, so a scene can be as short as a frame description. Unknown keys
-//! are refused everywhere (a typo would otherwise silently leave a default in force).
+//! are refused everywhere (a typo would otherwise silently leave a default in force), and every
+//! error names its line and key path (`lighthouse_toml`).
 //!
 //! Schema (lengths in metres, times in seconds, angles in degrees where the key says `_deg`):
 //!
@@ -339,7 +340,8 @@ impl Default for GatewareSpec {
 impl Scene {
     /// Parses and checks a scene file.
     pub fn from_toml_str(text: &str) -> Result<Scene, SimError> {
-        let scene: Scene = parse_located(text).map_err(SimError::Scene)?;
+        // One line naming the line and key path: `line 12: key `frame.sensor[2].position`: …`.
+        let scene: Scene = lighthouse_toml::from_str(text).map_err(|e| SimError::Scene(e.to_string()))?;
         scene.validate()?;
         Ok(scene)
     }
@@ -554,34 +556,6 @@ impl Scene {
     }
 }
 
-/// Deserializes a scene, or says on one line where it went wrong: `line 12: key
-/// `frame.sensor[2].position`: invalid type: …`. A scene is typed by hand, so the line and the
-/// key path matter more than the serde message (which alone names neither, and `toml`'s own
-/// display spreads over several lines).
-fn parse_located<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
-    let line_of = |span: Option<std::ops::Range<usize>>| {
-        let end = span.map_or(0, |s| s.start).min(text.len());
-        text.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count() + 1
-    };
-    let de = toml::Deserializer::parse(text).map_err(|e| {
-        format!(
-            "line {}: not valid TOML: {}",
-            line_of(e.span()),
-            e.message().trim()
-        )
-    })?;
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let key = if path == "." {
-            String::new()
-        } else {
-            format!("key `{path}`: ")
-        };
-        format!("line {}: {key}{}", line_of(inner.span()), inner.message().trim())
-    })
-}
-
 fn finite(what: &str, v: f64) -> Result<(), SimError> {
     if v.is_finite() {
         Ok(())
@@ -692,6 +666,9 @@ mod tests {
         );
         assert!(!err.contains('\n'), "{err}");
         let err = Scene::from_toml_str("name = [").unwrap_err().to_string();
-        assert!(err.starts_with("bad scene: line 1: not valid TOML"), "{err}");
+        assert!(
+            err.starts_with("bad scene: line 1, column 9: not valid TOML"),
+            "{err}"
+        );
     }
 }

@@ -5,4 +5,3 @@ pub mod frame_file;
 pub mod recording;
 pub mod serial;
 pub mod swivel_args;
-pub mod toml_located;
