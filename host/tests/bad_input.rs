@@ -174,7 +174,7 @@ fn frame_cases(cmd: &'static str, tail: &'static str) -> Vec<Case> {
             leak(a("f.toml")),
             &[
                 leak(format!("f.toml:{uline}: key `sensor[1].nmae`")),
-                "unknown key",
+                "unknown field `nmae`, expected one of `channel`, `name`, `position`",
             ],
         )
         .with("f.toml", unknown),

@@ -1,16 +1,16 @@
 //! Reading and writing frame files (`shared/spec/cli-and-files.md`, "Frame file").
 //!
 //! A frame file is typed by hand, so a mistake must be reported where the user made it: every
-//! error names the file, the line and the key path (`sensor[2].position`). Unknown keys are
-//! errors because a misspelt optional key (`desing = …`) would otherwise be silently ignored.
-//! The schema itself is `lighthouse_geometry::rig::FrameSpec`; after parsing, its `validate()`
-//! checks the rules that TOML cannot express (unique channels, three legs, …).
+//! error names the file, the line and the key path (`sensor[2].position`), through
+//! `lighthouse_toml`. Unknown keys are errors because a misspelt optional key (`desing = …`)
+//! would otherwise be silently ignored; the schema, `lighthouse_geometry::rig::FrameSpec`, says
+//! so with `#[serde(deny_unknown_fields)]` on each of its tables, and serde's message then lists
+//! the keys accepted. After parsing, `FrameSpec::validate()` checks the rules that TOML cannot
+//! express (unique channels, three legs, …).
 
 use lighthouse_geometry::rig::{FrameSpec, RigError};
 use std::fmt::Write as _;
-use std::ops::Range;
 use std::path::Path;
-use toml::de::{DeTable, DeValue};
 
 /// Why a frame file could not be used.
 #[derive(Debug, thiserror::Error)]
@@ -64,37 +64,31 @@ pub fn read(path: &Path) -> Result<FrameSpec, FrameFileError> {
 /// Parses and validates frame-file text; `file` names it in error messages.
 pub fn parse(text: &str, file: &str) -> Result<FrameSpec, FrameFileError> {
     let file = file.to_string();
+    // Every table of a frame file is optional to serde, so an empty file would otherwise read
+    // as a frame without sensors.
     if text
         .lines()
         .all(|l| l.trim().is_empty() || l.trim_start().starts_with('#'))
     {
         return Err(FrameFileError::Empty { file });
     }
-    let doc = DeTable::parse(text).map_err(|e| {
-        let (line, column) = line_col(text, e.span().map(|s| s.start).unwrap_or(0));
-        FrameFileError::Syntax {
+    let spec: FrameSpec = lighthouse_toml::from_str(text).map_err(|e| match e {
+        lighthouse_toml::Error::Syntax {
+            line,
+            column,
+            message,
+        } => FrameFileError::Syntax {
             file: file.clone(),
             line,
             column,
-            message: e.message().to_string(),
-        }
-    })?;
-    // Unknown keys first, with our own walk: it can name every level of the path and list what
-    // would have been accepted, which serde's message does only for the innermost struct.
-    check_keys(doc.get_ref(), &TOP, "", text, &file)?;
-    let spec: FrameSpec = toml::from_str(text).map_err(|e| {
-        let start = e.span().map(|s| s.start).unwrap_or(0);
-        let (line, _) = line_col(text, start);
-        let path = e
-            .span()
-            .map(|s| path_at(doc.get_ref(), &s, ""))
-            .unwrap_or_default();
-        FrameFileError::Schema {
+            message,
+        },
+        lighthouse_toml::Error::Schema { line, path, message } => FrameFileError::Schema {
             file: file.clone(),
             line,
             path,
-            message: e.message().trim().to_string(),
-        }
+            message,
+        },
     })?;
     spec.validate()
         .map_err(|rule| FrameFileError::Invalid { file, rule })?;
@@ -115,134 +109,6 @@ pub fn to_toml(frame: &FrameSpec, header: &str) -> anyhow::Result<String> {
 /// Writes `frame` atomically, with `header` as a comment at the top.
 pub fn write(path: &Path, frame: &FrameSpec, header: &str) -> anyhow::Result<()> {
     crate::io::atomic::write_str(path, &to_toml(frame, header)?)
-}
-
-/// Which keys a table accepts, and the shape of the tables below it.
-struct Shape {
-    keys: &'static [&'static str],
-    children: &'static [(&'static str, &'static Shape)],
-}
-
-const SENSOR: Shape = Shape {
-    keys: &["channel", "name", "position", "design"],
-    children: &[],
-};
-const LEG: Shape = Shape {
-    keys: &["name", "position", "design"],
-    children: &[],
-};
-const DISTANCE: Shape = Shape {
-    keys: &["between", "length"],
-    children: &[],
-};
-const TOP: Shape = Shape {
-    keys: &["name", "sensor", "leg", "distance"],
-    children: &[("sensor", &SENSOR), ("leg", &LEG), ("distance", &DISTANCE)],
-};
-
-fn check_keys(
-    table: &DeTable<'_>,
-    shape: &Shape,
-    prefix: &str,
-    text: &str,
-    file: &str,
-) -> Result<(), FrameFileError> {
-    for (k, v) in table.iter() {
-        let key: &str = k.get_ref();
-        let path = join(prefix, key);
-        if !shape.keys.contains(&key) {
-            let (line, _) = line_col(text, k.span().start);
-            return Err(FrameFileError::Schema {
-                file: file.to_string(),
-                line,
-                path,
-                message: format!("unknown key (expected one of: {})", shape.keys.join(", ")),
-            });
-        }
-        let Some((_, child)) = shape.children.iter().find(|(n, _)| *n == key) else {
-            continue;
-        };
-        match v.get_ref() {
-            DeValue::Array(items) => {
-                for (i, item) in items.iter().enumerate() {
-                    if let DeValue::Table(t) = item.get_ref() {
-                        check_keys(t, child, &format!("{path}[{i}]"), text, file)?;
-                    }
-                }
-            }
-            DeValue::Table(t) => check_keys(t, child, &path, text, file)?,
-            _ => {} // a wrong type is reported by the typed parse, with its line
-        }
-    }
-    Ok(())
-}
-
-/// The key path of the innermost entry whose key or value contains `span`.
-fn path_at(table: &DeTable<'_>, span: &Range<usize>, prefix: &str) -> String {
-    for (k, v) in table.iter() {
-        let path = join(prefix, k.get_ref());
-        let (ks, vs) = (k.span(), v.span());
-        let inside = |r: &Range<usize>| r.start <= span.start && span.start < r.end.max(r.start + 1);
-        match v.get_ref() {
-            DeValue::Array(items) => {
-                // Items of an array of tables may carry only their header's span, so look
-                // inside every table item before trusting spans.
-                for (i, item) in items.iter().enumerate() {
-                    let p = format!("{path}[{i}]");
-                    if let DeValue::Table(t) = item.get_ref() {
-                        let inner = path_at(t, span, &p);
-                        if !inner.is_empty() {
-                            return inner;
-                        }
-                    }
-                    if inside(&item.span()) {
-                        return p;
-                    }
-                }
-                if inside(&ks) || inside(&vs) {
-                    return path;
-                }
-            }
-            DeValue::Table(t) => {
-                let inner = path_at(t, span, &path);
-                if !inner.is_empty() {
-                    return inner;
-                }
-                if inside(&ks) || inside(&vs) {
-                    return path;
-                }
-            }
-            _ => {
-                if inside(&ks) || inside(&vs) {
-                    return path;
-                }
-            }
-        }
-    }
-    String::new()
-}
-
-fn join(prefix: &str, key: &str) -> String {
-    if prefix.is_empty() {
-        key.to_string()
-    } else {
-        format!("{prefix}.{key}")
-    }
-}
-
-/// 1-based line and column of byte `offset`.
-fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(text.len());
-    let before = &text.as_bytes()[..offset];
-    let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-    let col = offset
-        - before
-            .iter()
-            .rposition(|&b| b == b'\n')
-            .map(|p| p + 1)
-            .unwrap_or(0)
-        + 1;
-    (line, col)
 }
 
 #[cfg(test)]
