@@ -5,7 +5,8 @@
 //! recording (time limit, Ctrl-C, a vanished port, a crash of this process) the file holds every
 //! byte received until then. The bytes are also decoded as they arrive, only to show the user
 //! that the board is alive (pulse rates, bad frames, dropped pulses); decoding never changes what
-//! is written.
+//! is written. This module keeps the port and the capture loop; the sidecar `FILE.lhs.json` it
+//! writes beside the recording is a recording concept and lives in [`super::recording`].
 //!
 //! How a vanished port shows up (checked on Linux 6.18 with pseudo-terminals, see
 //! `tests/record_pty.rs`): when the far end closes, the kernel hangs the port up; `poll` then
@@ -20,15 +21,19 @@
 //! with a pty: bytes written just before the master closed never reach the slave). Those bytes
 //! were never received and cannot be saved; everything that was read is on disk.
 
+use super::recording::{earlier_sessions, write_sidecar};
 use anyhow::{Context, Result};
 use lighthouse_wire::{Event, EventDecoder};
-use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use std::fs::OpenOptions;
 use std::io::{ErrorKind, Read, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
+
+// The sidecar is a recording concept, not a serial one; these names stay reachable here for the
+// callers that knew them from this module.
+pub use super::recording::{sidecar_path, Session, Sidecar};
 
 /// How often the progress callback is called (the status line is redrawn ~4×/s).
 pub const PROGRESS_PERIOD: Duration = Duration::from_millis(250);
@@ -130,56 +135,6 @@ pub struct Summary {
     /// The final status (bytes, pulses, bad frames, dropped).
     pub status: Status,
     pub end: End,
-}
-
-/// One recording session as the sidecar describes it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Session {
-    pub port: String,
-    pub baud: u32,
-    /// When the port was opened, UTC, RFC 3339.
-    pub started: String,
-    /// Version of the `lighthouse` program that recorded it.
-    pub host_version: String,
-    /// Byte offset in the file where this session's bytes begin (recordings append).
-    pub offset: u64,
-    /// Bytes this session wrote.
-    pub bytes: u64,
-    /// Duration of the session.
-    pub seconds: f64,
-    /// `recording` while running (or if the recorder died), else how it ended: `time limit`,
-    /// `interrupted`, `port closed`, `write failed`.
-    pub ended: String,
-    /// What the system reported, for `port closed` and `write failed`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub error: Option<String>,
-    /// Good PULSE frames decoded while recording.
-    #[serde(default)]
-    pub pulses: u64,
-    /// Bad frames seen while recording.
-    #[serde(default)]
-    pub bad_frames: u64,
-    /// The gateware's dropped-pulse count in the last STATUS frame.
-    #[serde(default)]
-    pub dropped: Option<u32>,
-}
-
-/// The sidecar `FILE.lhs.json`: the latest session at the top level (so `port`, `baud`,
-/// `started`… read as the recording's metadata) and the sessions that appended before it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Sidecar {
-    #[serde(flatten)]
-    pub latest: Session,
-    /// Earlier sessions in this file, oldest first.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub earlier: Vec<Session>,
-}
-
-/// `FILE.lhs` → `FILE.lhs.json`.
-pub fn sidecar_path(out: &Path) -> PathBuf {
-    let mut name = out.as_os_str().to_owned();
-    name.push(".json");
-    PathBuf::from(name)
 }
 
 /// A serial port as the system lists it.
@@ -443,37 +398,6 @@ fn describe_read_error(e: &std::io::Error) -> String {
     }
 }
 
-/// The sessions already in the file, read from its sidecar. A sidecar next to an empty or new
-/// file describes bytes that are gone, so it is replaced; one that cannot be read next to a
-/// non-empty file is an error rather than being silently overwritten.
-fn earlier_sessions(sidecar: &Path, offset: u64) -> Result<Vec<Session>> {
-    if offset == 0 {
-        return Ok(Vec::new());
-    }
-    let text = match std::fs::read_to_string(sidecar) {
-        Ok(t) => t,
-        Err(e) if e.kind() == ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(e).with_context(|| format!("cannot read {}", sidecar.display())),
-    };
-    let old: Sidecar = serde_json::from_str(&text).with_context(|| {
-        format!(
-            "{} is not a recording sidecar; move it away to record more into this file",
-            sidecar.display()
-        )
-    })?;
-    let mut sessions = old.earlier;
-    sessions.push(old.latest);
-    Ok(sessions)
-}
-
-fn write_sidecar(path: &Path, latest: &Session, earlier: &[Session]) -> Result<()> {
-    let sidecar = Sidecar {
-        latest: latest.clone(),
-        earlier: earlier.to_vec(),
-    };
-    super::atomic::write_json(path, &sidecar)
-}
-
 /// Decodes the stream as it arrives and keeps the counts the status line shows.
 struct Meter {
     start: Instant,
@@ -550,6 +474,7 @@ mod tests {
     use super::*;
     use lighthouse_wire::{Frame, PulseFrame, StatusFrame};
     use std::io;
+    use std::path::Path;
 
     /// Hands out scripted read results, then times out forever.
     struct Script(VecDeque<io::Result<Vec<u8>>>);
