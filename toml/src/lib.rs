@@ -1,5 +1,5 @@
-//! Typed TOML input whose errors say where, on one line: `line 12: key
-//! `frame.sensor[2].position`: invalid type: string "a", expected an array of length 3`.
+//! Typed TOML input whose errors say where, on one line:
+//! ``line 12: key `frame.sensor[2].position`: invalid type: string "a", expected an array of length 3``.
 //!
 //! Every TOML file of the toolkit (frame files, scene files, kappa configs) is typed by hand, so
 //! a mistake must be reported where the user made it. serde's message alone names neither the
