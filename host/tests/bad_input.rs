@@ -174,7 +174,7 @@ fn frame_cases(cmd: &'static str, tail: &'static str) -> Vec<Case> {
             leak(a("f.toml")),
             &[
                 leak(format!("f.toml:{uline}: key `sensor[1].nmae`")),
-                "unknown key",
+                "unknown field `nmae`, expected one of `channel`, `name`, `position`",
             ],
         )
         .with("f.toml", unknown),
@@ -449,9 +449,10 @@ fn cases() -> Vec<Case> {
         ),
         kc(
             "kappa: truncated",
-            &[leak(format!(
-                "k.toml: not a valid kappa config: line {k_cline}: not valid TOML"
-            ))],
+            &[
+                leak(format!("k.toml: not a valid kappa config: line {k_cline}, column ")),
+                ": not valid TOML: ",
+            ],
         )
         .with("k.toml", k_cut),
         kc(
@@ -537,9 +538,10 @@ fn cases() -> Vec<Case> {
         ),
         sc(
             "simulate: truncated",
-            &[leak(format!(
-                "scene s.toml: bad scene: line {s_cline}: not valid TOML"
-            ))],
+            &[
+                leak(format!("scene s.toml: bad scene: line {s_cline}, column ")),
+                ": not valid TOML: ",
+            ],
         )
         .with("s.toml", s_cut),
         sc(

@@ -3,7 +3,8 @@
 //! A scene is the *truth* a user never sees: the design of the frame plus how it came out of
 //! the workshop, where the base station stands, how the hand pushes the frame. Every section
 //! but `[frame]` has defaults, so a scene can be as short as a frame description. Unknown keys
-//! are refused everywhere (a typo would otherwise silently leave a default in force).
+//! are refused everywhere (a typo would otherwise silently leave a default in force), and every
+//! error names its line and key path (`lighthouse_toml`).
 //!
 //! Schema (lengths in metres, times in seconds, angles in degrees where the key says `_deg`):
 //!
@@ -81,6 +82,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::bytes;
 use crate::SimError;
 
 /// The shipped paper scene (seed paper, section 6).
@@ -338,7 +340,8 @@ impl Default for GatewareSpec {
 impl Scene {
     /// Parses and checks a scene file.
     pub fn from_toml_str(text: &str) -> Result<Scene, SimError> {
-        let scene: Scene = parse_located(text).map_err(SimError::Scene)?;
+        // One line naming the line and key path: `line 12: key `frame.sensor[2].position`: …`.
+        let scene: Scene = lighthouse_toml::from_str(text).map_err(|e| SimError::Scene(e.to_string()))?;
         scene.validate()?;
         Ok(scene)
     }
@@ -376,6 +379,19 @@ impl Scene {
                 .max()
                 .unwrap_or(1)
         })
+    }
+
+    /// The gateware build this scene's `[gateware]` section describes.
+    pub fn gateware_params(&self) -> bytes::Params {
+        let g = &self.gateware;
+        bytes::Params {
+            sensors: self.gateware_sensors(),
+            baud: g.baud,
+            active_high: g.active_high,
+            fifo_depth_log2: g.fifo_depth_log2,
+            glitch_ticks: g.glitch_ticks,
+            clock_hz: g.clock_hz,
+        }
     }
 
     /// Checks everything a simulation relies on, so that `simulate` itself cannot fail on the
@@ -528,8 +544,7 @@ impl Scene {
         if !g.clock_ppm.is_finite() || g.clock_ppm.abs() > 1000.0 {
             return bad(format!("gateware.clock_ppm {} is beyond ±1000", g.clock_ppm));
         }
-        let params = crate::bytes::gateware_params(self);
-        crate::bytes::validate_params(&params).map_err(SimError::Scene)?;
+        bytes::validate_params(&self.gateware_params()).map_err(SimError::Scene)?;
         let top = f.sensors.iter().map(|s| s.channel as usize).max().unwrap_or(0);
         if top >= self.gateware_sensors() {
             return bad(format!(
@@ -539,34 +554,6 @@ impl Scene {
         }
         Ok(())
     }
-}
-
-/// Deserializes a scene, or says on one line where it went wrong: `line 12: key
-/// `frame.sensor[2].position`: invalid type: …`. A scene is typed by hand, so the line and the
-/// key path matter more than the serde message (which alone names neither, and `toml`'s own
-/// display spreads over several lines).
-fn parse_located<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
-    let line_of = |span: Option<std::ops::Range<usize>>| {
-        let end = span.map_or(0, |s| s.start).min(text.len());
-        text.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count() + 1
-    };
-    let de = toml::Deserializer::parse(text).map_err(|e| {
-        format!(
-            "line {}: not valid TOML: {}",
-            line_of(e.span()),
-            e.message().trim()
-        )
-    })?;
-    serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let key = if path == "." {
-            String::new()
-        } else {
-            format!("key `{path}`: ")
-        };
-        format!("line {}: {key}{}", line_of(inner.span()), inner.message().trim())
-    })
 }
 
 fn finite(what: &str, v: f64) -> Result<(), SimError> {
@@ -679,6 +666,9 @@ mod tests {
         );
         assert!(!err.contains('\n'), "{err}");
         let err = Scene::from_toml_str("name = [").unwrap_err().to_string();
-        assert!(err.starts_with("bad scene: line 1: not valid TOML"), "{err}");
+        assert!(
+            err.starts_with("bad scene: line 1, column 9: not valid TOML"),
+            "{err}"
+        );
     }
 }

@@ -6,4 +6,3 @@ pub mod libsurvive;
 pub mod recording;
 pub mod serial;
 pub mod swivel_args;
-pub mod toml_located;
