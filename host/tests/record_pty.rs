@@ -6,7 +6,8 @@
 //! the pty untouched (no echo, no CR/LF mapping) and are not discarded by a last close.
 #![cfg(unix)]
 
-use lighthouse::io::serial::{self, End, RecordOptions, Sidecar};
+use lighthouse::io::recording::{sidecar_path, Sidecar};
+use lighthouse::io::serial::{self, End, RecordOptions};
 use nix::fcntl::OFlag;
 use nix::pty::{grantpt, posix_openpt, ptsname_r, unlockpt};
 use nix::sys::signal::{kill, Signal};
@@ -143,7 +144,7 @@ fn file_len(p: &Path) -> u64 {
 }
 
 fn sidecar(out: &Path) -> Sidecar {
-    let text = std::fs::read_to_string(serial::sidecar_path(out)).expect("sidecar written");
+    let text = std::fs::read_to_string(sidecar_path(out)).expect("sidecar written");
     serde_json::from_str(&text).expect("sidecar is valid JSON with the documented fields")
 }
 

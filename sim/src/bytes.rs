@@ -32,9 +32,9 @@ pub fn make_bytes(
     pulses: &[PinPulse],
     until: u64,
     backend: Backend,
-) -> Result<Vec<u8>, crate::SimError> {
+) -> Result<Vec<u8>, crate::error::SimError> {
     // Both gateware entry points panic on bad parameters: check here and say why instead.
-    validate_params(params).map_err(crate::SimError::Gateware)?;
+    validate_params(params).map_err(crate::error::SimError::Gateware)?;
     Ok(match backend {
         Backend::Model => lighthouse_gateware::model_bytes(params, pulses, until),
         Backend::Gateware => lighthouse_gateware::simulate_top(params, pulses, until),

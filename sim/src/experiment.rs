@@ -9,10 +9,10 @@ use serde::Serialize;
 
 use crate::body::Body;
 use crate::bytes::{make_bytes, Backend};
+use crate::error::SimError;
 use crate::render::{Run, World};
 use crate::scene::Scene;
 use crate::station::{build_stations, Station};
-use crate::SimError;
 
 /// How to run a scene.
 #[derive(Clone, Debug, Default)]

@@ -20,6 +20,7 @@
 
 pub mod body;
 pub mod bytes;
+mod error;
 pub mod experiment;
 pub mod link;
 pub mod motion;
@@ -29,33 +30,8 @@ pub mod scene;
 pub mod station;
 
 pub use bytes::{Backend, PinPulse};
+pub use error::SimError;
 pub use experiment::{pin_pulses, recording_name, simulate, Experiment, SimOptions, Truth};
 pub use link::{damage, Damaged, LinkFaults};
 pub use render::{Hit, Run, WindowTruth};
 pub use scene::Scene;
-
-use std::path::Path;
-
-/// Why a simulation could not be made.
-#[derive(Debug, thiserror::Error)]
-pub enum SimError {
-    #[error("bad scene: {0}")]
-    Scene(String),
-    #[error("bad options: {0}")]
-    Options(String),
-    #[error("gateware: {0}")]
-    Gateware(String),
-    #[error("cannot write output: {0}")]
-    Output(String),
-    #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
-}
-
-impl SimError {
-    pub(crate) fn io(path: &Path, source: std::io::Error) -> SimError {
-        SimError::Io {
-            path: path.display().to_string(),
-            source,
-        }
-    }
-}

@@ -19,7 +19,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Geometric};
 
-use crate::SimError;
+use crate::error::SimError;
 
 /// ChaCha stream numbers of the two kinds of fault (distinct from `rng::Stream`'s, which
 /// belong to the world model).

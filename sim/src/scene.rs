@@ -83,7 +83,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::bytes;
-use crate::SimError;
+use crate::error::SimError;
 
 /// The shipped paper scene (seed paper, section 6).
 pub const PAPER_TOML: &str = include_str!("../scenes/paper.toml");

@@ -4,9 +4,9 @@ use lighthouse_lh1::{ootx, BaseStationInfo, WINDOW_S};
 use nalgebra::{Matrix3, Vector3};
 use rand::Rng;
 
+use crate::error::SimError;
 use crate::rng::{stream, Stream};
 use crate::scene::Scene;
-use crate::SimError;
 
 /// Flash delay of a slave station after the master when the scene does not say (the
 /// Crazyflie's measurement of two stations on a sync cable).

@@ -31,9 +31,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime};
 
-// The sidecar is a recording concept, not a serial one; these names stay reachable here for the
-// callers that knew them from this module.
-pub use super::recording::{sidecar_path, Session, Sidecar};
+use super::recording::{sidecar_path, Session};
 
 /// How often the progress callback is called (the status line is redrawn ~4×/s).
 pub const PROGRESS_PERIOD: Duration = Duration::from_millis(250);
@@ -472,6 +470,7 @@ impl Meter {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::recording::Sidecar;
     use lighthouse_wire::{Frame, PulseFrame, StatusFrame};
     use std::io;
     use std::path::Path;
