@@ -408,6 +408,7 @@ mod tests {
                     name: None,
                     position: [0.1, 0.1, 0.03],
                     design: None,
+                    normal: None,
                 })
                 .collect(),
             legs: design

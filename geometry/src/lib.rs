@@ -3,6 +3,7 @@
 //! Pure functions on `f64`: nothing here knows about files, serial ports or the terminal.
 //!
 //! * [`rig`]: the mobile frame as the user describes it (sensors, legs, measured distances).
+//! * [`stations`]: the base stations' poses in one world frame, as the stations file gives them.
 //! * [`conic`], [`circle`], [`legs`], [`swivel`]: the calibration — ellipse fit (the curve in
 //!   [`conic::curve`], the solvers in [`conic::fit`], outlier rejection in [`conic::robust`]),
 //!   circle from its image and radius ratios, leg positions from distances, sensor positions
@@ -31,6 +32,7 @@ pub mod legs;
 pub mod pose;
 pub mod refine;
 pub mod so3;
+pub mod stations;
 pub mod swivel;
 pub mod validation;
 // The benches' inputs, shared with the exporter of `bench/compare_opencv.py`.

@@ -33,6 +33,10 @@ pub struct SensorSpec {
     /// The design value, kept here when `position` has been replaced by a measurement.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub design: Option<[f64; 3]>,
+    /// Unit vector in frame B: where the sensor faces (a tracker skips sensors facing away
+    /// from a base station; exported to libsurvive).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal: Option<[f64; 3]>,
 }
 
 /// One leg tip (swivel point); z = 0 by convention.
@@ -72,17 +76,26 @@ pub enum RigError {
     NotFinite(String),
     #[error("distance between \"{0}\" and \"{1}\" is {2} m; it must be positive")]
     BadLength(String, String, f64),
+    #[error("sensor {0} normal has length {1}; it must be a unit vector")]
+    BadNormal(u8, f64),
 }
 
 impl FrameSpec {
-    /// Checks the rules of the file format: unique channels and names, at least three legs and
-    /// three sensors, finite coordinates, distances between known, distinct legs.
+    /// Checks the rules of a frame for the swivel commands (calibrate, validate, legs): those of
+    /// [`FrameSpec::validate_object`] and at least three legs.
     pub fn validate(&self) -> Result<(), RigError> {
+        if self.sensors.len() >= 3 && self.legs.len() < 3 {
+            return Err(RigError::TooFewLegs(self.legs.len()));
+        }
+        self.validate_object()
+    }
+
+    /// Checks the rules of any frame file, legs or not (a tracked object needs none): unique
+    /// channels and names, at least three sensors, finite coordinates, unit normals, distances
+    /// between known, distinct legs.
+    pub fn validate_object(&self) -> Result<(), RigError> {
         if self.sensors.len() < 3 {
             return Err(RigError::TooFewSensors(self.sensors.len()));
-        }
-        if self.legs.len() < 3 {
-            return Err(RigError::TooFewLegs(self.legs.len()));
         }
         let mut channels = HashSet::new();
         let mut names = HashSet::new();
@@ -98,6 +111,13 @@ impl FrameSpec {
             check_finite(&format!("sensor {} position", s.channel), &s.position)?;
             if let Some(d) = &s.design {
                 check_finite(&format!("sensor {} design", s.channel), d)?;
+            }
+            if let Some(n) = &s.normal {
+                check_finite(&format!("sensor {} normal", s.channel), n)?;
+                let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                if (len - 1.0).abs() > 1e-3 {
+                    return Err(RigError::BadNormal(s.channel, len));
+                }
             }
         }
         let mut legs = HashSet::new();
@@ -188,6 +208,7 @@ mod tests {
                     name: None,
                     position: [c as f64, 0.0, 0.03],
                     design: None,
+                    normal: None,
                 })
                 .collect(),
             legs: ["a", "b", "c"]

@@ -1,18 +1,25 @@
-//! Factory calibration of the two rotors, as one model used both ways: the simulator distorts
-//! ideal angles with [`Fcal::distort`], the host undoes it with [`Fcal::correct`].
+//! Factory calibration of the two rotors, written once: the forward model ([`Fcal::distort`],
+//! the angles a base station reports for a point, with its Jacobian for solvers and filters)
+//! and its inverse ([`Fcal::correct`], for closed-form steps that need ideal angles).
 //!
-//! The exact form (public decoders differ in the tilt and gibbous terms; this is the one the
-//! project uses everywhere), with ideal angles `a = [θ, φ]`, rotor `i` and the other axis `j`:
+//! The form is libsurvive's, the one the OOTX values are defined in together with the
+//! earliest-rise flash time (`shared/spec/lighthouse-v1.md`, "Factory calibration"). With the
+//! ideal angles `a0 = atan2(x, z)`, `a1 = atan2(y, z)` of a point in frame C:
 //!
 //! ```text
-//! measured_i = a_i − phase_i − tilt_i·a_j − curve_i·a_j² − gibmag_i·sin(a_i + gibphase_i)
+//! v0 = a0 − phase0 − asin(tan(tilt0) · tan(a1) · cos(a0))
+//! m0 = v0 + gibmag0 · sin(gibphase0 + v0) + curve0 · a1²
+//! v1 = a1 − phase1 + asin(tan(tilt1) · tan(a0) · cos(a1))
+//! m1 = v1 + gibmag1 · sin(gibphase1 + v1) + curve1 · a0²
 //! ```
 //!
-//! Every term uses the *ideal* angles, so the forward model is explicit and the inverse is a
-//! small Newton iteration.
+//! The phase sign was pinned by a real two-station recording (flipped: 321–491 µrad residual);
+//! the tilt, curve and gibbous signs only weakly. The model is not a small perturbation to be
+//! linearised: the real recording's base stations have phases of 23–62 mrad.
 
 /// Factory-calibration values per rotor (index 0: axis-0 rotor, θ; index 1: axis-1 rotor, φ).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fcal {
     pub phase: [f32; 2],
     pub tilt: [f32; 2],
@@ -21,40 +28,76 @@ pub struct Fcal {
     pub gibmag: [f32; 2],
 }
 
+/// The measured angles of a point and their derivatives by its ideal angles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Distorted {
+    /// `[m0, m1]`.
+    pub angles: [f64; 2],
+    /// `jacobian[i][j] = ∂m_i / ∂a_j`.
+    pub jacobian: [[f64; 2]; 2],
+}
+
 impl Fcal {
-    /// Whether every value is zero (an ideal base station).
+    /// Whether every value is zero (an ideal base station, or one without calibration).
     pub fn is_zero(&self) -> bool {
         *self == Fcal::default()
     }
 
-    /// The angles the rotors report for a point whose ideal angles are `ideal = [θ, φ]`.
+    /// The angles the rotors report for a point whose ideal angles are `ideal = [a0, a1]`.
     pub fn distort(&self, ideal: [f64; 2]) -> [f64; 2] {
-        let mut m = [0.0; 2];
-        for (i, mi) in m.iter_mut().enumerate() {
-            let j = 1 - i;
-            let (ai, aj) = (ideal[i], ideal[j]);
-            *mi = ai
-                - self.phase[i] as f64
-                - self.tilt[i] as f64 * aj
-                - self.curve[i] as f64 * aj * aj
-                - self.gibmag[i] as f64 * (ai + self.gibphase[i] as f64).sin();
-        }
-        m
+        self.distort_with_jacobian(ideal).angles
     }
 
-    /// The ideal angles whose distortion is `measured` (Newton's method from `measured`).
+    /// [`Fcal::distort`] and its Jacobian by the ideal angles.
+    pub fn distort_with_jacobian(&self, ideal: [f64; 2]) -> Distorted {
+        let [a0, a1] = ideal;
+        let f = |v: f32| v as f64;
+        let (t0, t1) = (f(self.tilt[0]).tan(), f(self.tilt[1]).tan());
+        // s0 = tan(tilt0)·tan(a1)·cos(a0), v0 = a0 − phase0 − asin(s0).
+        let (tan0, tan1) = (a0.tan(), a1.tan());
+        let (cos0, cos1) = (a0.cos(), a1.cos());
+        let (sin0, sin1) = (a0.sin(), a1.sin());
+        let s0 = t0 * tan1 * cos0;
+        let s1 = t1 * tan0 * cos1;
+        let d_asin = |s: f64| 1.0 / (1.0 - s * s).max(f64::MIN_POSITIVE).sqrt();
+        let (k0, k1) = (d_asin(s0), d_asin(s1));
+        let v0 = a0 - f(self.phase[0]) - s0.asin();
+        let v1 = a1 - f(self.phase[1]) + s1.asin();
+        // ∂s0/∂a0 = −t0·tan(a1)·sin(a0), ∂s0/∂a1 = t0·cos(a0)/cos²(a1); likewise s1.
+        let dv0 = [1.0 + k0 * t0 * tan1 * sin0, -k0 * t0 * cos0 / (cos1 * cos1)];
+        let dv1 = [k1 * t1 * cos1 / (cos0 * cos0), 1.0 - k1 * t1 * tan0 * sin1];
+        let (g0, g1) = (f(self.gibphase[0]) + v0, f(self.gibphase[1]) + v1);
+        let (gm0, gm1) = (f(self.gibmag[0]), f(self.gibmag[1]));
+        let (c0, c1) = (f(self.curve[0]), f(self.curve[1]));
+        let m0 = v0 + gm0 * g0.sin() + c0 * a1 * a1;
+        let m1 = v1 + gm1 * g1.sin() + c1 * a0 * a0;
+        let (w0, w1) = (1.0 + gm0 * g0.cos(), 1.0 + gm1 * g1.cos());
+        Distorted {
+            angles: [m0, m1],
+            jacobian: [
+                [w0 * dv0[0], w0 * dv0[1] + 2.0 * c0 * a1],
+                [w1 * dv1[0] + 2.0 * c1 * a0, w1 * dv1[1]],
+            ],
+        }
+    }
+
+    /// The ideal angles whose distortion is `measured` (Newton's method on the forward model,
+    /// started from `measured` shifted back by the phases).
     pub fn correct(&self, measured: [f64; 2]) -> [f64; 2] {
-        let mut a = measured;
-        for _ in 0..20 {
-            let f = self.distort(a);
-            let r = [f[0] - measured[0], f[1] - measured[1]];
+        if self.is_zero() {
+            return measured;
+        }
+        let mut a = [
+            measured[0] + self.phase[0] as f64,
+            measured[1] + self.phase[1] as f64,
+        ];
+        for _ in 0..30 {
+            let d = self.distort_with_jacobian(a);
+            let r = [d.angles[0] - measured[0], d.angles[1] - measured[1]];
             if r[0].abs() < 1e-15 && r[1].abs() < 1e-15 {
                 break;
             }
-            // Jacobian of distort at a.
-            let d = |i: usize| 1.0 - self.gibmag[i] as f64 * (a[i] + self.gibphase[i] as f64).cos();
-            let o = |i: usize| -(self.tilt[i] as f64) - 2.0 * self.curve[i] as f64 * a[1 - i];
-            let (j00, j01, j10, j11) = (d(0), o(0), o(1), d(1));
+            let [[j00, j01], [j10, j11]] = d.jacobian;
             let det = j00 * j11 - j01 * j10;
             if det.abs() < 1e-12 || !det.is_finite() {
                 break;
@@ -71,13 +114,15 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    fn sample() -> Fcal {
+    /// The factory calibration of a real base station (0xF77E21F3, from the libsurvive
+    /// recording in `data/real`): the scale the model must hold at.
+    fn real() -> Fcal {
         Fcal {
-            phase: [0.012, -0.008],
-            tilt: [-0.004, 0.006],
-            curve: [0.002, -0.003],
-            gibphase: [1.1, -2.3],
-            gibmag: [0.004, -0.002],
+            phase: [0.022842, 0.029099],
+            tilt: [-0.009453, -0.007851],
+            curve: [0.002314, 0.002054],
+            gibphase: [1.810547, -1.176758],
+            gibmag: [0.020615, -0.012276],
         }
     }
 
@@ -90,22 +135,56 @@ mod tests {
     }
 
     #[test]
-    fn phase_alone_shifts() {
-        let f = Fcal {
-            phase: [0.01, 0.02],
-            ..Default::default()
+    fn each_term_with_the_spec_sign() {
+        let only = |g: fn(&mut Fcal)| {
+            let mut f = Fcal::default();
+            g(&mut f);
+            f
         };
-        let m = f.distort([0.1, 0.2]);
-        assert!((m[0] - (0.1 - 0.01f32 as f64)).abs() < 1e-15);
-        assert!((m[1] - (0.2 - 0.02f32 as f64)).abs() < 1e-15);
+        let (a0, a1) = (0.3, -0.2);
+        let f = |v: f32| v as f64;
+        let p = only(|f| f.phase = [0.01, 0.02]);
+        assert_eq!(p.distort([a0, a1]), [a0 - f(0.01), a1 - f(0.02)]);
+        let t = only(|f| f.tilt = [0.01, 0.02]);
+        let m = t.distort([a0, a1]);
+        assert!((m[0] - (a0 - (f(0.01).tan() * a1.tan() * a0.cos()).asin())).abs() < 1e-15);
+        assert!((m[1] - (a1 + (f(0.02).tan() * a0.tan() * a1.cos()).asin())).abs() < 1e-15);
+        let c = only(|f| f.curve = [0.01, 0.02]);
+        let m = c.distort([a0, a1]);
+        assert!((m[0] - (a0 + f(0.01) * a1 * a1)).abs() < 1e-15);
+        assert!((m[1] - (a1 + f(0.02) * a0 * a0)).abs() < 1e-15);
+        let g = only(|f| {
+            f.gibmag = [0.01, 0.02];
+            f.gibphase = [1.0, 2.0];
+        });
+        let m = g.distort([a0, a1]);
+        assert!((m[0] - (a0 + f(0.01) * (f(1.0) + a0).sin())).abs() < 1e-15);
+        assert!((m[1] - (a1 + f(0.02) * (f(2.0) + a1).sin())).abs() < 1e-15);
     }
 
     proptest! {
         #[test]
         fn correct_inverts_distort(t in -1.0f64..1.0, p in -1.0f64..1.0) {
-            let f = sample();
+            let f = real();
             let back = f.correct(f.distort([t, p]));
             prop_assert!((back[0] - t).abs() < 1e-12 && (back[1] - p).abs() < 1e-12);
+        }
+
+        #[test]
+        fn jacobian_matches_finite_differences(t in -1.0f64..1.0, p in -1.0f64..1.0) {
+            let f = real();
+            let d = f.distort_with_jacobian([t, p]);
+            let h = 1e-6;
+            for j in 0..2 {
+                let (mut lo, mut hi) = ([t, p], [t, p]);
+                lo[j] -= h;
+                hi[j] += h;
+                let (a, b) = (f.distort(lo), f.distort(hi));
+                for i in 0..2 {
+                    let fd = (b[i] - a[i]) / (2.0 * h);
+                    prop_assert!((fd - d.jacobian[i][j]).abs() < 1e-8, "∂m{i}/∂a{j}: {fd} vs {}", d.jacobian[i][j]);
+                }
+            }
         }
     }
 }

@@ -146,6 +146,7 @@ impl Body {
                     name: s.name.clone(),
                     position: s.design.into(),
                     design: None,
+                    normal: None,
                 })
                 .collect(),
             legs: self

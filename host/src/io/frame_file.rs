@@ -1,109 +1,40 @@
-//! Reading and writing frame files (`shared/spec/cli-and-files.md`, "Frame file").
-//!
-//! A frame file is typed by hand, so a mistake must be reported where the user made it: every
-//! error names the file, the line and the key path (`sensor[2].position`), through
-//! `lighthouse_toml`. Unknown keys are errors because a misspelt optional key (`desing = …`)
-//! would otherwise be silently ignored; the schema, `lighthouse_geometry::rig::FrameSpec`, says
-//! so with `#[serde(deny_unknown_fields)]` on each of its tables, and serde's message then lists
-//! the keys accepted. After parsing, `FrameSpec::validate()` checks the rules that TOML cannot
-//! express (unique channels, three legs, …).
+//! Reading and writing frame files (`shared/spec/cli-and-files.md`, "Frame file"), through
+//! [`super::toml_file`]: errors name the file, line and key path. The schema is
+//! `lighthouse_geometry::rig::FrameSpec`; the swivel commands need three legs
+//! (`FrameSpec::validate`), a tracked object none (`FrameSpec::validate_object`).
 
+use super::toml_file::{self, TomlFileError};
 use lighthouse_geometry::rig::{FrameSpec, RigError};
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// Why a frame file could not be used.
-#[derive(Debug, thiserror::Error)]
-pub enum FrameFileError {
-    // The cause is part of the message (and deliberately not a `source`, which `{:#}` would
-    // print a second time).
-    #[error("cannot read frame file {file}: {cause}")]
-    Io { file: String, cause: std::io::Error },
-    /// Not TOML at all.
-    #[error("{file}:{line}:{column}: not valid TOML: {message}")]
-    Syntax {
-        file: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
-    /// TOML, but not the frame-file schema (unknown key, wrong type, missing key).
-    #[error("{file}:{line}: {}{message}", key_prefix(.path))]
-    Schema {
-        file: String,
-        line: usize,
-        path: String,
-        message: String,
-    },
-    /// Nothing but whitespace and comments: usually a save that did not happen.
-    #[error("{file}: the frame file is empty")]
-    Empty { file: String },
-    /// The schema is right but the frame makes no sense.
-    #[error("{file}: {rule}")]
-    Invalid { file: String, rule: RigError },
-}
+pub type FrameFileError = TomlFileError<RigError>;
 
-fn key_prefix(path: &str) -> String {
-    if path.is_empty() {
-        String::new()
-    } else {
-        format!("key `{path}`: ")
-    }
-}
+const KIND: &str = "frame file";
 
-/// Reads, parses and validates a frame file.
+/// Reads, parses and checks a frame file for the swivel commands (at least three legs).
 pub fn read(path: &Path) -> Result<FrameSpec, FrameFileError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|cause| FrameFileError::Io {
-        file: file.clone(),
-        cause,
-    })?;
-    parse(&text, &file)
+    toml_file::read(path, KIND, FrameSpec::validate)
 }
 
-/// Parses and validates frame-file text; `file` names it in error messages.
+/// Reads, parses and checks the frame file of a tracked object (legs not needed).
+pub fn read_object(path: &Path) -> Result<FrameSpec, FrameFileError> {
+    toml_file::read(path, KIND, FrameSpec::validate_object)
+}
+
+/// Parses and checks frame-file text for the swivel commands; `file` names it in errors.
 pub fn parse(text: &str, file: &str) -> Result<FrameSpec, FrameFileError> {
-    let file = file.to_string();
-    // Every table of a frame file is optional to serde, so an empty file would otherwise read
-    // as a frame without sensors.
-    if text
-        .lines()
-        .all(|l| l.trim().is_empty() || l.trim_start().starts_with('#'))
-    {
-        return Err(FrameFileError::Empty { file });
-    }
-    let spec: FrameSpec = lighthouse_toml::from_str(text).map_err(|e| match e {
-        lighthouse_toml::Error::Syntax {
-            line,
-            column,
-            message,
-        } => FrameFileError::Syntax {
-            file: file.clone(),
-            line,
-            column,
-            message,
-        },
-        lighthouse_toml::Error::Schema { line, path, message } => FrameFileError::Schema {
-            file: file.clone(),
-            line,
-            path,
-            message,
-        },
-    })?;
-    spec.validate()
-        .map_err(|rule| FrameFileError::Invalid { file, rule })?;
-    Ok(spec)
+    toml_file::parse(text, file, KIND, FrameSpec::validate)
+}
+
+/// [`parse`] for a tracked object (legs not needed).
+pub fn parse_object(text: &str, file: &str) -> Result<FrameSpec, FrameFileError> {
+    toml_file::parse(text, file, KIND, FrameSpec::validate_object)
 }
 
 /// The text of a frame file for `frame` (a header comment, then the schema).
 pub fn to_toml(frame: &FrameSpec, header: &str) -> anyhow::Result<String> {
-    let body = toml::to_string(frame)?;
-    let mut out = String::new();
-    for line in header.lines() {
-        let _ = writeln!(out, "# {line}");
-    }
-    out.push_str(&body);
-    Ok(out)
+    toml_file::to_toml(frame, header)
 }
 
 /// Writes `frame` atomically, with `header` as a comment at the top.

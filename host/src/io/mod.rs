@@ -5,4 +5,6 @@ pub mod frame_file;
 pub mod libsurvive;
 pub mod recording;
 pub mod serial;
+pub mod stations_file;
 pub mod swivel_args;
+pub mod toml_file;

@@ -223,6 +223,7 @@ mod tests {
                     name: None,
                     position: [c as f64 * 0.1, 0.1, 0.03],
                     design: None,
+                    normal: None,
                 })
                 .collect(),
             legs: ["l1", "l2", "l3"]

@@ -250,6 +250,7 @@ mod tests {
                     } else {
                         None
                     },
+                    normal: None,
                 })
                 .collect(),
             legs: [("l1", [0.0, 0.0]), ("l2", [0.0, 0.314]), ("l3", [0.314, 0.314])]
