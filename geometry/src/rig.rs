@@ -14,7 +14,7 @@ pub struct FrameSpec {
     pub name: Option<String>,
     #[serde(rename = "sensor", default)]
     pub sensors: Vec<SensorSpec>,
-    #[serde(rename = "leg", default)]
+    #[serde(rename = "leg", default, skip_serializing_if = "Vec::is_empty")]
     pub legs: Vec<LegSpec>,
     #[serde(rename = "distance", default, skip_serializing_if = "Vec::is_empty")]
     pub distances: Vec<DistanceSpec>,

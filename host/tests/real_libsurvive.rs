@@ -162,3 +162,226 @@ fn libsurvives_angles_are_reproduced() {
         );
     }
 }
+
+fn lighthouse(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_lighthouse"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// The mean position of frame B in W over a static recording, from one station's poses
+/// (factory calibration applied), and the number of poses.
+#[allow(clippy::useless_conversion)] // the schema's types convert to arrays
+fn static_position_in_w(
+    frame: &lighthouse_geometry::rig::FrameSpec,
+    stations: &lighthouse_geometry::stations::StationsSpec,
+    d: &Decoded,
+    slot: lighthouse_lh1::Slot,
+    flip: [f64; 3],
+) -> (nalgebra::Vector3<f64>, usize) {
+    use nalgebra::{Matrix3, Vector2, Vector3};
+    let s = d.station_samples(
+        &lighthouse_decode::SampleOptions {
+            slot: Some(slot),
+            ..Default::default()
+        },
+        &[],
+    );
+    let spec = stations.station(slot).unwrap();
+    let rows: [[f64; 3]; 3] = spec.rotation.into();
+    // `flip` undoes the import's axis flip and applies another, to show that only one fits.
+    let undo = Matrix3::from_diagonal(&Vector3::new(-1.0, 1.0, -1.0));
+    let r_wc = Matrix3::from_row_slice(&rows.concat()) * undo * Matrix3::from_diagonal(&Vector3::from(flip));
+    let origin: [f64; 3] = spec.origin.into();
+    let mut sum = Vector3::zeros();
+    let mut n = 0;
+    for smp in &s.samples {
+        let (mut ob, mut im) = (vec![], vec![]);
+        for x in &smp.sensors {
+            if let Some(sp) = frame.sensor(x.channel) {
+                let p: [f64; 3] = sp.position.into();
+                ob.push(Vector3::from(p));
+                im.push(Vector2::new(x.theta.tan(), x.phi.tan()));
+            }
+        }
+        if ob.len() < 5 {
+            continue;
+        }
+        if let Ok(sol) = lighthouse_geometry::pose::solve(&ob, &im) {
+            sum += r_wc * sol.pose.translation + Vector3::from(origin);
+            n += 1;
+        }
+    }
+    (sum / n as f64, n)
+}
+
+#[test]
+fn import_writes_every_file_and_the_frames_agree_with_libsurvive() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("imported");
+    let o = lighthouse(&["import", "libsurvive", REC, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("malformed"), "{stdout}");
+    for (name, _) in devices() {
+        let frame = lighthouse::io::frame_file::read_object(&out.join(format!("{name}.frame.toml"))).unwrap();
+        assert!(frame.legs.is_empty() && frame.sensors.iter().all(|s| s.normal.is_some()));
+        let side: lighthouse::io::libsurvive::ImportSidecar =
+            serde_json::from_str(&std::fs::read_to_string(out.join(format!("{name}.lhs.json"))).unwrap())
+                .unwrap();
+        assert_eq!(
+            (side.imported_from.as_str(), side.clock_hz),
+            ("libsurvive", 48_000_000)
+        );
+        let stations = lighthouse::io::stations_file::read(&out.join("stations.toml")).unwrap();
+        let d = decode_recording(&std::fs::read(out.join(format!("{name}.lhs"))).unwrap());
+        for st in &stations.stations {
+            assert_eq!(
+                st.id,
+                d.station_info(st.slot).map(|i| i.id),
+                "{name}: slot {}",
+                st.slot
+            );
+        }
+        // libsurvive's own poses of B in W, converted through the head frame.
+        let csv = std::fs::read_to_string(out.join(format!("{name}.libsurvive.csv"))).unwrap();
+        let rows: Vec<Vec<f64>> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').take(8).map(|x| x.parse().unwrap()).collect())
+            .collect();
+        assert!(rows.len() > 1000, "{name}: {} poses", rows.len());
+        assert!(
+            rows.iter().all(|r| r[0] >= 0.0 && r[0] <= d.duration),
+            "{name}: pose times on the .lhs time base"
+        );
+        let theirs = rows.iter().fold(nalgebra::Vector3::zeros(), |a, r| {
+            a + nalgebra::Vector3::new(r[1], r[2], r[3])
+        }) / rows.len() as f64;
+        // With the documented flip each station's own poses of the device land within a few
+        // centimetres of libsurvive's, and of each other's; with any other flip of x, y, z the
+        // two stations disagree by more than a metre.
+        let flips = [
+            [-1.0, 1.0, -1.0],
+            [1.0, 1.0, 1.0],
+            [-1.0, -1.0, 1.0],
+            [1.0, -1.0, -1.0],
+        ];
+        for (k, flip) in flips.iter().enumerate() {
+            let (p0, n0) = static_position_in_w(&frame, &stations, &d, lighthouse_lh1::Slot::First, *flip);
+            let (p1, n1) = static_position_in_w(&frame, &stations, &d, lighthouse_lh1::Slot::Second, *flip);
+            assert!(n0 > 100 && n1 > 100);
+            let apart = (p0 - p1).norm();
+            if k == 0 {
+                eprintln!(
+                    "{name}: slot 0 {:.1} mm and slot 1 {:.1} mm from libsurvive's pose, {:.1} mm apart",
+                    (p0 - theirs).norm() * 1e3,
+                    (p1 - theirs).norm() * 1e3,
+                    apart * 1e3
+                );
+                assert!(apart < 0.04 && (p0 - theirs).norm() < 0.03 && (p1 - theirs).norm() < 0.03);
+            } else {
+                assert!(
+                    apart > 1.0,
+                    "{name}: flip {flip:?} puts the stations only {apart:.3} m apart"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_wrap_of_the_32_bit_timecodes_mid_recording_changes_nothing() {
+    // The same recording with every timecode shifted so the counter wraps in the middle.
+    use std::io::Read;
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(std::fs::File::open(REC).unwrap())
+        .read_to_string(&mut text)
+        .unwrap();
+    let first = text
+        .lines()
+        .find_map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            (f.len() > 4 && f[2] == "C").then(|| f[4].parse::<u64>().unwrap())
+        })
+        .unwrap();
+    // Wrap 8 s in.
+    let shift = (1u64 << 32) - first - 8 * 48_000_000;
+    let shifted: String = text
+        .lines()
+        .map(|l| {
+            let mut f: Vec<String> = l.split_whitespace().map(str::to_string).collect();
+            let at = match f.get(2).map(String::as_str) {
+                Some("C") => Some(4),
+                Some("A") => Some(5),
+                _ => None,
+            };
+            if let Some(i) = at.filter(|&i| i < f.len()) {
+                if let Ok(t) = f[i].parse::<u64>() {
+                    f[i] = ((t + shift) % (1 << 32)).to_string();
+                }
+            }
+            f.join(" ") + "\n"
+        })
+        .collect();
+    let rec = libsurvive::Recording::parse(&shifted);
+    let original = libsurvive::read(Path::new(REC)).unwrap();
+    for (name, dev) in &rec.devices {
+        if dev.pulses.is_empty() {
+            continue;
+        }
+        assert_eq!(dev.wraps, 1, "{name}");
+        let (a, b) = (
+            decode_recording(&dev.lhs_bytes()),
+            decode_recording(&original.devices[name].lhs_bytes()),
+        );
+        assert_eq!(a.hits.len(), b.hits.len(), "{name}");
+        let same = a.hits.iter().zip(&b.hits).all(|(x, y)| {
+            (x.channel, x.axis, x.slot) == (y.channel, y.axis, y.slot) && (x.angle - y.angle).abs() < 1e-9
+        });
+        assert!(same, "{name}: hits differ after the wrap");
+        assert_eq!(a.base_stations[0].frames, b.base_stations[0].frames);
+    }
+}
+
+#[test]
+fn bad_input_is_one_line_and_leaves_nothing_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n);
+    let bytes = std::fs::read(REC).unwrap();
+    std::fs::write(p("cut.rec.gz"), &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::write(p("plain.rec.gz"), b"0.1 T20 C 1 2 3\n").unwrap();
+    // An LH2 session has no raw light records.
+    std::fs::write(p("lh2.rec"), "0.1 INFO LOG start\n0.2 T20 POSE 0 0 0 1 0 0 0\n").unwrap();
+    std::fs::write(p("junk.rec"), "hello\nworld\n").unwrap();
+    for (file, extra, want) in [
+        ("cut.rec.gz", None, "the gzip stream is damaged or cut short"),
+        ("plain.rec.gz", None, "not a gzip file"),
+        ("lh2.rec", None, "no device has raw light"),
+        ("junk.rec", None, "not a libsurvive recording"),
+        ("missing.rec", None, "cannot read"),
+        (
+            "",
+            Some("NOPE"),
+            "the recording has no device NOPE with raw light (devices with raw light: T20)",
+        ),
+    ] {
+        let out = p(&format!("out-{file}"));
+        let rec = if file.is_empty() {
+            REC.to_string()
+        } else {
+            p(file).display().to_string()
+        };
+        let mut args = vec!["import", "libsurvive", &rec, "--out", out.to_str().unwrap()];
+        if let Some(d) = extra {
+            args.extend(["--device", d]);
+        }
+        let o = lighthouse(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{file}: {err}");
+        assert_eq!(err.lines().count(), 1, "{file}: {err}");
+        assert!(err.starts_with("error: ") && err.contains(want), "{file}: {err}");
+        assert!(!out.exists(), "{file}: output written");
+    }
+}

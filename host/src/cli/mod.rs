@@ -6,6 +6,7 @@ pub mod calibrate;
 pub mod decode;
 pub mod demo;
 pub mod gateware;
+pub mod import;
 pub mod kappa;
 pub mod legs;
 pub mod record;
@@ -40,6 +41,8 @@ pub enum Command {
     Validate(validate::Args),
     /// Relative condition number map (the seed paper, section 4 and appendix A).
     Kappa(kappa::Args),
+    /// Convert another tool's recording (libsurvive) into recordings, frame and stations files.
+    Import(import::Args),
 }
 
 /// Runs one subcommand; returns the process exit code on success.
@@ -54,5 +57,6 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Calibrate(a) => calibrate::run(a),
         Command::Validate(a) => validate::run(a),
         Command::Kappa(a) => kappa::run(a),
+        Command::Import(a) => import::run(a),
     }
 }

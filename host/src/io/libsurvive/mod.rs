@@ -8,8 +8,10 @@
 //! 48 MHz would have sent for them — so the decoder, the calibration and the tracker read real
 //! light exactly as they read the board's.
 
+pub mod import;
 pub mod records;
 
+pub use import::{import, ImportSidecar, ImportSummary, ImportedDevice};
 pub use records::{Device, LineCounts, Pose7, RawPulse, Recording, SweepAngle};
 
 use lighthouse_wire::{recording::encode_pulses, Pulse};

@@ -13,8 +13,10 @@ use serde_json::Value;
 use std::collections::BTreeMap;
 
 /// One raw light pulse (`C`): the device's raw channel, its 64-bit rise and its length (ticks).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RawPulse {
+    /// When the host printed it, seconds since the start of the recording.
+    pub time: f64,
     pub channel: u8,
     pub rise: u64,
     pub length: u32,
@@ -158,6 +160,7 @@ impl Recording {
                 let d = self.devices.entry(device.to_string()).or_default();
                 let rise = d.unwrap(timecode);
                 d.pulses.push(RawPulse {
+                    time,
                     channel,
                     rise,
                     length,
