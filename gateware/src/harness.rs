@@ -303,7 +303,9 @@ fn skip_target<const F: usize, const FP1: usize>(
         horizon = horizon.min(k + left.ok_or(NotQuiet)?);
     }
     let framer_waits = match top.framer.state.q.val() {
-        FramerState::Idle => top.fifo.empty.val() && !top.status_pending.q.val() && !top.framer.lead.q.val(),
+        FramerState::Idle => {
+            top.fifo.empty.val() && !top.status_pending.q.val() && !top.framer.owe_delimiter.q.val()
+        }
         FramerState::Emit => busy,
         _ => false,
     };

@@ -6,14 +6,13 @@
 
 use std::collections::VecDeque;
 
-use lighthouse_wire::{Frame, PulseFrame, StatusFrame, VERSION};
+use lighthouse_wire::{Frame, PulseFrame, StatusFrame, STATUS_PERIOD_BITS, VERSION};
 
-use crate::blocks::top::STATUS_BITS;
 use crate::{GatewareParams, ParamError, PinPulse};
 
-/// Cycles from the framer's decision to the first cycle it offers a byte (16 CRC cycles, one
-/// to add the CRC's zero flag, one into the emit state).
-pub const FRAME_PREP_CYCLES: u64 = 18;
+/// Cycles from the framer's decision to the first cycle it offers a byte (the CRC pass over
+/// the longest block, one cycle to add the CRC's zero flag, one into the emit state).
+pub const FRAME_PREP_CYCLES: u64 = crate::blocks::framer::PREP_CYCLES;
 /// A FIFO write in cycle `w` is visible to the framer from cycle `w + FIFO_LATENCY`.
 pub const FIFO_LATENCY: u64 = 2;
 
@@ -83,7 +82,7 @@ impl Model<'_> {
 
     /// Runs the framer through every decision made in a cycle before `limit`.
     fn advance_framer(&mut self, limit: u64) {
-        let period = 1u64 << STATUS_BITS;
+        let period = 1u64 << STATUS_PERIOD_BITS;
         loop {
             // Status requests are raised at every multiple of the period, visible one cycle later.
             while self.next_status + 1 < limit.min(self.until + 1) && self.next_status <= self.until {

@@ -19,8 +19,8 @@ pub struct GatewareParams {
     pub active_high: bool,
     /// log2 of the pulse FIFO depth, 4–10 (16–1024 pulses).
     pub fifo_depth_log2: usize,
-    /// Light (and dark) runs shorter than this many ticks are ignored, 1–16 (the filter's run
-    /// counter has 4 bits: a narrow counter per channel is what keeps 32 channels small).
+    /// Light (and dark) runs shorter than this many ticks are ignored, 1–16 (the filter keeps
+    /// its last G samples per channel in flip-flops, see `blocks/history.rs`).
     pub glitch_ticks: u32,
     /// Tick rate of the clock input.
     pub clock_hz: u32,
@@ -42,8 +42,9 @@ impl Default for GatewareParams {
 /// Smallest accepted UART divisor: the framer needs a few cycles per byte and the 18-cycle
 /// frame preparation should normally hide behind the previous frame's last byte.
 pub const MIN_DIVISOR: u32 = 16;
-/// Largest accepted UART divisor: a STATUS frame plus one PULSE frame (290 bit times) must fit
-/// in one 2^23-tick STATUS period so that a STATUS request is never still pending at the next.
+/// Largest accepted UART divisor: a STATUS frame plus one PULSE frame (29 bytes, 290 bit
+/// times) must fit in one STATUS period (2^23 ticks) so that a STATUS request is never still
+/// pending at the next.
 pub const MAX_DIVISOR: u32 = 16_383;
 /// Supported FIFO depths (log2).
 pub const FIFO_DEPTH_LOG2_RANGE: std::ops::RangeInclusive<usize> = 4..=10;
@@ -181,6 +182,16 @@ mod tests {
             ..Default::default()
         };
         p.validate().unwrap();
+    }
+
+    #[test]
+    fn the_largest_divisor_keeps_a_status_inside_its_period() {
+        use lighthouse_wire::{PULSE_WIRE_LEN, STATUS_PERIOD_BITS, STATUS_WIRE_LEN};
+        // Frame preparation plus a STATUS and one PULSE frame behind it, at 10 bit times a byte.
+        let worst = 2 * crate::blocks::framer::PREP_CYCLES
+            + 10 * MAX_DIVISOR as u64 * (STATUS_WIRE_LEN + PULSE_WIRE_LEN) as u64;
+        assert!(worst < 1 << STATUS_PERIOD_BITS, "{worst}");
+        assert_eq!(STATUS_WIRE_LEN + PULSE_WIRE_LEN, 29);
     }
 
     #[test]

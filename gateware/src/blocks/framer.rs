@@ -1,11 +1,23 @@
 //! Streaming framer: one PULSE or STATUS frame at a time, `COBS(payload ‖ crc8) ‖ 0x00`, one
 //! byte per UART slot.
 //!
-//! Fixed-length phases keep the timing independent of the data: a 16-cycle CRC pass over the
-//! payload (which also notes every zero byte), one cycle to add the CRC's own zero flag and
-//! the end marker, then the bytes. A COBS code is the distance to the next zero, found by a
-//! one-hot priority pick over the zero flags, so no lookahead buffer or scan is needed.
+//! Fixed-length phases keep the timing independent of the data: a CRC pass over the payload as
+//! long as the longest block (which also notes every zero byte), one cycle to add the CRC's own
+//! zero flag and the end marker, then the bytes. A COBS code is the distance to the next zero,
+//! found by a one-hot priority pick over the zero flags, so no lookahead buffer or scan is
+//! needed.
+//!
+//! Every fact of the format comes from `lighthouse_wire`: the type bytes, the version, the
+//! payload lengths and the CRC (its byte-wise update is derived from `crc8::TABLE` as eight
+//! parities). The byte positions of the fields are the `match` arms below (rust-hdl kernels
+//! need literal patterns); the tests compare every frame, with a distinct value in every byte,
+//! to `lighthouse_wire::Frame::to_bytes`, so a change of the layout there fails them.
+//!
+//! In step with the software model: `model.rs` encodes the same frame with
+//! `Frame::encode_into` and offers its first byte [`PREP_CYCLES`] after the decision (rule 8 of
+//! the behaviour contract, README.md).
 
+use lighthouse_wire::{crc8, PULSE_PAYLOAD_LEN, STATUS_PAYLOAD_LEN, TYPE_PULSE, TYPE_STATUS, VERSION};
 use rust_hdl::prelude::*;
 
 #[derive(Copy, Clone, PartialEq, Eq, Debug, LogicState)]
@@ -16,28 +28,43 @@ pub enum FramerState {
     Emit,
 }
 
-/// CRC-8/SMBUS (poly 0x07) of one byte from a zero register, bit by bit.
-const fn crc8_table(x: u8) -> u8 {
-    let mut c = x;
-    let mut i = 0;
-    while i < 8 {
-        c = if c & 0x80 != 0 { (c << 1) ^ 0x07 } else { c << 1 };
-        i += 1;
-    }
-    c
-}
+/// Bytes of payload ‖ crc of a PULSE and of a STATUS frame.
+const PULSE_BLOCK: usize = PULSE_PAYLOAD_LEN + 1;
+const STATUS_BLOCK: usize = STATUS_PAYLOAD_LEN + 1;
+/// The CRC pass takes as many cycles as the longer block has bytes, for either type.
+pub const CRC_PASS_CYCLES: u64 = STATUS_BLOCK as u64;
+/// From the decision to take a frame to the first byte offered: the CRC pass, one cycle for
+/// the CRC's zero flag, one into the emit state.
+pub const PREP_CYCLES: u64 = CRC_PASS_CYCLES + 2;
+/// Zero flags: one per byte of payload ‖ crc, plus the end marker.
+const FLAGS: usize = STATUS_BLOCK + 1;
 
-/// The table is linear over GF(2): bit `b` of `table(x)` is the parity of `x & mask(b)`.
+// The positions (0..=block + 1) fit the 5-bit position registers and the 5-bit one-hot index.
+const _: () = assert!(PULSE_BLOCK < STATUS_BLOCK && FLAGS < 32);
+
+/// The byte-wise CRC update is linear over GF(2): bit `b` of `TABLE[x]` is the parity of
+/// `x & crc_mask(b)`.
 fn crc_mask(b: u32) -> u64 {
     (0..8)
-        .filter(|j| crc8_table(1 << j) >> b & 1 == 1)
+        .filter(|j| crc8::TABLE[1 << j] >> b & 1 == 1)
         .map(|j| 1u64 << j)
         .sum()
 }
 
-/// Positions 0..17 whose index has bit `b` set (one-hot → binary).
+/// Positions 0..FLAGS whose index has bit `b` set (one-hot → binary).
 fn index_mask(b: u32) -> u64 {
-    (0..17u64).filter(|j| j >> b & 1 == 1).map(|j| 1u64 << j).sum()
+    (0..FLAGS as u64)
+        .filter(|j| j >> b & 1 == 1)
+        .map(|j| 1u64 << j)
+        .sum()
+}
+
+fn byte(v: u64) -> Constant<Bits<8>> {
+    Constant::new(v.into())
+}
+
+fn position(v: usize) -> Constant<Bits<5>> {
+    Constant::new((v as u64).into())
 }
 
 #[derive(LogicBlock)]
@@ -58,7 +85,18 @@ pub struct Framer {
     pub uart_ready: Signal<In, Bit>,
     pub uart_start: Signal<Out, Bit>,
     pub uart_data: Signal<Out, Bits<8>>,
+    type_pulse: Constant<Bits<8>>,
+    type_status: Constant<Bits<8>>,
+    version: Constant<Bits<8>>,
     sensors: Constant<Bits<8>>,
+    /// The STATUS `clock_hz` field, little-endian.
+    clock0: Constant<Bits<8>>,
+    clock1: Constant<Bits<8>>,
+    clock2: Constant<Bits<8>>,
+    clock3: Constant<Bits<8>>,
+    pulse_block: Constant<Bits<5>>,
+    status_block: Constant<Bits<5>>,
+    crc_last: Constant<Bits<5>>,
     crc_m0: Constant<Bits<8>>,
     crc_m1: Constant<Bits<8>>,
     crc_m2: Constant<Bits<8>>,
@@ -67,50 +105,51 @@ pub struct Framer {
     crc_m5: Constant<Bits<8>>,
     crc_m6: Constant<Bits<8>>,
     crc_m7: Constant<Bits<8>>,
-    ix_m0: Constant<Bits<17>>,
-    ix_m1: Constant<Bits<17>>,
-    ix_m2: Constant<Bits<17>>,
-    ix_m3: Constant<Bits<17>>,
-    ix_m4: Constant<Bits<17>>,
-    pub(crate) state: DFF<FramerState>,
-    /// A delimiter is owed: set by reset, cleared when the UART takes it.
-    pub(crate) lead: DFF<Bit>,
-    is_status: DFF<Bit>,
-    a0: DFF<Bits<8>>,
-    a1: DFF<Bits<8>>,
-    a2: DFF<Bits<8>>,
-    a3: DFF<Bits<8>>,
-    b0: DFF<Bits<8>>,
-    b1: DFF<Bits<8>>,
-    c0: Constant<Bits<8>>,
-    c1: Constant<Bits<8>>,
-    c2: Constant<Bits<8>>,
-    c3: Constant<Bits<8>>,
+    ix_m0: Constant<Bits<FLAGS>>,
+    ix_m1: Constant<Bits<FLAGS>>,
+    ix_m2: Constant<Bits<FLAGS>>,
+    ix_m3: Constant<Bits<FLAGS>>,
+    ix_m4: Constant<Bits<FLAGS>>,
     zero8: Constant<Bits<8>>,
     zero5: Constant<Bits<5>>,
-    ch: DFF<Bits<8>>,
-    idx: DFF<Bits<5>>,
+    pub(crate) state: DFF<FramerState>,
+    /// A delimiter is owed: set by reset, cleared when the UART takes it.
+    pub(crate) owe_delimiter: DFF<Bit>,
+    is_status: DFF<Bit>,
+    /// The popped pulse: rise stamp and width, little-endian, and its channel.
+    rise0: DFF<Bits<8>>,
+    rise1: DFF<Bits<8>>,
+    rise2: DFF<Bits<8>>,
+    rise3: DFF<Bits<8>>,
+    width0: DFF<Bits<8>>,
+    width1: DFF<Bits<8>>,
+    channel: DFF<Bits<8>>,
+    /// Position of the CRC pass.
+    crc_pos: DFF<Bits<5>>,
     crc: DFF<Bits<8>>,
-    /// Zero flags of payload ‖ crc, plus the end marker at index `len`.
-    zm: DFF<Bits<17>>,
-    /// `zm` without the positions already sent: its lowest set bit ends the current block.
-    zrest: DFF<Bits<17>>,
-    /// Next output position: 0..=len are COBS bytes, len + 1 the delimiter.
-    o: DFF<Bits<5>>,
+    /// Zero flags of payload ‖ crc, plus the end marker at index `block_len`.
+    zeros: DFF<Bits<FLAGS>>,
+    /// `zeros` without the positions already sent: its lowest set bit ends the current block.
+    zeros_left: DFF<Bits<FLAGS>>,
+    /// Next output position: 0..=block_len are COBS bytes, block_len + 1 the delimiter.
+    out_pos: DFF<Bits<5>>,
+    /// Bytes of payload ‖ crc of the frame at hand.
+    block_len: Signal<Local, Bits<5>>,
+    /// Position of the payload byte read: the CRC pass's, or the one being sent.
     sel: Signal<Local, Bits<5>>,
-    pb: Signal<Local, Bits<8>>,
-    x: Signal<Local, Bits<8>>,
+    payload_byte: Signal<Local, Bits<8>>,
+    crc_in: Signal<Local, Bits<8>>,
     crc_next: Signal<Local, Bits<8>>,
-    onehot: Signal<Local, Bits<17>>,
-    fidx: Signal<Local, Bits<5>>,
+    next_zero_onehot: Signal<Local, Bits<FLAGS>>,
+    next_zero: Signal<Local, Bits<5>>,
     code: Signal<Local, Bits<8>>,
-    len: Signal<Local, Bits<5>>,
 }
 
 impl Framer {
     pub fn new(clock_hz: u32, sensors: u8) -> Self {
-        let c8 = |b| Constant::new(crc_mask(b).into());
-        let c17 = |v: u64| Constant::new(v.into());
+        let crc = |b| byte(crc_mask(b));
+        let ix = |b| Constant::new(index_mask(b).into());
+        let hz = clock_hz as u64;
         Self {
             clock: Default::default(),
             rst: Default::default(),
@@ -125,49 +164,55 @@ impl Framer {
             uart_ready: Default::default(),
             uart_start: Default::default(),
             uart_data: Default::default(),
-            sensors: Constant::new((sensors as u64).into()),
-            crc_m0: c8(0),
-            crc_m1: c8(1),
-            crc_m2: c8(2),
-            crc_m3: c8(3),
-            crc_m4: c8(4),
-            crc_m5: c8(5),
-            crc_m6: c8(6),
-            crc_m7: c8(7),
-            ix_m0: c17(index_mask(0)),
-            ix_m1: c17(index_mask(1)),
-            ix_m2: c17(index_mask(2)),
-            ix_m3: c17(index_mask(3)),
-            ix_m4: c17(index_mask(4)),
+            type_pulse: byte(TYPE_PULSE as u64),
+            type_status: byte(TYPE_STATUS as u64),
+            version: byte(VERSION as u64),
+            sensors: byte(sensors as u64),
+            clock0: byte(hz & 0xFF),
+            clock1: byte(hz >> 8 & 0xFF),
+            clock2: byte(hz >> 16 & 0xFF),
+            clock3: byte(hz >> 24),
+            pulse_block: position(PULSE_BLOCK),
+            status_block: position(STATUS_BLOCK),
+            crc_last: position(CRC_PASS_CYCLES as usize - 1),
+            crc_m0: crc(0),
+            crc_m1: crc(1),
+            crc_m2: crc(2),
+            crc_m3: crc(3),
+            crc_m4: crc(4),
+            crc_m5: crc(5),
+            crc_m6: crc(6),
+            crc_m7: crc(7),
+            ix_m0: ix(0),
+            ix_m1: ix(1),
+            ix_m2: ix(2),
+            ix_m3: ix(3),
+            ix_m4: ix(4),
+            zero8: byte(0),
+            zero5: position(0),
             state: Default::default(),
-            lead: Default::default(),
+            owe_delimiter: Default::default(),
             is_status: Default::default(),
-            a0: Default::default(),
-            a1: Default::default(),
-            a2: Default::default(),
-            a3: Default::default(),
-            b0: Default::default(),
-            b1: Default::default(),
-            c0: Constant::new((clock_hz as u64 & 0xFF).into()),
-            c1: Constant::new((clock_hz as u64 >> 8 & 0xFF).into()),
-            c2: Constant::new((clock_hz as u64 >> 16 & 0xFF).into()),
-            c3: Constant::new((clock_hz as u64 >> 24).into()),
-            zero8: Constant::new(0u64.into()),
-            zero5: Constant::new(0u64.into()),
-            ch: Default::default(),
-            idx: Default::default(),
+            rise0: Default::default(),
+            rise1: Default::default(),
+            rise2: Default::default(),
+            rise3: Default::default(),
+            width0: Default::default(),
+            width1: Default::default(),
+            channel: Default::default(),
+            crc_pos: Default::default(),
             crc: Default::default(),
-            zm: Default::default(),
-            zrest: Default::default(),
-            o: Default::default(),
+            zeros: Default::default(),
+            zeros_left: Default::default(),
+            out_pos: Default::default(),
+            block_len: Default::default(),
             sel: Default::default(),
-            pb: Default::default(),
-            x: Default::default(),
+            payload_byte: Default::default(),
+            crc_in: Default::default(),
             crc_next: Default::default(),
-            onehot: Default::default(),
-            fidx: Default::default(),
+            next_zero_onehot: Default::default(),
+            next_zero: Default::default(),
             code: Default::default(),
-            len: Default::default(),
         }
     }
 }
@@ -175,159 +220,182 @@ impl Framer {
 impl Logic for Framer {
     #[hdl_gen]
     fn update(&mut self) {
-        dff_setup!(self, clock, state, is_status, lead, a0, a1, a2, a3, b0, b1, ch, idx, crc, zm, zrest, o);
+        dff_setup!(
+            self,
+            clock,
+            state,
+            is_status,
+            owe_delimiter,
+            rise0,
+            rise1,
+            rise2,
+            rise3,
+            width0,
+            width1,
+            channel,
+            crc_pos,
+            crc,
+            zeros,
+            zeros_left,
+            out_pos
+        );
         self.status_take.next = false;
         self.fifo_read.next = false;
         self.uart_start.next = false;
-        // Bytes of payload ‖ crc.
-        self.len.next = 9.into();
+        self.block_len.next = self.pulse_block.val();
         if self.is_status.q.val() {
-            self.len.next = 16.into();
+            self.block_len.next = self.status_block.val();
         }
-        // The payload byte at `sel`, and the CRC once the pass is over.
-        self.sel.next = self.idx.q.val();
+        // The payload byte at `sel`, and the CRC once the pass is over. The positions are
+        // those of `lighthouse_wire::Frame::payload` (held to it by the tests).
+        self.sel.next = self.crc_pos.q.val();
         if self.state.q.val() == FramerState::Emit {
-            self.sel.next = self.o.q.val() - 1;
+            self.sel.next = self.out_pos.q.val() - 1;
         }
-        self.pb.next = self.crc.q.val();
+        self.payload_byte.next = self.crc.q.val();
         if self.is_status.q.val() {
             match self.sel.val().index() {
-                0 => self.pb.next = 2.into(),
-                1 => self.pb.next = self.status_now.val().get_bits::<8>(0),
-                2 => self.pb.next = self.status_now.val().get_bits::<8>(8),
-                3 => self.pb.next = self.status_now.val().get_bits::<8>(16),
-                4 => self.pb.next = self.status_now.val().get_bits::<8>(24),
-                5 => self.pb.next = self.status_dropped.val().get_bits::<8>(0),
-                6 => self.pb.next = self.status_dropped.val().get_bits::<8>(8),
-                7 => self.pb.next = self.status_dropped.val().get_bits::<8>(16),
-                8 => self.pb.next = self.status_dropped.val().get_bits::<8>(24),
-                9 => self.pb.next = self.c0.val(),
-                10 => self.pb.next = self.c1.val(),
-                11 => self.pb.next = self.c2.val(),
-                12 => self.pb.next = self.c3.val(),
-                13 => self.pb.next = self.sensors.val(),
-                14 => self.pb.next = 1.into(),
-                _ => self.pb.next = self.crc.q.val(),
+                0 => self.payload_byte.next = self.type_status.val(),
+                1 => self.payload_byte.next = self.status_now.val().get_bits::<8>(0),
+                2 => self.payload_byte.next = self.status_now.val().get_bits::<8>(8),
+                3 => self.payload_byte.next = self.status_now.val().get_bits::<8>(16),
+                4 => self.payload_byte.next = self.status_now.val().get_bits::<8>(24),
+                5 => self.payload_byte.next = self.status_dropped.val().get_bits::<8>(0),
+                6 => self.payload_byte.next = self.status_dropped.val().get_bits::<8>(8),
+                7 => self.payload_byte.next = self.status_dropped.val().get_bits::<8>(16),
+                8 => self.payload_byte.next = self.status_dropped.val().get_bits::<8>(24),
+                9 => self.payload_byte.next = self.clock0.val(),
+                10 => self.payload_byte.next = self.clock1.val(),
+                11 => self.payload_byte.next = self.clock2.val(),
+                12 => self.payload_byte.next = self.clock3.val(),
+                13 => self.payload_byte.next = self.sensors.val(),
+                14 => self.payload_byte.next = self.version.val(),
+                _ => self.payload_byte.next = self.crc.q.val(),
             }
         } else {
             match self.sel.val().index() {
-                0 => self.pb.next = 1.into(),
-                1 => self.pb.next = self.ch.q.val(),
-                2 => self.pb.next = self.a0.q.val(),
-                3 => self.pb.next = self.a1.q.val(),
-                4 => self.pb.next = self.a2.q.val(),
-                5 => self.pb.next = self.a3.q.val(),
-                6 => self.pb.next = self.b0.q.val(),
-                7 => self.pb.next = self.b1.q.val(),
-                _ => self.pb.next = self.crc.q.val(),
+                0 => self.payload_byte.next = self.type_pulse.val(),
+                1 => self.payload_byte.next = self.channel.q.val(),
+                2 => self.payload_byte.next = self.rise0.q.val(),
+                3 => self.payload_byte.next = self.rise1.q.val(),
+                4 => self.payload_byte.next = self.rise2.q.val(),
+                5 => self.payload_byte.next = self.rise3.q.val(),
+                6 => self.payload_byte.next = self.width0.q.val(),
+                7 => self.payload_byte.next = self.width1.q.val(),
+                _ => self.payload_byte.next = self.crc.q.val(),
             }
         }
         // Byte-wise CRC-8 update as eight parities.
-        self.x.next = self.crc.q.val() ^ self.pb.val();
+        self.crc_in.next = self.crc.q.val() ^ self.payload_byte.val();
         self.crc_next.next = self
             .zero8
             .val()
-            .replace_bit(0, (self.x.val() & self.crc_m0.val()).xor())
-            .replace_bit(1, (self.x.val() & self.crc_m1.val()).xor())
-            .replace_bit(2, (self.x.val() & self.crc_m2.val()).xor())
-            .replace_bit(3, (self.x.val() & self.crc_m3.val()).xor())
-            .replace_bit(4, (self.x.val() & self.crc_m4.val()).xor())
-            .replace_bit(5, (self.x.val() & self.crc_m5.val()).xor())
-            .replace_bit(6, (self.x.val() & self.crc_m6.val()).xor())
-            .replace_bit(7, (self.x.val() & self.crc_m7.val()).xor());
-        // COBS code at output position o: distance from o to the first zero flag at or after o.
-        self.onehot.next = self.zrest.q.val() & (!self.zrest.q.val() + 1);
-        self.fidx.next = self
+            .replace_bit(0, (self.crc_in.val() & self.crc_m0.val()).xor())
+            .replace_bit(1, (self.crc_in.val() & self.crc_m1.val()).xor())
+            .replace_bit(2, (self.crc_in.val() & self.crc_m2.val()).xor())
+            .replace_bit(3, (self.crc_in.val() & self.crc_m3.val()).xor())
+            .replace_bit(4, (self.crc_in.val() & self.crc_m4.val()).xor())
+            .replace_bit(5, (self.crc_in.val() & self.crc_m5.val()).xor())
+            .replace_bit(6, (self.crc_in.val() & self.crc_m6.val()).xor())
+            .replace_bit(7, (self.crc_in.val() & self.crc_m7.val()).xor());
+        // COBS code at output position p: distance from p to the first zero flag at or after p.
+        self.next_zero_onehot.next = self.zeros_left.q.val() & (!self.zeros_left.q.val() + 1);
+        self.next_zero.next = self
             .zero5
             .val()
-            .replace_bit(0, (self.onehot.val() & self.ix_m0.val()).any())
-            .replace_bit(1, (self.onehot.val() & self.ix_m1.val()).any())
-            .replace_bit(2, (self.onehot.val() & self.ix_m2.val()).any())
-            .replace_bit(3, (self.onehot.val() & self.ix_m3.val()).any())
-            .replace_bit(4, (self.onehot.val() & self.ix_m4.val()).any());
-        self.code.next = bit_cast::<8, 5>(self.fidx.val()) - bit_cast::<8, 5>(self.o.q.val()) + 1;
-        self.uart_data.next = self.pb.val();
+            .replace_bit(0, (self.next_zero_onehot.val() & self.ix_m0.val()).any())
+            .replace_bit(1, (self.next_zero_onehot.val() & self.ix_m1.val()).any())
+            .replace_bit(2, (self.next_zero_onehot.val() & self.ix_m2.val()).any())
+            .replace_bit(3, (self.next_zero_onehot.val() & self.ix_m3.val()).any())
+            .replace_bit(4, (self.next_zero_onehot.val() & self.ix_m4.val()).any());
+        self.code.next = bit_cast::<8, 5>(self.next_zero.val()) - bit_cast::<8, 5>(self.out_pos.q.val()) + 1;
+        self.uart_data.next = self.payload_byte.val();
         // Position 0 is the first code; a zero input byte is replaced by the next block's code.
-        if (self.o.q.val() == 0) || self.zm.q.val().get_bit(self.sel.val().index()) {
+        if (self.out_pos.q.val() == 0) || self.zeros.q.val().get_bit(self.sel.val().index()) {
             self.uart_data.next = self.code.val();
         }
-        if self.o.q.val() > self.len.val() {
+        if self.out_pos.q.val() > self.block_len.val() {
             self.uart_data.next = 0.into();
         }
         match self.state.q.val() {
             FramerState::Idle => {
-                self.idx.d.next = 0.into();
+                self.crc_pos.d.next = 0.into();
                 self.crc.d.next = 0.into();
-                self.zm.d.next = 0.into();
-                self.o.d.next = 0.into();
-                if self.lead.q.val() {
+                self.zeros.d.next = 0.into();
+                self.out_pos.d.next = 0.into();
+                if self.owe_delimiter.q.val() {
                     // First after reset: a lone delimiter ends whatever frame the reset cut.
                     self.uart_start.next = true;
                     self.uart_data.next = 0.into();
                     if self.uart_ready.val() {
-                        self.lead.d.next = false;
+                        self.owe_delimiter.d.next = false;
                     }
                 } else if self.status_pending.val() {
                     self.status_take.next = true;
-                    // The STATUS fields are read from the top level's request registers
-                    // while the frame is built and sent: they hold still until the next request
-                    // 2^23 ticks later, and MAX_DIVISOR keeps a STATUS well inside that.
+                    // The STATUS fields are read from the top level's request registers while
+                    // the frame is built and sent: they hold still until the next request
+                    // (top.rs).
                     self.is_status.d.next = true;
                     self.state.d.next = FramerState::Crc;
                 } else if !self.fifo_empty.val() {
                     self.fifo_read.next = true;
                     self.is_status.d.next = false;
-                    self.a0.d.next = self.fifo_rise.val().get_bits::<8>(0);
-                    self.a1.d.next = self.fifo_rise.val().get_bits::<8>(8);
-                    self.a2.d.next = self.fifo_rise.val().get_bits::<8>(16);
-                    self.a3.d.next = self.fifo_rise.val().get_bits::<8>(24);
-                    self.b0.d.next = self.fifo_meta.val().get_bits::<8>(0);
-                    self.b1.d.next = self.fifo_meta.val().get_bits::<8>(8);
-                    self.ch.d.next = self.fifo_meta.val().get_bits::<8>(16);
+                    self.rise0.d.next = self.fifo_rise.val().get_bits::<8>(0);
+                    self.rise1.d.next = self.fifo_rise.val().get_bits::<8>(8);
+                    self.rise2.d.next = self.fifo_rise.val().get_bits::<8>(16);
+                    self.rise3.d.next = self.fifo_rise.val().get_bits::<8>(24);
+                    self.width0.d.next = self.fifo_meta.val().get_bits::<8>(0);
+                    self.width1.d.next = self.fifo_meta.val().get_bits::<8>(8);
+                    self.channel.d.next = self.fifo_meta.val().get_bits::<8>(16);
                     self.state.d.next = FramerState::Crc;
                 }
             }
             FramerState::Crc => {
-                if self.idx.q.val() < self.len.val() - 1 {
+                if self.crc_pos.q.val() < self.block_len.val() - 1 {
                     self.crc.d.next = self.crc_next.val();
-                    if self.pb.val() == 0 {
-                        self.zm.d.next = self.zm.q.val().replace_bit(self.idx.q.val().index(), true);
+                    if self.payload_byte.val() == 0 {
+                        self.zeros.d.next =
+                            self.zeros.q.val().replace_bit(self.crc_pos.q.val().index(), true);
                     }
                 }
-                self.idx.d.next = self.idx.q.val() + 1;
-                if self.idx.q.val() == 15 {
+                self.crc_pos.d.next = self.crc_pos.q.val() + 1;
+                if self.crc_pos.q.val() == self.crc_last.val() {
                     self.state.d.next = FramerState::Fin;
                 }
             }
             FramerState::Fin => {
                 // The CRC byte's own zero flag, and the end marker one past it.
-                self.zm.d.next = self.zm.q.val().replace_bit(self.len.val().index(), true);
-                self.zrest.d.next = self.zm.q.val().replace_bit(self.len.val().index(), true);
+                self.zeros.d.next = self.zeros.q.val().replace_bit(self.block_len.val().index(), true);
+                self.zeros_left.d.next = self.zeros.q.val().replace_bit(self.block_len.val().index(), true);
                 if self.crc.q.val() == 0 {
-                    self.zm.d.next = self
-                        .zm
+                    self.zeros.d.next = self
+                        .zeros
                         .q
                         .val()
-                        .replace_bit(self.len.val().index(), true)
-                        .replace_bit(self.len.val().index() - 1, true);
-                    self.zrest.d.next = self
-                        .zm
+                        .replace_bit(self.block_len.val().index(), true)
+                        .replace_bit(self.block_len.val().index() - 1, true);
+                    self.zeros_left.d.next = self
+                        .zeros
                         .q
                         .val()
-                        .replace_bit(self.len.val().index(), true)
-                        .replace_bit(self.len.val().index() - 1, true);
+                        .replace_bit(self.block_len.val().index(), true)
+                        .replace_bit(self.block_len.val().index() - 1, true);
                 }
                 self.state.d.next = FramerState::Emit;
             }
             FramerState::Emit => {
                 self.uart_start.next = true;
                 if self.uart_ready.val() {
-                    self.o.d.next = self.o.q.val() + 1;
+                    self.out_pos.d.next = self.out_pos.q.val() + 1;
                     // Positions already sent no longer count for the next code.
-                    if self.o.q.val() <= self.len.val() {
-                        self.zrest.d.next = self.zrest.q.val().replace_bit(self.o.q.val().index(), false);
+                    if self.out_pos.q.val() <= self.block_len.val() {
+                        self.zeros_left.d.next = self
+                            .zeros_left
+                            .q
+                            .val()
+                            .replace_bit(self.out_pos.q.val().index(), false);
                     }
-                    if self.o.q.val() > self.len.val() {
+                    if self.out_pos.q.val() > self.block_len.val() {
                         self.state.d.next = FramerState::Idle;
                     }
                 }
@@ -338,7 +406,7 @@ impl Logic for Framer {
         }
         if self.rst.val() {
             self.state.d.next = FramerState::Idle;
-            self.lead.d.next = true;
+            self.owe_delimiter.d.next = true;
         }
     }
 }
@@ -348,7 +416,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn crc_masks_reproduce_the_table() {
+    fn crc_masks_reproduce_the_wire_crc() {
         for x in 0..=255u8 {
             let mut v = 0u8;
             for b in 0..8 {
@@ -356,11 +424,25 @@ mod tests {
                     v |= 1 << b;
                 }
             }
-            assert_eq!(v, crc8_table(x), "x = {x}");
+            // The update from a zero register, and from every register value.
+            assert_eq!(v, crc8::update(0, x), "x = {x}");
+            for c in [0x01u8, 0x5A, 0xFF] {
+                assert_eq!(v, crc8::update(c, x ^ c), "x = {x}, crc = {c}");
+            }
         }
-        // CRC-8/SMBUS check value through the byte-wise update.
-        let crc = b"123456789".iter().fold(0u8, |c, &b| crc8_table(c ^ b));
-        assert_eq!(crc, 0xF4);
+    }
+
+    #[test]
+    fn phases_fit_the_wire_lengths() {
+        // The fixed preparation the software model and the behaviour contract assume.
+        assert_eq!(PREP_CYCLES, 18);
+        assert_eq!(PULSE_BLOCK + 2, lighthouse_wire::PULSE_WIRE_LEN);
+        assert_eq!(STATUS_BLOCK + 2, lighthouse_wire::STATUS_WIRE_LEN);
+        // Every position of a block has a zero flag and an index in the one-hot masks.
+        assert_eq!(
+            index_mask(0) | index_mask(1) | index_mask(2) | index_mask(3) | index_mask(4),
+            (1 << FLAGS) - 2
+        );
     }
 }
 
@@ -376,9 +458,9 @@ mod emit_tests {
         assert!(simulate(f, 100));
     }
 
-    /// Offers one FIFO word (or a STATUS) in cycle 0 with the UART always ready; returns the
+    /// Offers one FIFO word (or a STATUS with `now` = `rise`) in cycle 0 with the UART always ready; returns the
     /// cycle of the first byte and every byte until the framer is idle again.
-    fn frame_of(status: bool, rise: u64, meta: u64) -> (usize, Vec<u8>) {
+    fn frame_of(status: bool, rise: u64, meta: u64, dropped: u64) -> (usize, Vec<u8>) {
         let mut f = Framer::new(50_000_000, 8);
         f.connect_all();
         f.rst.next = true;
@@ -390,7 +472,7 @@ mod emit_tests {
         tick(&mut f);
         f.status_pending.next = status;
         f.status_now.next = rise.into();
-        f.status_dropped.next = 7u64.into();
+        f.status_dropped.next = dropped.into();
         f.fifo_empty.next = status;
         f.fifo_rise.next = rise.into();
         f.fifo_meta.next = meta.into();
@@ -421,7 +503,7 @@ mod emit_tests {
             (0x00FF_0000, 1, 0x0100),
             (0xDEAD_BEEF, 31, 0xFFFF),
         ] {
-            let (first, bytes) = frame_of(false, rise, ch << 16 | width);
+            let (first, bytes) = frame_of(false, rise, ch << 16 | width, 0);
             let want = Frame::Pulse(PulseFrame {
                 channel: ch as u8,
                 rise: rise as u32,
@@ -435,15 +517,19 @@ mod emit_tests {
 
     #[test]
     fn status_frame_matches_the_wire_encoder() {
-        let (_, bytes) = frame_of(true, 1 << 23, 0);
-        let want = Frame::Status(StatusFrame {
-            now: 1 << 23,
-            dropped: 7,
-            clock_hz: 50_000_000,
-            sensors: 8,
-            version: 1,
-        });
-        assert_eq!(bytes, want.to_bytes());
+        // A distinct value in every byte, so a field at a wrong position shows.
+        for (now, dropped) in [(1u64 << 23, 7u64), (0x1122_3344, 0x5566_7788), (0, 0)] {
+            let (first, bytes) = frame_of(true, now, 0, dropped);
+            let want = Frame::Status(StatusFrame {
+                now: now as u32,
+                dropped: dropped as u32,
+                clock_hz: 50_000_000,
+                sensors: 8,
+                version: lighthouse_wire::VERSION,
+            });
+            assert_eq!(bytes, want.to_bytes(), "now {now:#x}");
+            assert_eq!(first, 18, "first byte offered in cycle c + 18");
+        }
     }
 
     #[test]
@@ -458,7 +544,7 @@ mod emit_tests {
             });
             let payload = frame.payload();
             if lighthouse_wire::crc8::crc8(&payload) == 0 {
-                let (_, bytes) = frame_of(false, rise, 2 << 16 | 9);
+                let (_, bytes) = frame_of(false, rise, 2 << 16 | 9, 0);
                 assert_eq!(bytes, frame.to_bytes());
                 found += 1;
                 if found == 3 {

@@ -16,8 +16,9 @@ use super::gather::Gather;
 use super::uart::UartTx;
 use crate::GatewareParams;
 
-/// Bits [STATUS_BITS-1:0] of the counter rolling over to zero queue a STATUS.
-pub const STATUS_BITS: usize = 23;
+/// Bits [STATUS_BITS-1:0] of the counter rolling over to zero queue a STATUS (the wire
+/// format's period).
+pub const STATUS_BITS: usize = lighthouse_wire::STATUS_PERIOD_BITS as usize;
 /// LED stretch period: bits [LED_BITS-1:0] rolling over end an activity period (42 ms).
 pub const LED_BITS: usize = 21;
 
