@@ -1,6 +1,7 @@
-//! Verilog and Quartus project emission.
+//! Verilog emission: the rust-hdl core and the board-level wrapper. The Quartus project
+//! around it is `project.rs` (which uses this module, not the reverse).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use rust_hdl::prelude::*;
 use thiserror::Error;
@@ -60,9 +61,4 @@ fn wrapper(params: &GatewareParams) -> String {
         clk = params.clock_hz,
         msb = n - 1,
     )
-}
-
-/// Writes `<PROJECT>.v/.qpf/.qsf/.sdc` and `README.md` into `dir`.
-pub fn write_project(params: &GatewareParams, dir: &Path) -> Result<Vec<PathBuf>, EmitError> {
-    crate::project::write(params, dir)
 }

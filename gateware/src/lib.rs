@@ -2,6 +2,7 @@
 //! sensor edge time-stamped at the board clock and streamed as wire-format frames over a UART.
 //!
 //! * [`blocks`]: the rust-hdl blocks and the top level.
+//! * [`board`]: the DE0-Nano's pins and headers, read from the tables in `constraints/`.
 //! * [`params`]: generation parameters and their limits.
 //! * [`simulate_top`]: the real top level in a single-threaded stepping loop.
 //! * [`model_bytes`]: a fast event-driven software model that gives the identical bytes.
@@ -11,6 +12,7 @@
 //! "Behaviour contract".
 
 pub mod blocks;
+pub mod board;
 mod dispatch;
 mod emit;
 mod harness;
@@ -18,10 +20,11 @@ mod model;
 pub mod params;
 pub mod project;
 
-pub use emit::{verilog, write_project, EmitError, PROJECT};
+pub use emit::{verilog, EmitError, PROJECT};
 pub use harness::{simulate_top, simulate_top_stepped, try_simulate_top, try_simulate_top_with_reset};
 pub use model::{model_bytes, try_model_bytes, FIFO_LATENCY, FRAME_PREP_CYCLES};
 pub use params::{GatewareParams, ParamError};
+pub use project::write_project;
 
 /// Light on a pin, in ticks of the gateware clock AFTER polarity: the input shows light at clock
 /// edge k iff start <= k < end. Pulses of one channel never overlap. Ticks count from reset (0).

@@ -1,4 +1,5 @@
-//! Quartus project for the DE0-Nano, built from the templates and pin map in `constraints/`.
+//! Quartus project for the DE0-Nano: the Verilog (`emit.rs`), the templates in
+//! `constraints/`, and the pins of the board tables (`board.rs`).
 //!
 //! All files are first written under temporary names and renamed at the end, so an
 //! interrupted or failed run never leaves a half-written project behind.
@@ -6,41 +7,23 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use lighthouse_wire::{PULSE_WIRE_LEN, STATUS_PERIOD_BITS, STATUS_WIRE_LEN};
+
+use crate::board::{self, PinAssignment};
 use crate::emit::{verilog, EmitError, PROJECT};
 use crate::GatewareParams;
 
-const PINS: &str = include_str!("../../constraints/de0_nano_pins.txt");
 const QSF: &str = include_str!("../../constraints/de0_nano.qsf.in");
 const SDC: &str = include_str!("../../constraints/de0_nano.sdc.in");
 const QPF: &str = include_str!("../../constraints/de0_nano.qpf.in");
 
-/// One line of the pin map.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct PinAssignment {
-    pub signal: String,
-    pub pin: String,
-    pub board: String,
-}
-
-/// The pin map of `constraints/de0_nano_pins.txt`.
-pub fn pin_map() -> Vec<PinAssignment> {
-    PINS.lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && !l.starts_with('#'))
-        .filter_map(|l| {
-            let mut f = l.split_whitespace();
-            Some(PinAssignment {
-                signal: f.next()?.into(),
-                pin: f.next()?.into(),
-                board: f.next()?.into(),
-            })
-        })
-        .collect()
-}
+/// Pulses per second an LH1 base station gives each sensor: one sync pulse and at most one
+/// sweep pulse per 8.333 ms window (wire-format spec, "Bandwidth").
+pub const LH1_PULSES_PER_SENSOR_S: u64 = 240;
 
 /// Pins this build uses: everything but the sensor inputs beyond the channel count.
 fn used_pins(params: &GatewareParams) -> Vec<PinAssignment> {
-    pin_map()
+    board::pin_map()
         .into_iter()
         .filter(|p| {
             match p
@@ -53,20 +36,6 @@ fn used_pins(params: &GatewareParams) -> Vec<PinAssignment> {
             }
         })
         .collect()
-}
-
-/// The 40-pin header (JP1 for GPIO_0, JP2 for GPIO_1) pin of GPIO index `i` (D[0..33]),
-/// following the DE0-Nano user manual's header figure: pins 2 and 4 are the input-only
-/// IN[0..1], 11 is 5 V, 12 and 30 are GND, 29 is 3.3 V.
-pub fn header_pin(i: usize) -> Option<usize> {
-    match i {
-        0 => Some(1),
-        1 => Some(3),
-        2..=7 => Some(i + 3),
-        8..=23 => Some(i + 5),
-        24..=33 => Some(i + 7),
-        _ => None,
-    }
 }
 
 fn summary(p: &GatewareParams) -> String {
@@ -115,12 +84,80 @@ fn qsf(params: &GatewareParams) -> String {
     fill(QSF, params).replace("@PINS@\n", &pins)
 }
 
-/// Sensors × base stations the link carries: an LH1 station gives each sensor 240 pulses/s
-/// (2,640 bytes/s); STATUS frames add 18 bytes per 2^23 ticks.
+/// Bytes per second one sensor lit by one LH1 base station puts on the wire.
+fn bytes_per_sensor_station() -> u64 {
+    LH1_PULSES_PER_SENSOR_S * PULSE_WIRE_LEN as u64
+}
+
+/// Sensors × base stations the link carries: every sensor lit by a station sends
+/// [`LH1_PULSES_PER_SENSOR_S`] PULSE frames per second; a STATUS frame every
+/// 2^STATUS_PERIOD_BITS ticks takes its share first.
 pub fn sustained_sensor_stations(params: &GatewareParams) -> u64 {
     let bytes_per_s = params.clock_hz as f64 / params.byte_ticks() as f64;
-    let status = 18.0 * params.clock_hz as f64 / (1u64 << 23) as f64;
-    ((bytes_per_s - status) / 2640.0).floor() as u64
+    let status = STATUS_WIRE_LEN as f64 * params.clock_hz as f64 / (1u64 << STATUS_PERIOD_BITS) as f64;
+    ((bytes_per_s - status) / bytes_per_sensor_station() as f64).floor() as u64
+}
+
+/// `1,234,567`.
+fn thousands(n: u64) -> String {
+    let digits = n.to_string().into_bytes();
+    let groups: Vec<String> = digits
+        .rchunks(3)
+        .rev()
+        .map(|g| String::from_utf8_lossy(g).into_owned())
+        .collect();
+    groups.join(",")
+}
+
+/// `12`, `12 and 30`, `2, 4 and 6`; `or` instead of `and` with `word`.
+fn list(pins: &[u8], word: &str) -> String {
+    match pins {
+        [] => String::new(),
+        [one] => one.to_string(),
+        [init @ .., last] => format!(
+            "{} {word} {last}",
+            init.iter().map(u8::to_string).collect::<Vec<_>>().join(", ")
+        ),
+    }
+}
+
+/// What the pins of `header` that carry no GPIO data line are (`pins 2 and 4 are input only,
+/// pin 11 is 5 V, …`), from the notes of the board table, in pin order.
+fn header_roles(header: &str) -> String {
+    let mut roles: Vec<(String, Vec<u8>)> = Vec::new();
+    let mut nets: Vec<_> = board::nets()
+        .into_iter()
+        .filter(|n| !n.note.is_empty())
+        .filter_map(|n| Some((n.header.filter(|h| h.header == header)?.pin, n.note)))
+        .collect();
+    nets.sort();
+    for (pin, note) in nets {
+        match roles.iter_mut().find(|(r, _)| *r == note) {
+            Some((_, pins)) => pins.push(pin),
+            None => roles.push((note, vec![pin])),
+        }
+    }
+    roles
+        .iter()
+        .map(|(note, pins)| {
+            let (noun, verb) = if pins.len() == 1 {
+                ("pin", "is")
+            } else {
+                ("pins", "are")
+            };
+            format!("{noun} {} {verb} {note}", list(pins, "and"))
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The header of a top-level signal (`JP1` for the sensors), if it is on one.
+fn header_of(signal: &str) -> Option<String> {
+    board::pin_map()
+        .into_iter()
+        .find(|p| p.signal == signal)
+        .and_then(|p| p.header)
+        .map(|h| h.header)
 }
 
 fn readme(params: &GatewareParams) -> String {
@@ -136,13 +173,17 @@ fn readme(params: &GatewareParams) -> String {
         "then program `output_files/{PROJECT}.sof` with `quartus_pgm -m jtag -o \"p;output_files/{PROJECT}.sof\"`.\n"
     );
     let _ = writeln!(s, "## Wiring\n");
+    let (jp1, jp2) = (header_roles("JP1"), header_roles("JP2"));
+    let roles = if jp1 == jp2 {
+        format!("On both headers {jp1}.")
+    } else {
+        format!("On JP1 {jp1}; on JP2 {jp2}.")
+    };
     let _ = writeln!(
         s,
         "Header pins follow the DE0-Nano user manual's figure of the 40-pin expansion headers \
-         (GPIO_0 = JP1, GPIO_1 = JP2): GPIO index D[i] sits on header pin 1 (i = 0), 3 (i = 1), \
-         i + 3 (i = 2..7), i + 5 (i = 8..23) or i + 7 (i = 24..33); pins 2 and 4 are the \
-         input-only IN[0..1], pin 11 is 5 V, pin 29 is 3.3 V, pins 12 and 30 are GND. Check the \
-         manual of your board revision before wiring.\n"
+         (GPIO_0 = JP1, GPIO_1 = JP2), as lighthouse-gateware's `constraints/de0_nano_board.txt` \
+         lists them. {roles} Check the manual of your board revision before wiring.\n"
     );
     let _ = writeln!(
         s,
@@ -150,25 +191,25 @@ fn readme(params: &GatewareParams) -> String {
     );
     for p in used_pins(params) {
         let header = p
-            .board
-            .strip_prefix("GPIO_")
-            .and_then(|r| {
-                let (bank, rest) = r.split_once("_D[")?;
-                let i: usize = rest.strip_suffix(']')?.parse().ok()?;
-                Some(format!(
-                    "{} pin {}",
-                    if bank == "0" { "JP1" } else { "JP2" },
-                    header_pin(i)?
-                ))
-            })
-            .unwrap_or_else(|| "on board".into());
+            .header
+            .as_ref()
+            .map_or_else(|| "on board".to_string(), ToString::to_string);
         let _ = writeln!(s, "| `{}` | {} | {} | {} |", p.signal, p.pin, p.board, header);
     }
+    let sensors = header_of("sensors[0]").unwrap_or_default();
+    let uart = board::pin_map()
+        .into_iter()
+        .find(|p| p.signal == "uart_tx")
+        .and_then(|p| p.header);
+    let (uart_header, uart_pin) = uart.map_or((String::new(), 0), |h| (h.header, h.pin));
     let _ = writeln!(
         s,
-        "\nPower the sensors from 3.3 V (JP1 pin 29) and GND (JP1 pin 30). Connect the \
-         USB-serial adapter's RX to `uart_tx` (JP2 pin 1) and its GND to JP2 pin 12 or 30; use a \
-         3.3 V adapter. Sensor inputs are {}.\n",
+        "\nPower the sensors from 3.3 V ({sensors} pin {}) and ground ({sensors} pin {}). Connect \
+         the USB-serial adapter's RX to `uart_tx` ({uart_header} pin {uart_pin}) and its ground to \
+         {uart_header} pin {}; use a 3.3 V adapter. Sensor inputs are {}.\n",
+        list(&board::header_pins_of("VCC3P3", &sensors), "or"),
+        list(&board::header_pins_of("GND", &sensors), "or"),
+        list(&board::header_pins_of("GND", &uart_header), "or"),
         if params.active_high {
             "active-high (high while light is seen)"
         } else {
@@ -183,17 +224,20 @@ fn readme(params: &GatewareParams) -> String {
     let _ = writeln!(
         s,
         "## Bandwidth\n\nAt {} baud the link carries {} bytes/s; an LH1 base station gives every \
-         sensor 240 pulses/s (2,640 bytes/s), so this build sustains {} sensor × base-station \
+         sensor {} pulses/s ({} bytes/s), so this build sustains {} sensor × base-station \
          pairs (e.g. {} sensors with one base station).\n",
         params.baud,
         params.clock_hz as u64 / params.byte_ticks(),
+        LH1_PULSES_PER_SENSOR_S,
+        thousands(bytes_per_sensor_station()),
         sustained_sensor_stations(params),
         sustained_sensor_stations(params).min(params.sensors as u64)
     );
     s
 }
 
-pub(crate) fn write(params: &GatewareParams, dir: &Path) -> Result<Vec<PathBuf>, EmitError> {
+/// Writes `<PROJECT>.v/.qpf/.qsf/.sdc` and `README.md` into `dir`; returns their paths.
+pub fn write_project(params: &GatewareParams, dir: &Path) -> Result<Vec<PathBuf>, EmitError> {
     params.validate()?;
     let io = |path: &Path| {
         let path = path.to_path_buf();
@@ -231,31 +275,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn pin_map_is_complete_and_unique() {
-        let map = pin_map();
-        assert_eq!(map.len(), 1 + 1 + 8 + 1 + 32);
-        let mut pins: Vec<_> = map.iter().map(|p| p.pin.clone()).collect();
-        pins.sort();
-        pins.dedup();
-        assert_eq!(pins.len(), map.len(), "a pin is assigned twice");
-    }
-
-    #[test]
-    fn header_pins_skip_power_and_inputs() {
-        let pins: Vec<_> = (0..34).map(|i| header_pin(i).unwrap()).collect();
-        for reserved in [2, 4, 11, 12, 29, 30] {
-            assert!(!pins.contains(&reserved), "{reserved}");
-        }
-        assert_eq!(pins.len(), 34);
-        assert_eq!(*pins.last().unwrap(), 40);
-        assert_eq!(header_pin(34), None);
-    }
-
-    #[test]
     fn project_files_are_complete() {
         let p = GatewareParams::with_sensors(8);
         let dir = tempfile::tempdir().unwrap();
-        let files = write(&p, dir.path()).unwrap();
+        let files = write_project(&p, dir.path()).unwrap();
         assert_eq!(files.len(), 5);
         let qsf = std::fs::read_to_string(dir.path().join(format!("{PROJECT}.qsf"))).unwrap();
         assert!(qsf.contains("set_global_assignment -name DEVICE EP4CE22F17C6"));
@@ -286,6 +309,54 @@ mod tests {
             .ends_with(".tmp")));
     }
 
+    /// The .qsf of every build is the one the old pin map (a table of FPGA pins plus header
+    /// arithmetic in this file) gave before the board tables replaced it: three kept in full in
+    /// `tests/golden/`, all 64 builds (N × polarity) as one FNV-1a digest of their texts.
+    #[test]
+    fn qsf_is_the_same_as_before_the_board_tables() {
+        let build = |sensors, active_high| {
+            qsf(&GatewareParams {
+                sensors,
+                active_high,
+                ..Default::default()
+            })
+        };
+        assert_eq!(build(4, false), include_str!("../tests/golden/n4_low.qsf"));
+        assert_eq!(build(32, false), include_str!("../tests/golden/n32_low.qsf"));
+        assert_eq!(build(16, true), include_str!("../tests/golden/n16_high.qsf"));
+        let mut h = 0xcbf2_9ce4_8422_2325_u64;
+        for n in 1..=32 {
+            for active_high in [false, true] {
+                for b in build(n, active_high).bytes() {
+                    h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
+                }
+            }
+        }
+        assert_eq!(h, 0x75be_1bd8_db2f_7b73);
+    }
+
+    #[test]
+    fn bandwidth_figures_come_from_the_wire_lengths() {
+        assert_eq!(bytes_per_sensor_station(), 2_640);
+        assert_eq!(thousands(2_640), "2,640");
+        assert_eq!(thousands(100_000), "100,000");
+        assert_eq!(thousands(7), "7");
+        // 1 Mbaud: 100,000 bytes/s less 18 bytes per 2^23 ticks carry 37 pairs.
+        assert_eq!(sustained_sensor_stations(&GatewareParams::default()), 37);
+    }
+
+    #[test]
+    fn header_roles_are_read_from_the_board_table() {
+        let roles = header_roles("JP1");
+        assert_eq!(
+            roles,
+            "pins 2 and 4 are input only, pin 11 is 5 V, pins 12 and 30 are ground, pin 29 is 3.3 V"
+        );
+        assert_eq!(header_roles("JP2"), roles);
+        assert_eq!(list(&[12, 30], "or"), "12 or 30");
+        assert_eq!(list(&[2, 4, 6], "and"), "2, 4 and 6");
+    }
+
     #[test]
     fn refuses_bad_parameters_without_writing() {
         let dir = tempfile::tempdir().unwrap();
@@ -293,7 +364,7 @@ mod tests {
             baud: 1_500_000,
             ..Default::default()
         };
-        assert!(matches!(write(&p, dir.path()), Err(EmitError::Params(_))));
+        assert!(matches!(write_project(&p, dir.path()), Err(EmitError::Params(_))));
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 }
