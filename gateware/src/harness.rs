@@ -1,11 +1,13 @@
-//! Single-threaded stepping loop around the real top level (the threaded testbench is two
-//! orders of magnitude slower), with a UART receiver on `uart_tx`.
+//! Single-threaded stepping loop around the real top level (rust-hdl's threaded testbench
+//! pays a thread rendezvous per event, far too slow for runs of millions of ticks), with a
+//! UART receiver on `uart_tx`.
 //!
 //! Inputs change together with the falling clock edge and settle before the rising edge, so
 //! the value a flop samples at edge `k` is exactly the stimulus of tick `k`.
 
 use rust_hdl::prelude::*;
 
+use crate::blocks::ticker;
 use crate::blocks::top::Top;
 use crate::dispatch::with_top;
 use crate::{GatewareParams, ParamError, PinPulse};
@@ -234,7 +236,8 @@ fn run_top<const F: usize, const FP1: usize>(
             Ok(Some(to)) if quiet >= QUIET_TICKS => {
                 // Only the tick counter and the UART's baud counter move until `to`.
                 let moved = to - k;
-                top.counter.q.next = ((top.counter.q.val().to_u64() + moved) & 0xFFFF_FFFF).into();
+                let counter = &mut top.ticker.counter.q;
+                counter.next = ((counter.val().to_u64() + moved) & 0xFFFF_FFFF).into();
                 if top.uart.busy.q.val() {
                     top.uart.baud.q.next = (top.uart.baud.q.val().to_u64() + moved).into();
                 }
@@ -272,7 +275,7 @@ const QUIET_TICKS: u32 = 4;
 /// next bit sample, or (for a lit channel not yet saturated) the next 2^16-tick epoch.
 fn skip_target<const F: usize, const FP1: usize>(
     top: &Top<F, FP1>,
-    params_glitch: usize,
+    glitch_ticks: usize,
     raw: u64,
     next_change: Option<u64>,
     next_sample: Option<u64>,
@@ -280,11 +283,11 @@ fn skip_target<const F: usize, const FP1: usize>(
     until: u64,
 ) -> Result<Option<u64>, NotQuiet> {
     use crate::blocks::framer::FramerState;
-    let led_period = 1u64 << crate::blocks::top::LED_BITS;
+    let led_period = 1u64 << ticker::LED_PERIOD_BITS;
     // A milestone in the cycle whose counter reads m latches at the edge after it, which must
     // be stepped; the state at hand is that of cycle k - 1, whose counter reads `now` (k - 1
     // unless a reset restarted it).
-    let now = top.counter.q.val().to_u64();
+    let now = top.ticker.counter.q.val().to_u64();
     let edge_after = |period: u64| k + (now.div_ceil(period) * period - now);
     let milestone = edge_after(led_period);
     let mut horizon = next_change.unwrap_or(u64::MAX).min(milestone).min(until + 1);
@@ -304,7 +307,7 @@ fn skip_target<const F: usize, const FP1: usize>(
     }
     let framer_waits = match top.framer.state.q.val() {
         FramerState::Idle => {
-            top.fifo.empty.val() && !top.status_pending.q.val() && !top.framer.owe_delimiter.q.val()
+            top.fifo.empty.val() && !top.status.waiting.q.val() && !top.framer.owe_delimiter.q.val()
         }
         FramerState::Emit => busy,
         _ => false,
@@ -317,7 +320,7 @@ fn skip_target<const F: usize, const FP1: usize>(
         let light = pin ^ c.invert.val();
         let s = c.state.q.val();
         // Synchroniser and every remembered sample equal to the pin, filter settled on it.
-        let filled = (1u64 << (params_glitch + 1)) - 1;
+        let filled = (1u64 << (glitch_ticks + 1)) - 1;
         let chain = c.hist.chain.val().to_u64();
         if chain != if pin { filled } else { 0 } || s != light || c.slot_valid.q.val() {
             return Err(NotQuiet);
@@ -325,7 +328,7 @@ fn skip_target<const F: usize, const FP1: usize>(
         if s && !c.epochs.q.val().get_bit(1) {
             // A lit channel counts the cycles whose counter has bits [15:0] = 0 until it has
             // seen two (its width saturates): step the edge after the next one in full.
-            horizon = horizon.min(edge_after(EPOCH));
+            horizon = horizon.min(edge_after(1 << ticker::EPOCH_BITS));
         }
     }
     match horizon.checked_sub(SKIP_MARGIN) {
@@ -333,9 +336,6 @@ fn skip_target<const F: usize, const FP1: usize>(
         _ => Ok(None),
     }
 }
-
-/// Period of the channels' epoch strobe (counter bits [15:0] = 0).
-const EPOCH: u64 = 1 << 16;
 
 /// Some state other than the free-running counters is about to change.
 struct NotQuiet;

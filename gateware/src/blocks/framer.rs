@@ -332,9 +332,9 @@ impl Logic for Framer {
                     }
                 } else if self.status_pending.val() {
                     self.status_take.next = true;
-                    // The STATUS fields are read from the top level's request registers while
+                    // The STATUS fields are read from the scheduler's request registers while
                     // the frame is built and sent: they hold still until the next request
-                    // (top.rs).
+                    // (status.rs).
                     self.is_status.d.next = true;
                     self.state.d.next = FramerState::Crc;
                 } else if !self.fifo_empty.val() {
