@@ -79,7 +79,7 @@ fn yosys_synthesises_the_four_sensor_build_without_latches() {
     assert!(luts > 100 && ffs > 100, "{log}");
 }
 
-/// Issue 3's acceptance: the 32-channel build fits in 2,500 LUT cells (about 40 s of Yosys).
+/// Issue 3's acceptance: the 32-channel build fits in 2,500 LUT cells.
 #[test]
 fn yosys_fits_32_channels_in_2500_luts() {
     if !tool("yosys") {
@@ -100,7 +100,7 @@ fn yosys_fits_32_channels_in_2500_luts() {
 /// The table of gateware/README.md ("Resources"):
 /// `cargo test -p lighthouse-gateware --test eda -- --ignored --nocapture`.
 #[test]
-#[ignore = "a few minutes of Yosys; run with --ignored"]
+#[ignore = "the full Yosys sweep (N = 4, 8, 16, 32); run with --ignored"]
 fn yosys_cell_counts() {
     if !tool("yosys") {
         return;

@@ -2,8 +2,9 @@
 //! one-pulse holding slot that the arbiter empties.
 //!
 //! The glitch filter is a symmetric run-length filter: the filtered state changes only after
-//! the synchronised input has disagreed with it for `G` consecutive ticks (history.rs). Both edges are
-//! therefore delayed by the same amount, which keeps widths and relative timing exact.
+//! the synchronised input has disagreed with it for `G` consecutive ticks (history.rs). Both
+//! edges are therefore delayed by the same amount, which keeps widths and relative timing
+//! exact.
 //!
 //! A channel holds no adder of its own (LUTs are what a 32-channel build runs out of; flip-flops
 //! with a load enable cost none): it stamps the counter at the filter's rise (`start`) and the
@@ -12,13 +13,18 @@
 //! counts the cycles since the rise at which the counter's low 16 bits read zero (at most 2).
 //! Two such cycles mean the pulse lasted more than 2^16 ticks (saturated, however long the
 //! input was stuck); fewer mean it lasted less than 2^17, so the 17-bit difference is exact.
+//!
+//! In step with the software model: `model.rs` (`filter_channel`) applies the same filter to
+//! the light runs and fills a slot in the cycle after the filter falls, losing the pulse if
+//! the slot is still full and not granted (rules 2–4 of the behaviour contract, README.md);
+//! the unit tests below and `tests/model_vs_sim.rs` hold them together.
 
 use rust_hdl::prelude::*;
 
 use super::history::History;
 
 /// Largest glitch filter length: the filter keeps the last `G` samples in flip-flops and ANDs
-/// them (one LUT for the default 3, six for 16); a longer filter would be a design change.
+/// them (`history.rs`); a longer filter would be a design change.
 pub const MAX_GLITCH_TICKS: u32 = 16;
 
 /// Per-channel conditioning and capture.

@@ -1,8 +1,8 @@
 //! Packs one bit per channel into a vector and counts the set bits.
 //!
 //! rust-hdl 0.46 kernels cannot accumulate across loop iterations (reading `.next` is refused
-//! and `set_bit` does not compile), so the arbiter's "any lower channel pending" and the
-//! drop and LED reductions read packed vectors built here. The Verilog is generated from the
+//! and `set_bit` does not compile), so the grant (`grant.rs`), the drop count (`drops.rs`)
+//! and the LEDs (`leds.rs`) read packed vectors built here. The Verilog is generated from the
 //! same channel count and is one assignment per bit, so the two views cannot disagree.
 
 use rust_hdl::prelude::*;

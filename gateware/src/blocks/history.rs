@@ -3,9 +3,9 @@
 //!
 //! The filter flips when all `G` samples disagree with its state. That is the same rule as a
 //! run counter that flips after `G` consecutive disagreeing samples (after a flip the older
-//! samples agree with the new state, as the counter's restart from zero), but it needs one
-//! LUT for `G` = 3 instead of a 4-bit counter and its compare (about 8 LUTs per channel).
-//! Flip-flops are what the DE0-Nano's FPGA has plenty of.
+//! samples agree with the new state, as the counter's restart from zero), but an AND of `G`
+//! flip-flops costs far fewer LUTs than a counter and its compare (gateware/README.md,
+//! "Resources"). Flip-flops are what the DE0-Nano's FPGA has plenty of.
 //!
 //! Written by hand (Rust `update` plus `Verilog::Custom`) because a variable-length shift in a
 //! rust-hdl kernel goes through `BigUint` on every cycle. The Rust side behaves as rust-hdl's

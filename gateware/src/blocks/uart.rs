@@ -3,6 +3,10 @@
 //! `ready` is also high in the last tick of a stop bit, so a byte offered then starts right
 //! after it: back-to-back bytes are exactly `10 × divisor` ticks apart, which keeps the byte
 //! timing of the software model a simple sum.
+//!
+//! In step with the software model: `model.rs` places each byte of a frame 10 × divisor ticks
+//! after the one before and counts a byte as sent when its stop bit ends (rules 9 and 10 of
+//! the behaviour contract, README.md); the unit test below checks the line waveform.
 
 use rust_hdl::prelude::*;
 
