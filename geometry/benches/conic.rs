@@ -97,7 +97,7 @@ fn baseline_fit_scatter(points: &[[f64; 2]]) -> Result<NormalisedConic, ConicErr
     let mean = [sx / n, sy / n];
     let mo = moments(points, mean);
     let norm = Normalisation {
-        mean,
+        mean: mean.into(),
         scale: std::f64::consts::SQRT_2 / mo.dist,
     };
     // Moments of the normalised points: scale^(i+j) times the centred ones.
@@ -131,9 +131,11 @@ fn baseline_fit_scatter(points: &[[f64; 2]]) -> Result<NormalisedConic, ConicErr
 
 fn bench(c: &mut Criterion) {
     let p = conic_points(CONIC_POINTS);
+    // The baseline is the code as it was, on arrays.
+    let arrays: Vec<[f64; 2]> = p.iter().map(|&q| q.into()).collect();
     let mut g = c.benchmark_group("fit_scatter 10k");
     g.bench_function("baseline", |b| {
-        b.iter(|| baseline_fit_scatter(black_box(&p)).unwrap())
+        b.iter(|| baseline_fit_scatter(black_box(&arrays)).unwrap())
     });
     g.bench_function("fast", |b| b.iter(|| fit_scatter(black_box(&p)).unwrap()));
     g.finish();
@@ -154,11 +156,12 @@ fn main() {
         .and_then(|v| v.parse::<usize>().ok())
     {
         let p = conic_points(CONIC_POINTS);
+        let arrays: Vec<[f64; 2]> = p.iter().map(|&q| q.into()).collect();
         let base = std::env::var("CONIC_BASELINE").is_ok();
         let mut acc = 0.0;
         for _ in 0..n {
             let fit = if base {
-                baseline_fit_scatter(black_box(&p))
+                baseline_fit_scatter(black_box(&arrays))
             } else {
                 fit_scatter(black_box(&p))
             };

@@ -9,20 +9,22 @@
 
 use criterion::{black_box, criterion_group, Criterion};
 use lighthouse_geometry::bench_inputs::{cube, pose_objects, pose_scene, square, PoseCase};
-use lighthouse_geometry::pose::{self, lm, LmOptions, Pose, PoseSolution};
+use lighthouse_geometry::frames::{Point, B};
+use lighthouse_geometry::image::ImagePoint;
+use lighthouse_geometry::pose::{self, lm, BToC, LmOptions, PoseSolution};
 use lighthouse_geometry::so3;
 use nalgebra::{Matrix3, Matrix6, Vector2, Vector3, Vector6};
 
 /// The LM refinement of commit 3149f75 (`geometry/src/pose/lm.rs`), the baseline.
 fn baseline_refine(
-    object: &[Vector3<f64>],
-    image: &[Vector2<f64>],
-    start: &Pose,
+    object: &[Point<B>],
+    image: &[ImagePoint],
+    start: &BToC,
     opts: &LmOptions,
 ) -> PoseSolution {
     let n = object.len().max(1);
-    let c = object.iter().sum::<Vector3<f64>>() / n as f64;
-    let mut r = start.rotation;
+    let c = object.iter().map(|s| s.coords).sum::<Vector3<f64>>() / n as f64;
+    let mut r = *start.matrix();
     let mut tc = start.translation + r * c;
     // One pass gives the cost and the normal equations at a trial pose, so an accepted step
     // already holds what the next iteration needs (near convergence nothing is rejected).
@@ -32,7 +34,7 @@ fn baseline_refine(
         let mut a = [[0.0f64; 6]; 6];
         let mut g = [0.0f64; 6];
         for (s, m) in object.iter().zip(image) {
-            let q = r * (s - c);
+            let q = r * (s.coords - c);
             let p = q + tc;
             if p.z <= 0.0 || !p.z.is_finite() {
                 return None;
@@ -100,7 +102,7 @@ fn baseline_refine(
             break;
         }
     }
-    let pose = Pose::new(r, tc - r * c);
+    let pose = BToC::from_matrix_unchecked(r, tc - r * c);
     PoseSolution {
         pose,
         rms: (cur / n as f64).sqrt(),
@@ -109,7 +111,7 @@ fn baseline_refine(
 }
 
 /// Image noise of 10 µrad RMS-ish (uniform ±17 µrad), from a fixed generator.
-fn noisy(image: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
+fn noisy(image: &[ImagePoint]) -> Vec<ImagePoint> {
     let mut seed = 0x2545_f491_4f6c_dd1du64;
     let mut u = || {
         seed ^= seed << 13;
@@ -119,7 +121,7 @@ fn noisy(image: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
     };
     image
         .iter()
-        .map(|m| m + Vector2::new(1.7e-5 * u(), 1.7e-5 * u()))
+        .map(|m| *m + Vector2::new(1.7e-5 * u(), 1.7e-5 * u()))
         .collect()
 }
 
@@ -157,13 +159,8 @@ fn bench(c: &mut Criterion) {
     let PoseCase { image, previous, .. } = pose_scene(&object);
     c.bench_function("triplet point (4 triplets), 4 coplanar", |b| {
         b.iter(|| {
-            pose::triplets::triplet_point(
-                black_box(&object),
-                black_box(&image),
-                &previous,
-                &Vector3::zeros(),
-            )
-            .unwrap()
+            pose::triplets::triplet_point(black_box(&object), black_box(&image), &previous, &Point::origin())
+                .unwrap()
         })
     });
 }

@@ -14,9 +14,9 @@
 //! * `manifest.json`: layouts, noise, seeds and the conic's true ellipse.
 
 use lighthouse_geometry::bench_inputs::{self as bi, PoseCase};
-use lighthouse_geometry::pose::Pose;
+use lighthouse_geometry::frames::{Point, B};
+use lighthouse_geometry::pose::BToC;
 use lighthouse_geometry::so3;
-use nalgebra::Vector3;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -29,8 +29,8 @@ fn slug(name: &str) -> &'static str {
     }
 }
 
-fn pose_cols(p: &Pose) -> [f64; 6] {
-    let w = so3::log(&p.rotation);
+fn pose_cols(p: &BToC) -> [f64; 6] {
+    let w = so3::log(p.matrix());
     let t = p.translation;
     [w.x, w.y, w.z, t.x, t.y, t.z]
 }
@@ -59,10 +59,10 @@ fn cases_csv(cases: &[PoseCase], n_sensors: usize) -> String {
     s
 }
 
-fn object_csv(object: &[Vector3<f64>]) -> String {
+fn object_csv(object: &[Point<B>]) -> String {
     let mut s = String::from("x,y,z\n");
     for p in object {
-        writeln!(s, "{},{},{}", p.x, p.y, p.z).unwrap();
+        writeln!(s, "{},{},{}", p.x(), p.y(), p.z()).unwrap();
     }
     s
 }
@@ -93,7 +93,7 @@ fn main() -> std::io::Result<()> {
             &format!("pose-{s}-samples.csv"),
             &cases_csv(&samples, object.len()),
         )?;
-        let coplanar = object.iter().all(|p| (p.z - object[0].z).abs() < 1e-12);
+        let coplanar = object.iter().all(|p| (p.z() - object[0].z()).abs() < 1e-12);
         layouts.push(format!(
             r#"{{"name": "{name}", "slug": "{s}", "sensors": {}, "coplanar": {coplanar}, "seed": {seed}, "samples": {}}}"#,
             object.len(),
@@ -103,7 +103,7 @@ fn main() -> std::io::Result<()> {
     let pts = bi::conic_points(bi::CONIC_POINTS);
     let mut csv = String::from("x,y\n");
     for p in &pts {
-        writeln!(csv, "{},{}", p[0], p[1]).unwrap();
+        writeln!(csv, "{},{}", p.x, p.y).unwrap();
     }
     write(dir, "conic-points.csv", &csv)?;
     let e = bi::conic_truth();
@@ -127,8 +127,8 @@ fn main() -> std::io::Result<()> {
         bi::POSE_NOISE,
         pts.len(),
         bi::CONIC_NOISE_WIDTH,
-        e.centre[0],
-        e.centre[1],
+        e.centre.x,
+        e.centre.y,
         e.semi_axes[0],
         e.semi_axes[1],
         e.angle

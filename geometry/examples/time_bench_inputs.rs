@@ -8,9 +8,11 @@
 //! Per-call time is the repeat's wall time over its calls, so timer overhead does not count.
 
 use lighthouse_geometry::conic::{fit_robust, fit_scatter, RobustOptions};
-use lighthouse_geometry::pose::{self, Pose};
+use lighthouse_geometry::frames::{Point, B};
+use lighthouse_geometry::image::ImagePoint;
+use lighthouse_geometry::pose::{self, BToC};
 use lighthouse_geometry::so3;
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector3;
 use std::hint::black_box;
 use std::path::Path;
 use std::time::Instant;
@@ -20,7 +22,7 @@ const CONIC_CALLS: usize = 200;
 
 type Rows = Vec<Vec<f64>>;
 /// A pose solver under test: the pose of one case, if it found one.
-type Solver<'a> = Box<dyn Fn(&Case) -> Option<Pose> + 'a>;
+type Solver<'a> = Box<dyn Fn(&Case) -> Option<BToC> + 'a>;
 
 fn read_csv(path: &Path) -> Result<Rows, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -39,17 +41,17 @@ fn read_csv(path: &Path) -> Result<Rows, String> {
         .collect()
 }
 
-fn pose_of(c: &[f64]) -> Pose {
-    Pose::new(
+fn pose_of(c: &[f64]) -> BToC {
+    BToC::from_matrix_unchecked(
         so3::exp(&Vector3::new(c[0], c[1], c[2])),
         Vector3::new(c[3], c[4], c[5]),
     )
 }
 
 struct Case {
-    truth: Pose,
-    previous: Pose,
-    image: Vec<Vector2<f64>>,
+    truth: BToC,
+    previous: BToC,
+    image: Vec<ImagePoint>,
 }
 
 fn cases(rows: &Rows) -> Vec<Case> {
@@ -57,7 +59,7 @@ fn cases(rows: &Rows) -> Vec<Case> {
         .map(|r| Case {
             truth: pose_of(&r[0..6]),
             previous: pose_of(&r[6..12]),
-            image: r[12..].chunks(2).map(|m| Vector2::new(m[0], m[1])).collect(),
+            image: r[12..].chunks(2).map(|m| ImagePoint::new(m[0], m[1])).collect(),
         })
         .collect()
 }
@@ -73,8 +75,8 @@ fn json_list(v: &[f64]) -> String {
 fn time_pose(
     cases: &[Case],
     repeats: usize,
-    solve: impl Fn(&Case) -> Option<Pose>,
-) -> (Vec<f64>, Vec<Option<Pose>>) {
+    solve: impl Fn(&Case) -> Option<BToC>,
+) -> (Vec<f64>, Vec<Option<BToC>>) {
     let mut times = Vec::with_capacity(repeats);
     let mut last = Vec::new();
     for _ in 0..repeats {
@@ -96,12 +98,12 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
 
 /// Accuracy of solutions against the truth: median and 95th percentile of the rotation and
 /// translation errors, and how many samples failed (no pose, or more than 0.1 rad off).
-fn pose_accuracy(cases: &[Case], sol: &[Option<Pose>]) -> String {
+fn pose_accuracy(cases: &[Case], sol: &[Option<BToC>]) -> String {
     let (mut rot, mut tra, mut failed) = (Vec::new(), Vec::new(), 0);
     for (c, s) in cases.iter().zip(sol) {
         match s {
             Some(p) => {
-                let r = so3::angle_between(&p.rotation, &c.truth.rotation);
+                let r = so3::angle_between(p.matrix(), c.truth.matrix());
                 // NaN (no rotation) counts as failed too.
                 if r.is_nan() || r >= 0.1 {
                     failed += 1;
@@ -142,9 +144,9 @@ fn run() -> Result<(), String> {
     let dir = Path::new(&dir);
     let mut entries = Vec::new();
     for slug in ["coplanar4", "noncoplanar8"] {
-        let object: Vec<Vector3<f64>> = read_csv(&dir.join(format!("pose-{slug}-object.csv")))?
+        let object: Vec<Point<B>> = read_csv(&dir.join(format!("pose-{slug}-object.csv")))?
             .iter()
-            .map(|r| Vector3::new(r[0], r[1], r[2]))
+            .map(|r| Point::new(r[0], r[1], r[2]))
             .collect();
         for set in ["scene", "samples"] {
             let cs = cases(&read_csv(&dir.join(format!("pose-{slug}-{set}.csv")))?);
@@ -184,9 +186,9 @@ fn run() -> Result<(), String> {
             }
         }
     }
-    let pts: Vec<[f64; 2]> = read_csv(&dir.join("conic-points.csv"))?
+    let pts: Vec<ImagePoint> = read_csv(&dir.join("conic-points.csv"))?
         .iter()
-        .map(|r| [r[0], r[1]])
+        .map(|r| ImagePoint::new(r[0], r[1]))
         .collect();
     let opts = RobustOptions::default();
     type Fit<'a> = Box<dyn Fn() -> Option<lighthouse_geometry::conic::Ellipse> + 'a>;
@@ -214,7 +216,7 @@ fn run() -> Result<(), String> {
         entries.push(format!(
             r#"{{"kind": "conic", "method": "{name}", "calls": {CONIC_CALLS}, "per_call_s": {}, "ellipse": {{"centre": {}, "semi_axes": {}, "angle": {:e}}}}}"#,
             json_list(&times),
-            json_list(&e.centre),
+            json_list(&[e.centre.x, e.centre.y]),
             json_list(&e.semi_axes),
             e.angle
         ));

@@ -9,27 +9,29 @@
 //! Nothing here is random at run time: every generator is a fixed-seed integer stream, so the
 //! same inputs come out on every machine.
 
-use crate::pose::Pose;
+use crate::frames::{Point, B};
+use crate::image::ImagePoint;
+use crate::pose::BToC;
 use crate::so3;
 use nalgebra::{Matrix2, Vector2, Vector3};
 
 /// The seed paper's frame: four coplanar sensors on a square at z = 0.035 m.
-pub fn square() -> Vec<Vector3<f64>> {
+pub fn square() -> Vec<Point<B>> {
     vec![
-        Vector3::new(0.0415, 0.0415, 0.035),
-        Vector3::new(0.0415, 0.2725, 0.035),
-        Vector3::new(0.2725, 0.2725, 0.035),
-        Vector3::new(0.2725, 0.0415, 0.035),
+        Point::new(0.0415, 0.0415, 0.035),
+        Point::new(0.0415, 0.2725, 0.035),
+        Point::new(0.2725, 0.2725, 0.035),
+        Point::new(0.2725, 0.0415, 0.035),
     ]
 }
 
 /// Eight non-coplanar sensors on the corners of a box (no symmetry about the origin).
-pub fn cube() -> Vec<Vector3<f64>> {
+pub fn cube() -> Vec<Point<B>> {
     let mut v = Vec::new();
     for &x in &[-0.1, 0.12] {
         for &y in &[-0.11, 0.09] {
             for &z in &[-0.05, 0.1] {
-                v.push(Vector3::new(x, y, z));
+                v.push(Point::new(x, y, z));
             }
         }
     }
@@ -37,17 +39,17 @@ pub fn cube() -> Vec<Vector3<f64>> {
 }
 
 /// The two sensor layouts of the pose bench, by the name the bench prints.
-pub fn pose_objects() -> [(&'static str, Vec<Vector3<f64>>); 2] {
+pub fn pose_objects() -> [(&'static str, Vec<Point<B>>); 2] {
     [("4 coplanar", square()), ("8 non-coplanar", cube())]
 }
 
 /// One pose problem: the images of `object` under `truth`, and a warm start `previous`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PoseCase {
-    pub truth: Pose,
+    pub truth: BToC,
     /// The pose one sample earlier, as a tracker would start from it.
-    pub previous: Pose,
-    pub image: Vec<Vector2<f64>>,
+    pub previous: BToC,
+    pub image: Vec<ImagePoint>,
 }
 
 /// Frame B's +z towards the lighthouse (the −z of frame C).
@@ -57,16 +59,16 @@ fn facing() -> nalgebra::Matrix3<f64> {
 
 /// The warm start the pose bench uses: one sample earlier at one turn per 10 s and 120 Hz is
 /// 5 mrad and a few mm away.
-fn one_sample_earlier(truth: &Pose) -> Pose {
-    Pose::new(
-        so3::exp(&Vector3::new(0.0, 0.005, 0.0)) * truth.rotation,
+fn one_sample_earlier(truth: &BToC) -> BToC {
+    BToC::from_matrix_unchecked(
+        so3::exp(&Vector3::new(0.0, 0.005, 0.0)) * truth.matrix(),
         truth.translation + Vector3::new(0.001, 0.0, -0.001),
     )
 }
 
 /// The single noise-free scene of the pose bench.
-pub fn pose_scene(object: &[Vector3<f64>]) -> PoseCase {
-    let truth = Pose::new(
+pub fn pose_scene(object: &[Point<B>]) -> PoseCase {
+    let truth = BToC::from_matrix_unchecked(
         so3::exp(&Vector3::new(0.3, -0.2, 0.4)) * facing(),
         Vector3::new(0.1, -0.3, 1.1),
     );
@@ -113,18 +115,18 @@ impl Lcg {
 }
 
 /// A random pose 0.7–2 m in front of the lighthouse, the frame facing it within 1 rad.
-pub fn random_pose(rng: &mut Lcg) -> Pose {
+pub fn random_pose(rng: &mut Lcg) -> BToC {
     let w = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
     let r = so3::exp(&(w.normalize() * rng.range(0.0, 1.0))) * facing();
     let t = Vector3::new(rng.range(-0.4, 0.4), rng.range(-0.4, 0.4), rng.range(0.7, 2.0));
-    Pose::new(r, t)
+    BToC::from_matrix_unchecked(r, t)
 }
 
 /// `n` pose problems with known truth: random poses (see [`random_pose`]), the images with
 /// independent Gaussian noise of `sigma` on each coordinate, the warm start one sample earlier.
 /// The accuracy half of the comparison: the single bench scene is noise-free and says nothing
 /// about how a solver copes with real data.
-pub fn pose_samples(object: &[Vector3<f64>], n: usize, sigma: f64, seed: u64) -> Vec<PoseCase> {
+pub fn pose_samples(object: &[Point<B>], n: usize, sigma: f64, seed: u64) -> Vec<PoseCase> {
     let mut rng = Lcg(seed);
     (0..n)
         .map(|_| {
@@ -157,7 +159,7 @@ pub const CONIC_POINTS: usize = 10_000;
 
 /// `n` points on the [`CONIC_CENTRE`]/[`CONIC_A`] ellipse, 1,000 per turn, with xorshift noise:
 /// the conic bench's input, and what `examples/export_bench_inputs.rs` hands to OpenCV.
-pub fn conic_points(n: usize) -> Vec<[f64; 2]> {
+pub fn conic_points(n: usize) -> Vec<ImagePoint> {
     let mut seed = 0x9e37_79b9_7f4a_7c15u64;
     let mut noise = || {
         seed ^= seed << 13;
@@ -172,10 +174,10 @@ pub fn conic_points(n: usize) -> Vec<[f64; 2]> {
         .map(|k| {
             let t = k as f64 * 2.0 * std::f64::consts::PI / 1000.0;
             let (s, c) = t.sin_cos();
-            [
-                c0 + a[0][0] * c + w * noise(),
-                c1 + a[1][1] * s + a[1][0] * c + w * noise(),
-            ]
+            // Two statements: the noise stream's order (x before y) is part of the input.
+            let x = c0 + a[0][0] * c + w * noise();
+            let y = c1 + a[1][1] * s + a[1][0] * c + w * noise();
+            ImagePoint::new(x, y)
         })
         .collect()
 }
@@ -200,7 +202,7 @@ pub fn conic_truth() -> crate::conic::Ellipse {
         angle += std::f64::consts::PI;
     }
     crate::conic::Ellipse {
-        centre: CONIC_CENTRE,
+        centre: CONIC_CENTRE.into(),
         semi_axes: [eig.eigenvalues[major].sqrt(), eig.eigenvalues[minor].sqrt()],
         angle,
     }
@@ -230,7 +232,7 @@ mod tests {
         for c in &cases {
             assert!(c.truth.translation.z >= 0.7);
             for (s, m) in object.iter().zip(&c.image) {
-                ss += (m - c.truth.project(s)).norm_squared();
+                ss += (*m - c.truth.project(s)).norm_squared();
                 n += 2;
             }
         }
@@ -247,7 +249,7 @@ mod tests {
         let fit = fit_scatter(&p).unwrap().original().ellipse().unwrap();
         for k in 0..2 {
             assert!(
-                (fit.centre[k] - truth.centre[k]).abs() < 1e-6,
+                (fit.centre.vector()[k] - truth.centre.vector()[k]).abs() < 1e-6,
                 "{fit:?} vs {truth:?}"
             );
             assert!(

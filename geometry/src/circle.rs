@@ -12,15 +12,16 @@
 //! 1993, Chen et al. 2004).
 
 use crate::conic::{Conic, ConicKind};
+use crate::frames::{Direction, Point, C};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 /// The unit circle whose image is a given ellipse: both solutions (σ = +1, −1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UnitCircle {
-    /// Centres of the unit circle, σ = +1 and σ = −1 (lighthouse frame, image z = 1 ahead).
-    pub centres: [Vector3<f64>; 2],
+    /// Centres of the unit circle, σ = +1 and σ = −1 (image z = 1 ahead).
+    pub centres: [Point<C>; 2],
     /// Unit normals of its plane, σ = +1 and σ = −1.
-    pub normals: [Vector3<f64>; 2],
+    pub normals: [Direction<C>; 2],
     /// `‖centre‖`, the same for both: inversely proportional to the true circle's radius.
     pub centre_distance: f64,
     /// Distance of the circle's plane from the lighthouse (`n·C`, the same for both).
@@ -71,8 +72,9 @@ pub fn unit_circle(conic: &Conic) -> Result<UnitCircle, CircleError> {
     let alpha = ((l1 - l2).max(0.0) / s).sqrt();
     let beta = ((l2 - l3) / s).sqrt();
     let k = 1.0 / (-l1 * l3).sqrt();
-    let centre = |sigma: f64| k * (sigma * alpha * l3 * e1 + beta * l1 * e3);
-    let normal = |sigma: f64| sigma * alpha * e1 + beta * e3;
+    let centre = |sigma: f64| Point::from_coords(k * (sigma * alpha * l3 * e1 + beta * l1 * e3));
+    // α² + β² = 1 and e1 ⊥ e3: a unit vector.
+    let normal = |sigma: f64| Direction::new_unchecked(sigma * alpha * e1 + beta * e3);
     let centres = [centre(1.0), centre(-1.0)];
     Ok(UnitCircle {
         centres,
@@ -115,6 +117,7 @@ pub fn radius_ratios(centre_distances: &[f64]) -> Result<RadiusRatios, CircleErr
 mod tests {
     use super::*;
     use crate::conic::{fit_scatter, fit_svd};
+    use crate::image::ImagePoint;
 
     /// A circle in space and its projection `(x/z, y/z)`.
     pub(crate) fn circle_image(
@@ -122,7 +125,7 @@ mod tests {
         normal: Vector3<f64>,
         r: f64,
         n: usize,
-    ) -> Vec<[f64; 2]> {
+    ) -> Vec<ImagePoint> {
         let nrm = normal.normalize();
         let u = nrm.cross(&Vector3::new(0.3, 1.0, 0.2)).normalize();
         let w = nrm.cross(&u);
@@ -130,7 +133,7 @@ mod tests {
             .map(|k| {
                 let t = k as f64 * 2.0 * std::f64::consts::PI / n as f64;
                 let p = centre + r * (t.cos() * u + t.sin() * w);
-                [p.x / p.z, p.y / p.z]
+                ImagePoint::new(p.x / p.z, p.y / p.z)
             })
             .collect()
     }
@@ -142,7 +145,7 @@ mod tests {
             let errs: Vec<f64> = uc
                 .centres
                 .iter()
-                .map(|c| (r * c - centre).norm() / centre.norm())
+                .map(|c| (r * c.coords - centre).norm() / centre.norm())
                 .collect();
             let (best, e) = if errs[0] < errs[1] {
                 (0, errs[0])
@@ -151,7 +154,8 @@ mod tests {
             };
             assert!(e < tol, "centre error {e:e} (both: {errs:?})");
             let n = normal.normalize();
-            let dn = (uc.normals[best] - n).norm().min((uc.normals[best] + n).norm());
+            let nb = uc.normals[best].coords;
+            let dn = (nb - n).norm().min((nb + n).norm());
             assert!(dn < tol * 10.0, "normal error {dn:e}");
             assert!((r * uc.centre_distance - centre.norm()).abs() / centre.norm() < tol);
             assert!((r * uc.plane_distance - n.dot(&centre).abs()).abs() / centre.norm() < tol);

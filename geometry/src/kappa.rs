@@ -23,10 +23,11 @@
 //! images, `J S = C`, hence `‖J‖ ≥ ‖C‖/‖S‖` and κ ≥ 1. κ depends on where frame B's origin is
 //! (through `‖S‖`); the paper's Fig. 4 frame has its origin near the sensors' centroid.
 
+use crate::frames::{Point, B};
 use crate::pose::lm::projection_jacobian;
-use crate::pose::Pose;
+use crate::pose::BToC;
 use crate::so3::hat;
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::DMatrix;
 
 /// Why κ cannot be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -55,7 +56,7 @@ pub struct Condition {
 }
 
 /// `dξ/dS` (6 × 3n): the pose step `ξ = (δ, t)` per unit change of the stacked sensor positions.
-pub fn pose_jacobian(pose: &Pose, sensors: &[Vector3<f64>]) -> Result<DMatrix<f64>, KappaError> {
+pub fn pose_jacobian(pose: &BToC, sensors: &[Point<B>]) -> Result<DMatrix<f64>, KappaError> {
     let n = sensors.len();
     if n < 3 {
         return Err(KappaError::TooFewSensors(n));
@@ -63,10 +64,10 @@ pub fn pose_jacobian(pose: &Pose, sensors: &[Vector3<f64>]) -> Result<DMatrix<f6
     let mut jx = DMatrix::<f64>::zeros(2 * n, 6);
     let mut js = DMatrix::<f64>::zeros(2 * n, 3 * n);
     for (i, s) in sensors.iter().enumerate() {
-        if !s.iter().all(|x| x.is_finite()) {
+        if !s.is_finite() {
             return Err(KappaError::NotFinite);
         }
-        let q = pose.rotation * s;
+        let q = pose.matrix() * s.coords;
         let p = q + pose.translation;
         if p.z <= 0.0 {
             return Err(KappaError::BehindLighthouse);
@@ -76,7 +77,7 @@ pub fn pose_jacobian(pose: &Pose, sensors: &[Vector3<f64>]) -> Result<DMatrix<f6
         jx.view_mut((2 * i, 0), (2, 3)).copy_from(&dpose);
         jx.view_mut((2 * i, 3), (2, 3)).copy_from(&pi);
         js.view_mut((2 * i, 3 * i), (2, 3))
-            .copy_from(&(pi * pose.rotation));
+            .copy_from(&(pi * pose.matrix()));
     }
     let svd = jx.svd(true, true);
     let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
@@ -91,28 +92,32 @@ pub fn pose_jacobian(pose: &Pose, sensors: &[Vector3<f64>]) -> Result<DMatrix<f6
 }
 
 /// `J = dC/dS` (3n × 3n) at `pose`, the image points being those of the sensors at `pose`.
-pub fn sensor_jacobian(pose: &Pose, sensors: &[Vector3<f64>]) -> Result<DMatrix<f64>, KappaError> {
+pub fn sensor_jacobian(pose: &BToC, sensors: &[Point<B>]) -> Result<DMatrix<f64>, KappaError> {
     let n = sensors.len();
     let dxi = pose_jacobian(pose, sensors)?;
     let mut j = DMatrix::<f64>::zeros(3 * n, 3 * n);
     for (i, s) in sensors.iter().enumerate() {
-        let q = pose.rotation * s;
+        let q = pose.matrix() * s.coords;
         let rows = -hat(&q) * dxi.rows(0, 3) + dxi.rows(3, 3);
         j.rows_mut(3 * i, 3).copy_from(&rows);
         let mut blk = j.view_mut((3 * i, 3 * i), (3, 3));
-        blk += pose.rotation;
+        blk += pose.matrix();
     }
     Ok(j)
 }
 
 /// κ of the sensors at `pose` (see the module documentation for the exact definition).
-pub fn condition(pose: &Pose, sensors: &[Vector3<f64>]) -> Result<Condition, KappaError> {
+pub fn condition(pose: &BToC, sensors: &[Point<B>]) -> Result<Condition, KappaError> {
     let jacobian = sensor_jacobian(pose, sensors)?;
     let jacobian_norm = jacobian.clone().svd(false, false).singular_values.max();
-    let norm_b = sensors.iter().map(|s| s.norm_squared()).sum::<f64>().sqrt();
+    let norm_b = sensors
+        .iter()
+        .map(|s| s.coords.norm_squared())
+        .sum::<f64>()
+        .sqrt();
     let norm_c = sensors
         .iter()
-        .map(|s| pose.transform(s).norm_squared())
+        .map(|s| pose.transform(s).coords.norm_squared())
         .sum::<f64>()
         .sqrt();
     let kappa = norm_b * jacobian_norm / norm_c;
@@ -129,19 +134,20 @@ pub fn condition(pose: &Pose, sensors: &[Vector3<f64>]) -> Result<Condition, Kap
 }
 
 /// κ alone.
-pub fn kappa(pose: &Pose, sensors: &[Vector3<f64>]) -> Result<f64, KappaError> {
+pub fn kappa(pose: &BToC, sensors: &[Point<B>]) -> Result<f64, KappaError> {
     condition(pose, sensors).map(|c| c.kappa)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::image::ImagePoint;
     use crate::pose::testdata::*;
     use crate::pose::{refine, LmOptions};
-    use nalgebra::{Matrix3, Vector2};
+    use nalgebra::{Matrix3, Vector3};
 
     /// `C(S)` by re-solving the pose from the fixed `image` with perturbed sensors.
-    fn c_of(sensors: &[Vector3<f64>], image: &[Vector2<f64>], start: &Pose) -> Vec<f64> {
+    fn c_of(sensors: &[Point<B>], image: &[ImagePoint], start: &BToC) -> Vec<f64> {
         let opts = LmOptions {
             max_iterations: 100,
             step_tolerance: 0.0,
@@ -149,11 +155,11 @@ mod tests {
         let sol = refine(sensors, image, start, &opts);
         sensors
             .iter()
-            .flat_map(|s| sol.pose.transform(s).iter().copied().collect::<Vec<_>>())
+            .flat_map(|s| <[f64; 3]>::from(sol.pose.transform(s)))
             .collect()
     }
 
-    fn check_against_finite_differences(pose: &Pose, sensors: &[Vector3<f64>]) {
+    fn check_against_finite_differences(pose: &BToC, sensors: &[Point<B>]) {
         let image = images(pose, sensors);
         let j = sensor_jacobian(pose, sensors).unwrap();
         let n = sensors.len();
@@ -165,8 +171,8 @@ mod tests {
         for col in 0..3 * n {
             let mut plus = sensors.to_vec();
             let mut minus = sensors.to_vec();
-            plus[col / 3][col % 3] += h;
-            minus[col / 3][col % 3] -= h;
+            plus[col / 3].coords[col % 3] += h;
+            minus[col / 3].coords[col % 3] -= h;
             let (cp, cm) = (c_of(&plus, &image, pose), c_of(&minus, &image, pose));
             for row in 0..3 * n {
                 fd[(row, col)] = (cp[row] - cm[row]) / (2.0 * h);
@@ -203,14 +209,11 @@ mod tests {
             let pose = random_pose(&mut rng);
             let s = &square_frame()[..3];
             let c = condition(&pose, s).unwrap();
-            let stacked_b: Vec<f64> = s
-                .iter()
-                .flat_map(|v| v.iter().copied().collect::<Vec<_>>())
-                .collect();
+            let stacked_b: Vec<f64> = s.iter().flat_map(|v| <[f64; 3]>::from(*v)).collect();
             let jb = &c.jacobian * nalgebra::DVector::from_vec(stacked_b);
             let stacked_c: Vec<f64> = s
                 .iter()
-                .flat_map(|v| pose.transform(v).iter().copied().collect::<Vec<_>>())
+                .flat_map(|v| <[f64; 3]>::from(pose.transform(v)))
                 .collect();
             assert!((jb - nalgebra::DVector::from_vec(stacked_c)).norm() < 1e-10 * c.norm_c);
             assert!(c.kappa >= 1.0 - 1e-12, "{}", c.kappa);
@@ -221,14 +224,14 @@ mod tests {
     #[test]
     fn fig4_setup_is_in_the_papers_range() {
         let sensors = [
-            Vector3::new(-0.1155, -0.1155, 0.0),
-            Vector3::new(0.0, 0.1155, 0.0),
-            Vector3::new(0.1155, -0.1155, 0.0),
+            Point::new(-0.1155, -0.1155, 0.0),
+            Point::new(0.0, 0.1155, 0.0),
+            Point::new(0.1155, -0.1155, 0.0),
         ];
-        let r = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0);
+        let r = [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]].into();
         let mut ks = Vec::new();
         for &(x, z) in &[(0.0, 1.5), (0.0, 2.5), (-0.5, 1.0), (0.8, 2.0)] {
-            let pose = Pose::new(r, Vector3::new(x, -1.0, z));
+            let pose = BToC::new(r, Vector3::new(x, -1.0, z));
             ks.push(kappa(&pose, &sensors).unwrap());
         }
         eprintln!("fig4 kappa samples {ks:?}");
@@ -237,15 +240,15 @@ mod tests {
 
     #[test]
     fn bad_inputs_are_errors() {
-        let pose = Pose::new(Matrix3::identity(), Vector3::new(0.0, 0.0, 1.0));
+        let pose = BToC::from_matrix_unchecked(Matrix3::identity(), Vector3::new(0.0, 0.0, 1.0));
         let s = square_frame();
         assert_eq!(kappa(&pose, &s[..2]), Err(KappaError::TooFewSensors(2)));
-        let behind = Pose::new(Matrix3::identity(), Vector3::new(0.0, 0.0, -1.0));
+        let behind = BToC::from_matrix_unchecked(Matrix3::identity(), Vector3::new(0.0, 0.0, -1.0));
         assert_eq!(kappa(&behind, &s[..3]), Err(KappaError::BehindLighthouse));
         let line = [
-            Vector3::new(0.0, 0.0, 0.0),
-            Vector3::new(0.1, 0.0, 0.0),
-            Vector3::new(0.2, 0.0, 0.0),
+            Point::new(0.0, 0.0, 0.0),
+            Point::new(0.1, 0.0, 0.0),
+            Point::new(0.2, 0.0, 0.0),
         ];
         assert_eq!(kappa(&pose, &line), Err(KappaError::Singular));
     }

@@ -12,6 +12,7 @@
 //! Legs are points in the plane z = 0 (the frame stands on them); the z of each design
 //! position is kept as it is.
 
+use crate::frames::{Point, B};
 use crate::rig::FrameSpec;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
@@ -44,8 +45,8 @@ pub enum LegSource {
 /// The legs of a frame, in the order of `FrameSpec::legs`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LegSolution {
-    pub positions: Vec<[f64; 3]>,
-    pub design: Vec<[f64; 3]>,
+    pub positions: Vec<Point<B>>,
+    pub design: Vec<Point<B>>,
     pub distances: Vec<DistanceFit>,
     /// RMS of the distance residuals, metres.
     pub rms: f64,
@@ -216,7 +217,7 @@ impl Gauge {
 /// Solves the leg positions of `frame` from its distances; falls back to the design positions
 /// (saying why in [`LegSolution::source`]) when the distances do not fix every leg.
 pub fn solve_legs(frame: &FrameSpec) -> Result<LegSolution, LegsError> {
-    let design: Vec<[f64; 3]> = frame
+    let design: Vec<Point<B>> = frame
         .legs
         .iter()
         .map(|l| l.design.unwrap_or(l.position))
@@ -228,13 +229,13 @@ pub fn solve_legs(frame: &FrameSpec) -> Result<LegSolution, LegsError> {
         let idx = |n: &String| frame.leg_index(n).ok_or_else(|| LegsError::UnknownLeg(n.clone()));
         pairs.push((idx(&d.between[0])?, idx(&d.between[1])?, d.length));
     }
-    let report = |pos: &[[f64; 3]], source: LegSource| {
+    let report = |pos: &[Point<B>], source: LegSource| {
         let distances: Vec<DistanceFit> = frame
             .distances
             .iter()
             .zip(&pairs)
             .map(|(d, &(a, b, len))| {
-                let fitted = (pos[a][0] - pos[b][0]).hypot(pos[a][1] - pos[b][1]);
+                let fitted = pos[a].distance_xy(&pos[b]);
                 DistanceFit {
                     between: d.between.clone(),
                     legs: [a, b],
@@ -244,10 +245,7 @@ pub fn solve_legs(frame: &FrameSpec) -> Result<LegSolution, LegsError> {
                 }
             })
             .collect();
-        let design_rms = rms(pos
-            .iter()
-            .zip(&design)
-            .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1])));
+        let design_rms = rms(pos.iter().zip(&design).map(|(p, q)| p.distance_xy(q)));
         let rms = rms(distances.iter().map(|d| d.residual));
         LegSolution {
             positions: pos.to_vec(),
@@ -268,7 +266,7 @@ pub fn solve_legs(frame: &FrameSpec) -> Result<LegSolution, LegsError> {
         );
         return Ok(report(&design, LegSource::Design(why)));
     }
-    let (o, p1) = ([design[0][0], design[0][1]], [design[1][0], design[1][1]]);
+    let (o, p1) = (design[0].xy(), design[1].xy());
     let len01 = (p1[0] - o[0]).hypot(p1[1] - o[1]);
     if len01 < 1e-9 {
         return Err(LegsError::CoincidentDesign(
@@ -283,7 +281,7 @@ pub fn solve_legs(frame: &FrameSpec) -> Result<LegSolution, LegsError> {
         legs: m,
         params: DVector::zeros(unknowns),
     };
-    let start: Vec<[f64; 2]> = design.iter().map(|p| [p[0], p[1]]).collect();
+    let start: Vec<[f64; 2]> = design.iter().map(Point::xy).collect();
     problem.params = problem.params_of(&start);
     // Rigid iff the Jacobian has full column rank (at a generic configuration like the design).
     let jac = problem
@@ -307,10 +305,10 @@ pub fn solve_legs(frame: &FrameSpec) -> Result<LegSolution, LegsError> {
     }
     let fitted = solved.positions(&solved.params);
     let placed = procrustes_onto(&fitted, &start);
-    let pos: Vec<[f64; 3]> = placed
+    let pos: Vec<Point<B>> = placed
         .iter()
         .zip(&design)
-        .map(|(p, d)| [p[0], p[1], d[2]])
+        .map(|(p, d)| Point::new(p[0], p[1], d.z()))
         .collect();
     Ok(report(&pos, LegSource::Fitted))
 }
@@ -362,19 +360,15 @@ pub fn procrustes_onto(points: &[[f64; 2]], target: &[[f64; 2]]) -> Vec<[f64; 2]
 
 impl LegSolution {
     /// The same report for other leg positions (e.g. after a joint adjustment).
-    pub fn with_positions(&self, positions: &[[f64; 3]], source: LegSource) -> LegSolution {
+    pub fn with_positions(&self, positions: &[Point<B>], source: LegSource) -> LegSolution {
         let mut out = self.clone();
         out.positions = positions.to_vec();
         for d in &mut out.distances {
-            let (p, q) = (positions[d.legs[0]], positions[d.legs[1]]);
-            d.fitted = (p[0] - q[0]).hypot(p[1] - q[1]);
+            d.fitted = positions[d.legs[0]].distance_xy(&positions[d.legs[1]]);
             d.residual = d.fitted - d.measured;
         }
         out.rms = rms(out.distances.iter().map(|d| d.residual));
-        out.design_rms = rms(positions
-            .iter()
-            .zip(&self.design)
-            .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1])));
+        out.design_rms = rms(positions.iter().zip(&self.design).map(|(p, q)| p.distance_xy(q)));
         out.source = source;
         out
     }
@@ -406,7 +400,7 @@ mod tests {
                 .map(|c| SensorSpec {
                     channel: c,
                     name: None,
-                    position: [0.1, 0.1, 0.03],
+                    position: Point::new(0.1, 0.1, 0.03),
                     design: None,
                     normal: None,
                 })
@@ -416,7 +410,7 @@ mod tests {
                 .enumerate()
                 .map(|(i, p)| LegSpec {
                     name: names[i].into(),
-                    position: [p[0], p[1], 0.0],
+                    position: Point::new(p[0], p[1], 0.0),
                     design: None,
                 })
                 .collect(),
@@ -443,15 +437,12 @@ mod tests {
         for a in 0..4 {
             for b in 0..4 {
                 let d = |p: &[f64; 2], q: &[f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
-                let got = d(
-                    &[sol.positions[a][0], sol.positions[a][1]],
-                    &[sol.positions[b][0], sol.positions[b][1]],
-                );
+                let got = d(&sol.positions[a].xy(), &sol.positions[b].xy());
                 assert!((got - d(&truth[a], &truth[b])).abs() < 1e-12);
             }
         }
         // Placed on the design: the centroid matches.
-        let cx: f64 = sol.positions.iter().map(|p| p[0]).sum::<f64>() / 4.0;
+        let cx: f64 = sol.positions.iter().map(|p| p.x()).sum::<f64>() / 4.0;
         assert!((cx - 0.157).abs() < 1e-12, "{cx}");
         assert!(sol.design_rms > 0.0 && sol.design_rms < 0.002);
     }
@@ -464,7 +455,7 @@ mod tests {
             "{:?}",
             sol.source
         );
-        assert_eq!(sol.positions[2], [0.314, 0.314, 0.0]);
+        assert_eq!(sol.positions[2], Point::new(0.314, 0.314, 0.0));
         // Five distances, but l1–l2 twice and l4 attached by one: not rigid.
         let sol = solve_legs(&frame(
             &DESIGN,

@@ -2,6 +2,8 @@
 //!
 //! Pure functions on `f64`: nothing here knows about files, serial ports or the terminal.
 //!
+//! * [`frames`]: the typed values every signature uses — points in frame B, C and W, directions,
+//!   rotations and poses that say which way they map ([`frames::BToC`], [`frames::CToW`], …).
 //! * [`rig`]: the mobile frame as the user describes it (sensors, legs, measured distances).
 //! * [`stations`]: the base stations' poses in one world frame, as the stations file gives them.
 //! * [`conic`], [`circle`], [`legs`], [`swivel`]: the calibration — ellipse fit (the curve in
@@ -16,7 +18,7 @@
 //!   - [`refine::outliers`]: the passes that drop outlying image points and solve again;
 //!   - `refine::tests`: a simulated frame, the Jacobians against finite differences, the Schur
 //!     step against the full solve, recovery of the true frame.
-//! * [`image`]: measured angles → the image point `(tan θ, tan φ)` every solver uses.
+//! * [`image`]: measured angles → the [`image::ImagePoint`] `(tan θ, tan φ)` every solver uses.
 //! * [`so3`], [`pose`]: rotations on SO(3); the pose of frame B in frame C from image points.
 //! * [`kappa`]: relative condition number of the sensor positions (section 4, appendix A).
 //! * [`validation`]: the swivel point's reconstructed path and its spread (section 7).
@@ -26,6 +28,7 @@ pub mod rig;
 // calib: conic fit, circle from its image, leg positions, sensor solve.
 pub mod circle;
 pub mod conic;
+pub mod frames;
 pub mod image;
 pub mod kappa;
 pub mod legs;

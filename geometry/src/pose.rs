@@ -5,6 +5,9 @@
 //! images at `(tan θ, tan φ) = (x/z, y/z)`. A closed-form start ([`ippe`] for coplanar sensors,
 //! [`p3p`] otherwise) is refined by Levenberg–Marquardt on SO(3) ([`lm`]). [`triplets`] holds the
 //! paper's per-triplet poses and their trimmed mean (section 7).
+//!
+//! Every solver takes the sensors as [`Point<B>`]s and their images as [`ImagePoint`]s and gives
+//! a [`BToC`] (`crate::frames`): which way the pose maps is in its type.
 
 pub mod homography;
 pub mod ippe;
@@ -13,58 +16,17 @@ pub mod p3p;
 mod spd;
 pub mod triplets;
 
-use nalgebra::{Matrix3, Vector2, Vector3};
+use crate::frames::{Point, B};
+use crate::image::ImagePoint;
+use nalgebra::{Matrix3, Vector3};
 
+pub use crate::frames::{BToC, Pose};
 pub use lm::{refine, LmOptions};
-
-/// A rigid transform from frame B to frame C: `s_C = rotation · s_B + translation`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pose {
-    /// Rotation taking B-coordinates to C-coordinates (always a proper rotation).
-    pub rotation: Matrix3<f64>,
-    /// The origin of frame B in frame C.
-    pub translation: Vector3<f64>,
-}
-
-impl Pose {
-    pub fn new(rotation: Matrix3<f64>, translation: Vector3<f64>) -> Self {
-        Pose {
-            rotation,
-            translation,
-        }
-    }
-
-    pub fn identity() -> Self {
-        Pose {
-            rotation: Matrix3::identity(),
-            translation: Vector3::zeros(),
-        }
-    }
-
-    /// A point of frame B expressed in frame C.
-    pub fn transform(&self, s: &Vector3<f64>) -> Vector3<f64> {
-        self.rotation * s + self.translation
-    }
-
-    /// The image point `(x/z, y/z)` of a point of frame B.
-    pub fn project(&self, s: &Vector3<f64>) -> Vector2<f64> {
-        let p = self.transform(s);
-        Vector2::new(p.x / p.z, p.y / p.z)
-    }
-
-    /// A combined distance for choosing between candidate poses: rotation angle (rad) plus
-    /// translation difference relative to the distance from the lighthouse.
-    pub fn distance_to(&self, other: &Pose) -> f64 {
-        let scale = self.translation.norm().max(other.translation.norm()).max(1e-12);
-        crate::so3::angle_between(&self.rotation, &other.rotation)
-            + (self.translation - other.translation).norm() / scale
-    }
-}
 
 /// A solved pose and how well it explains the image points.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoseSolution {
-    pub pose: Pose,
+    pub pose: BToC,
     /// RMS of the image-point residual vectors (tangent units, ≈ radians near the axis).
     pub rms: f64,
     /// LM iterations used.
@@ -96,16 +58,23 @@ pub const PLANAR_THICKNESS: f64 = 0.02;
 /// within this factor of the better one's (before refinement).
 pub const AMBIGUITY_RATIO: f64 = 100.0;
 
-pub(crate) fn check_inputs(object: &[Vector3<f64>], image: &[Vector2<f64>]) -> Result<(), PoseError> {
+pub(crate) fn check_inputs(object: &[Point<B>], image: &[ImagePoint]) -> Result<(), PoseError> {
     if object.len() != image.len() {
         return Err(PoseError::LengthMismatch(object.len(), image.len()));
     }
     if object.len() < 3 {
         return Err(PoseError::TooFewPoints(object.len()));
     }
-    if object.iter().any(|s| !s.iter().all(|x| x.is_finite()))
-        || image.iter().any(|m| !m.iter().all(|x| x.is_finite()))
-    {
+    // `x · 0` is ±0 for every finite `x` and NaN otherwise, so one comparison checks every
+    // coordinate, with no branch per sensor (this runs once per sample).
+    let mut probe = 0.0;
+    for s in object {
+        probe += s.coords.x * 0.0 + s.coords.y * 0.0 + s.coords.z * 0.0;
+    }
+    for m in image {
+        probe += m.x * 0.0 + m.y * 0.0;
+    }
+    if probe != 0.0 {
         return Err(PoseError::NotFinite);
     }
     Ok(())
@@ -113,12 +82,16 @@ pub(crate) fn check_inputs(object: &[Vector3<f64>], image: &[Vector2<f64>]) -> R
 
 /// Centroid and principal axes (columns, by decreasing extent, right-handed) of the sensors,
 /// with the RMS extent along each.
-pub(crate) fn principal_frame(object: &[Vector3<f64>]) -> (Vector3<f64>, Matrix3<f64>, Vector3<f64>) {
+pub(crate) fn principal_frame(object: &[Point<B>]) -> (Vector3<f64>, Matrix3<f64>, Vector3<f64>) {
     let n = object.len() as f64;
-    let c = object.iter().sum::<Vector3<f64>>() / n;
+    let mut c = Vector3::zeros();
+    for s in object {
+        c += s.coords;
+    }
+    c /= n;
     let mut cov = Matrix3::zeros();
     for s in object {
-        let d = s - c;
+        let d = s.coords - c;
         cov += d * d.transpose();
     }
     cov /= n;
@@ -142,7 +115,7 @@ pub(crate) fn principal_frame(object: &[Vector3<f64>]) -> (Vector3<f64>, Matrix3
 /// more) start from both IPPE solutions and keep the one with the smaller reprojection error;
 /// otherwise P3P on a well-spread triplet, candidates ranked by the reprojection error of all
 /// sensors. Exactly three sensors are ambiguous: use [`solve_near`].
-pub fn solve(object: &[Vector3<f64>], image: &[Vector2<f64>]) -> Result<PoseSolution, PoseError> {
+pub fn solve(object: &[Point<B>], image: &[ImagePoint]) -> Result<PoseSolution, PoseError> {
     check_inputs(object, image)?;
     if object.len() == 3 {
         return Err(PoseError::Ambiguous);
@@ -170,7 +143,7 @@ pub fn solve(object: &[Vector3<f64>], image: &[Vector2<f64>]) -> Result<PoseSolu
         let tri = p3p::spread_triplet(object);
         let o = [object[tri[0]], object[tri[1]], object[tri[2]]];
         let m = [image[tri[0]], image[tri[1]], image[tri[2]]];
-        let mut c: Vec<(f64, Pose)> = p3p::solve(&o, &m)
+        let mut c: Vec<(f64, BToC)> = p3p::solve(&o, &m)
             .into_iter()
             .map(|p| (lm::cost(&p, object, image), p))
             .collect();
@@ -193,9 +166,9 @@ pub fn solve(object: &[Vector3<f64>], image: &[Vector2<f64>]) -> Result<PoseSolu
 
 /// All-sensor pose by LM from `start` alone (warm start from the previous sample).
 pub fn solve_from(
-    object: &[Vector3<f64>],
-    image: &[Vector2<f64>],
-    start: &Pose,
+    object: &[Point<B>],
+    image: &[ImagePoint],
+    start: &BToC,
 ) -> Result<PoseSolution, PoseError> {
     check_inputs(object, image)?;
     Ok(refine(object, image, start, &LmOptions::default()))
@@ -205,9 +178,9 @@ pub fn solve_from(
 /// [`solve`] candidates otherwise), refined by LM. This is how a triplet, whose up to four
 /// exact poses cannot be told apart by their images, is resolved.
 pub fn solve_near(
-    object: &[Vector3<f64>],
-    image: &[Vector2<f64>],
-    reference: &Pose,
+    object: &[Point<B>],
+    image: &[ImagePoint],
+    reference: &BToC,
 ) -> Result<PoseSolution, PoseError> {
     check_inputs(object, image)?;
     if object.len() > 3 {
@@ -224,21 +197,25 @@ pub fn solve_near(
 }
 
 fn best_refined(
-    object: &[Vector3<f64>],
-    image: &[Vector2<f64>],
-    starts: &[Pose],
+    object: &[Point<B>],
+    image: &[ImagePoint],
+    starts: &[BToC],
     opts: &LmOptions,
 ) -> Result<PoseSolution, PoseError> {
-    starts
-        .iter()
-        .map(|p| refine(object, image, p, opts))
-        .filter(|s| s.rms.is_finite())
-        .min_by(|a, b| a.rms.total_cmp(&b.rms))
-        .ok_or(PoseError::NoSolution)
+    // A plain loop (the first of equal minima wins, as `min_by` would have it): the iterator
+    // chain was compiled into out-of-line adaptor calls that cost the cold solve ~1 %.
+    let mut best: Option<PoseSolution> = None;
+    for p in starts {
+        let s = refine(object, image, p, opts);
+        if s.rms.is_finite() && best.is_none_or(|b| s.rms.total_cmp(&b.rms).is_lt()) {
+            best = Some(s);
+        }
+    }
+    best.ok_or(PoseError::NoSolution)
 }
 
 /// RMS image-point residual of `pose` (infinite if a sensor is not in front of the lighthouse).
-pub fn reprojection_rms(pose: &Pose, object: &[Vector3<f64>], image: &[Vector2<f64>]) -> f64 {
+pub fn reprojection_rms(pose: &BToC, object: &[Point<B>], image: &[ImagePoint]) -> f64 {
     (lm::cost(pose, object, image) / object.len().max(1) as f64).sqrt()
 }
 
@@ -250,12 +227,17 @@ pub(crate) mod testdata {
     /// The bench's layouts and generator, so tests and benches share one definition.
     pub use crate::bench_inputs::{cube as cube_frame, random_pose, square as square_frame, Lcg};
 
-    pub fn images(pose: &Pose, object: &[Vector3<f64>]) -> Vec<Vector2<f64>> {
+    pub fn images(pose: &BToC, object: &[Point<B>]) -> Vec<ImagePoint> {
         object.iter().map(|s| pose.project(s)).collect()
     }
 
-    pub fn pose_error(a: &Pose, b: &Pose) -> f64 {
-        so3::angle_between(&a.rotation, &b.rotation) + (a.translation - b.translation).norm()
+    pub fn pose_error(a: &BToC, b: &BToC) -> f64 {
+        so3::angle_between(a.matrix(), b.matrix()) + (a.translation - b.translation).norm()
+    }
+
+    /// `pose` turned by `exp([w]×)` on the left and shifted by `t`.
+    pub fn nudged(pose: &BToC, w: Vector3<f64>, t: Vector3<f64>) -> BToC {
+        Pose::from_matrix_unchecked(so3::exp(&w) * pose.matrix(), pose.translation + t)
     }
 }
 
@@ -288,7 +270,7 @@ mod tests {
         let mut rng = Lcg(13);
         let mut object = square_frame();
         for (k, s) in object.iter_mut().enumerate() {
-            s.z += [0.0008, -0.0005, 0.0011, -0.0009][k];
+            s.coords.z += [0.0008, -0.0005, 0.0011, -0.0009][k];
         }
         for _ in 0..100 {
             let truth = random_pose(&mut rng);
@@ -328,7 +310,7 @@ mod tests {
             let truth = random_pose(&mut rng);
             let image: Vec<_> = images(&truth, &object)
                 .into_iter()
-                .map(|m| m + Vector2::new(rng.range(-1.7e-5, 1.7e-5), rng.range(-1.7e-5, 1.7e-5)))
+                .map(|m| m + nalgebra::Vector2::new(rng.range(-1.7e-5, 1.7e-5), rng.range(-1.7e-5, 1.7e-5)))
                 .collect();
             let sol = solve(&object, &image).unwrap();
             let reference = refine(&object, &image, &truth, &LmOptions::default());
@@ -347,9 +329,10 @@ mod tests {
         let object = square_frame();
         let truth = random_pose(&mut rng);
         let image = images(&truth, &object);
-        let previous = Pose::new(
-            crate::so3::exp(&Vector3::new(0.01, -0.02, 0.015)) * truth.rotation,
-            truth.translation + Vector3::new(0.005, -0.003, 0.01),
+        let previous = nudged(
+            &truth,
+            Vector3::new(0.01, -0.02, 0.015),
+            Vector3::new(0.005, -0.003, 0.01),
         );
         let sol = solve_from(&object, &image, &previous).unwrap();
         assert!(pose_error(&sol.pose, &truth) < 1e-12);
@@ -363,8 +346,8 @@ mod tests {
         for _ in 0..50 {
             let truth = random_pose(&mut rng);
             let image = images(&truth, &object);
-            let near = Pose::new(
-                crate::so3::exp(&Vector3::new(0.02, 0.01, -0.01)) * truth.rotation,
+            let near = Pose::from_matrix_unchecked(
+                crate::so3::exp(&Vector3::new(0.02, 0.01, -0.01)) * truth.matrix(),
                 truth.translation * 1.01,
             );
             let sol = solve_near(&object[..3], &image[..3], &near).unwrap();
@@ -379,13 +362,13 @@ mod tests {
     #[test]
     fn bad_inputs_are_errors_not_panics() {
         let object = square_frame();
-        let image = vec![Vector2::new(0.0, 0.0); 4];
+        let image = vec![ImagePoint::new(0.0, 0.0); 4];
         assert_eq!(solve(&object[..2], &image[..2]), Err(PoseError::TooFewPoints(2)));
         assert_eq!(solve(&object, &image[..3]), Err(PoseError::LengthMismatch(4, 3)));
         let mut bad = image.clone();
         bad[1].x = f64::NAN;
         assert_eq!(solve(&object, &bad), Err(PoseError::NotFinite));
-        let line: Vec<_> = (0..4).map(|i| Vector3::new(i as f64 * 0.1, 0.0, 0.0)).collect();
+        let line: Vec<_> = (0..4).map(|i| Point::new(i as f64 * 0.1, 0.0, 0.0)).collect();
         assert_eq!(solve(&line, &image), Err(PoseError::Degenerate));
         // All image points equal: whatever comes out must not be a panic.
         let _ = solve(&object, &image);

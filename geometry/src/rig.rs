@@ -2,7 +2,13 @@
 //!
 //! These types are the schema of `frame.toml` (`shared/spec/cli-and-files.md`); reading and
 //! writing the file is the host's business, checking that the description makes sense is here.
+//!
+//! Positions are [`Point<B>`]s and normals [`Direction<B>`]s (`crate::frames`), so a frame's
+//! coordinates cannot be handed to a solver that wants them in a station's frame; in the file
+//! they are the same `[x, y, z]` arrays as ever. A normal read from a file is only a direction
+//! once [`FrameSpec::validate_object`] has checked its length.
 
+use crate::frames::{Direction, Point, B};
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 
@@ -29,14 +35,14 @@ pub struct SensorSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
     /// Position in frame B: the design (CAD) value, or the measured one in a calibrated file.
-    pub position: [f64; 3],
+    pub position: Point<B>,
     /// The design value, kept here when `position` has been replaced by a measurement.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub design: Option<[f64; 3]>,
+    pub design: Option<Point<B>>,
     /// Unit vector in frame B: where the sensor faces (a tracker skips sensors facing away
     /// from a base station; exported to libsurvive).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub normal: Option<[f64; 3]>,
+    pub normal: Option<Direction<B>>,
 }
 
 /// One leg tip (swivel point); z = 0 by convention.
@@ -44,9 +50,10 @@ pub struct SensorSpec {
 #[serde(deny_unknown_fields)]
 pub struct LegSpec {
     pub name: String,
-    pub position: [f64; 3],
+    /// The tip in frame B (design, or measured in a calibrated file).
+    pub position: Point<B>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub design: Option<[f64; 3]>,
+    pub design: Option<Point<B>>,
 }
 
 /// A hand-measured distance between two legs.
@@ -108,12 +115,13 @@ impl FrameSpec {
                     return Err(RigError::DuplicateName(n.clone()));
                 }
             }
-            check_finite(&format!("sensor {} position", s.channel), &s.position)?;
+            check_finite(&format!("sensor {} position", s.channel), &s.position.coords)?;
             if let Some(d) = &s.design {
-                check_finite(&format!("sensor {} design", s.channel), d)?;
+                check_finite(&format!("sensor {} design", s.channel), &d.coords)?;
             }
             if let Some(n) = &s.normal {
-                check_finite(&format!("sensor {} normal", s.channel), n)?;
+                let n = n.coords;
+                check_finite(&format!("sensor {} normal", s.channel), &n)?;
                 let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
                 if (len - 1.0).abs() > 1e-3 {
                     return Err(RigError::BadNormal(s.channel, len));
@@ -125,9 +133,9 @@ impl FrameSpec {
             if !legs.insert(l.name.clone()) || names.contains(&l.name) {
                 return Err(RigError::DuplicateName(l.name.clone()));
             }
-            check_finite(&format!("leg {} position", l.name), &l.position)?;
+            check_finite(&format!("leg {} position", l.name), &l.position.coords)?;
             if let Some(d) = &l.design {
-                check_finite(&format!("leg {} design", l.name), d)?;
+                check_finite(&format!("leg {} design", l.name), &d.coords)?;
             }
         }
         for d in &self.distances {
@@ -161,7 +169,7 @@ impl FrameSpec {
     }
 
     /// The design position of each sensor (`design` where kept, else `position`).
-    pub fn sensor_design(&self, s: &SensorSpec) -> [f64; 3] {
+    pub fn sensor_design(&self, s: &SensorSpec) -> Point<B> {
         s.design.unwrap_or(s.position)
     }
 
@@ -169,7 +177,7 @@ impl FrameSpec {
     /// in `design` (an already calibrated input keeps its original design, not the previous
     /// measurement). `sensors[i]` / `legs[j]` are the measured positions of `self.sensors[i]` /
     /// `self.legs[j]`; `None` leaves that entry as it was.
-    pub fn with_measured(&self, sensors: &[Option<[f64; 3]>], legs: &[Option<[f64; 3]>]) -> FrameSpec {
+    pub fn with_measured(&self, sensors: &[Option<Point<B>>], legs: &[Option<Point<B>>]) -> FrameSpec {
         let mut out = self.clone();
         for (s, m) in out.sensors.iter_mut().zip(sensors) {
             if let Some(p) = m {
@@ -187,7 +195,7 @@ impl FrameSpec {
     }
 }
 
-fn check_finite(what: &str, v: &[f64; 3]) -> Result<(), RigError> {
+fn check_finite(what: &str, v: &nalgebra::Vector3<f64>) -> Result<(), RigError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
     } else {
@@ -206,7 +214,7 @@ mod tests {
                 .map(|c| SensorSpec {
                     channel: c,
                     name: None,
-                    position: [c as f64, 0.0, 0.03],
+                    position: Point::new(c as f64, 0.0, 0.03),
                     design: None,
                     normal: None,
                 })
@@ -215,7 +223,7 @@ mod tests {
                 .iter()
                 .map(|n| LegSpec {
                     name: n.to_string(),
-                    position: [0.0; 3],
+                    position: Point::origin(),
                     design: None,
                 })
                 .collect(),
@@ -239,7 +247,7 @@ mod tests {
         s.distances[0].between[1] = "zz".into();
         assert_eq!(s.validate(), Err(RigError::UnknownLeg("zz".into())));
         let mut s = spec();
-        s.sensors[0].position[2] = f64::NAN;
+        s.sensors[0].position.coords.z = f64::NAN;
         assert!(matches!(s.validate(), Err(RigError::NotFinite(_))));
     }
 }

@@ -4,7 +4,12 @@
 //! These types are the file's schema; reading and writing it is the host's business, checking
 //! that the description makes sense is here: a rotation that is not a rotation would make every
 //! pose in W silently wrong.
+//!
+//! The origin is a [`Point<W>`] and the rotation a [`Rotation<C, W>`] (`crate::frames`), so
+//! `R_WC` cannot be applied the wrong way round; [`StationSpec::pose`] is the station's
+//! [`CToW`]. In the file they stay `[x, y, z]` and the rotation's rows.
 
+use crate::frames::{CToW, Point, Rotation, C, W};
 use lighthouse_lh1::{Fcal, Slot};
 use serde::{Deserialize, Serialize};
 
@@ -26,9 +31,10 @@ pub struct StationSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub id: Option<u32>,
     /// The station's optical centre in W, metres.
-    pub origin: [f64; 3],
-    /// `R_WC` by rows: `p_W = R·p_C + origin`.
-    pub rotation: [[f64; 3]; 3],
+    pub origin: Point<W>,
+    /// `R_WC` (by rows in the file): `p_W = R·p_C + origin`. Checked by
+    /// [`StationsSpec::validate`], not on reading.
+    pub rotation: Rotation<C, W>,
     /// Factory calibration; when absent the recording's OOTX values are used.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fcal: Option<Fcal>,
@@ -72,13 +78,14 @@ impl StationsSpec {
                     return Err(StationsError::DuplicateId(id));
                 }
             }
-            if !s.origin.iter().all(|x| x.is_finite()) {
+            if !s.origin.is_finite() {
                 return Err(StationsError::NotFinite(s.slot, "origin"));
             }
-            if !s.rotation.iter().flatten().all(|x| x.is_finite()) {
+            let rows = s.rotation.rows();
+            if !rows.iter().flatten().all(|x| x.is_finite()) {
                 return Err(StationsError::NotFinite(s.slot, "rotation"));
             }
-            let (error, det) = orthonormality(&s.rotation);
+            let (error, det) = orthonormality(&rows);
             if error > ROTATION_TOLERANCE || det <= 0.0 {
                 return Err(StationsError::NotRotation {
                     slot: s.slot,
@@ -93,6 +100,13 @@ impl StationsSpec {
     /// The station in `slot`, if any.
     pub fn station(&self, slot: Slot) -> Option<&StationSpec> {
         self.stations.iter().find(|s| s.slot == slot)
+    }
+}
+
+impl StationSpec {
+    /// The station's pose in W: `p_W = R_WC p_C + origin` (meaningful once validated).
+    pub fn pose(&self) -> CToW {
+        CToW::new(self.rotation, self.origin.coords)
     }
 }
 
@@ -122,15 +136,15 @@ mod tests {
                 StationSpec {
                     slot: Slot::First,
                     id: Some(0xF77E21F3),
-                    origin: [0.0; 3],
-                    rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                    origin: Point::origin(),
+                    rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]].into(),
                     fcal: None,
                 },
                 StationSpec {
                     slot: Slot::Second,
                     id: None,
-                    origin: [1.0, 0.0, 2.0],
-                    rotation: [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+                    origin: Point::new(1.0, 0.0, 2.0),
+                    rotation: [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]].into(),
                     fcal: Some(Fcal::default()),
                 },
             ],
@@ -144,20 +158,28 @@ mod tests {
         s.stations[1].slot = Slot::First;
         assert_eq!(s.validate(), Err(StationsError::DuplicateSlot(Slot::First)));
         let mut s = spec();
-        s.stations[1].rotation[0][0] = 0.1;
+        let mut rows = s.stations[1].rotation.rows();
+        rows[0][0] = 0.1;
+        s.stations[1].rotation = rows.into();
         assert!(matches!(s.validate(), Err(StationsError::NotRotation { .. })));
         let mut s = spec();
         // A reflection: orthonormal, determinant −1.
-        s.stations[0].rotation[2][2] = -1.0;
+        let mut rows = s.stations[0].rotation.rows();
+        rows[2][2] = -1.0;
+        s.stations[0].rotation = rows.into();
         assert!(matches!(s.validate(), Err(StationsError::NotRotation { det, .. }) if det < 0.0));
         let mut s = spec();
-        s.stations[0].origin[1] = f64::NAN;
+        s.stations[0].origin.coords.y = f64::NAN;
         assert_eq!(s.validate(), Err(StationsError::NotFinite(Slot::First, "origin")));
         assert_eq!(
             StationsSpec { stations: vec![] }.validate(),
             Err(StationsError::Empty)
         );
-        assert_eq!(spec().station(Slot::Second).unwrap().origin, [1.0, 0.0, 2.0]);
+        let second = spec().station(Slot::Second).unwrap().pose();
+        assert_eq!(second.origin(), Point::new(1.0, 0.0, 2.0));
+        // R_WC by rows: C's x axis is W's y axis.
+        let x_c = crate::frames::Direction::<C>::new_unchecked(nalgebra::Vector3::x());
+        assert_eq!(second.rotate(&x_c).coords, nalgebra::Vector3::y());
     }
 
     #[test]

@@ -8,20 +8,22 @@
 //! trimmed mean over sensor triplets ([`crate::pose::triplets`]). The spread of a set of points
 //! is `σ = sqrt(mean ‖pₙ − p̄‖²)` (RMS distance from the mean) and `relative = σ / ‖p̄‖`.
 
-use crate::pose::{self, triplets, Pose, PoseSolution};
-use nalgebra::{Vector2, Vector3};
+use crate::frames::{Point, B, C};
+use crate::image::ImagePoint;
+use crate::pose::{self, triplets, BToC, PoseSolution};
 
 /// One sample: the image point `(tan θ, tan φ)` of every sensor seen in it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImageSample {
     pub time: f64,
-    pub points: Vec<(u8, Vector2<f64>)>,
+    pub points: Vec<(u8, ImagePoint)>,
 }
 
 /// Mean, spread and distance of a set of points (metres).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Spread {
-    pub mean: Vector3<f64>,
+    /// The mean point in the station's frame.
+    pub mean: Point<C>,
     /// ‖mean‖: the distance from the lighthouse.
     pub distance: f64,
     /// RMS distance of the points from their mean.
@@ -31,14 +33,11 @@ pub struct Spread {
 }
 
 /// The spread of `points`; `None` for no points.
-pub fn spread(points: &[Vector3<f64>]) -> Option<Spread> {
-    if points.is_empty() {
-        return None;
-    }
+pub fn spread(points: &[Point<C>]) -> Option<Spread> {
+    let mean = Point::mean(points)?;
     let n = points.len() as f64;
-    let mean = points.iter().sum::<Vector3<f64>>() / n;
-    let sigma = (points.iter().map(|p| (p - mean).norm_squared()).sum::<f64>() / n).sqrt();
-    let distance = mean.norm();
+    let sigma = (points.iter().map(|p| (*p - mean).norm_squared()).sum::<f64>() / n).sqrt();
+    let distance = mean.coords.norm();
     Some(Spread {
         mean,
         distance,
@@ -75,9 +74,9 @@ impl Default for PathOptions {
 pub struct SwivelPath {
     pub times: Vec<f64>,
     /// Swivel point in frame C from the all-sensor pose, per sample.
-    pub points: Vec<Vector3<f64>>,
+    pub points: Vec<Point<C>>,
     /// The same from the triplet trimmed mean (empty when triplets are off).
-    pub triplet_points: Vec<Vector3<f64>>,
+    pub triplet_points: Vec<Point<C>>,
     /// RMS image residual of each all-sensor pose.
     pub rms: Vec<f64>,
     /// Samples dropped: fewer than three known sensors, no pose, or residual above `max_rms`.
@@ -86,9 +85,9 @@ pub struct SwivelPath {
 
 impl SwivelPath {
     /// `Δpₙ = ‖pₙ − p̄‖` per sample (what the paper's Fig. 10 plots).
-    pub fn deviations(points: &[Vector3<f64>]) -> Vec<f64> {
+    pub fn deviations(points: &[Point<C>]) -> Vec<f64> {
         match spread(points) {
-            Some(s) => points.iter().map(|p| (p - s.mean).norm()).collect(),
+            Some(s) => points.iter().map(|p| p.distance(&s.mean)).collect(),
             None => Vec::new(),
         }
     }
@@ -99,13 +98,13 @@ impl SwivelPath {
 /// pose is solved from scratch when four or more sensors are seen; with exactly three the
 /// previous sample's pose picks among the P3P solutions.
 pub fn swivel_path(
-    sensors: &[(u8, Vector3<f64>)],
-    leg: &Vector3<f64>,
+    sensors: &[(u8, Point<B>)],
+    leg: &Point<B>,
     samples: &[ImageSample],
     opts: &PathOptions,
 ) -> SwivelPath {
     let mut out = SwivelPath::default();
-    let mut previous: Option<Pose> = None;
+    let mut previous: Option<BToC> = None;
     let mut object = Vec::with_capacity(sensors.len());
     let mut image = Vec::with_capacity(sensors.len());
     for sample in samples {
@@ -151,13 +150,10 @@ mod tests {
     use super::*;
     use crate::pose::testdata::*;
     use crate::so3;
+    use nalgebra::Vector3;
 
     /// A swivel run: frame B turns about the vertical axis through `anchor`, with leg `leg` on it.
-    fn swivel_samples(
-        sensors: &[(u8, Vector3<f64>)],
-        leg: &Vector3<f64>,
-        n: usize,
-    ) -> (Vec<ImageSample>, Vector3<f64>) {
+    fn swivel_samples(sensors: &[(u8, Point<B>)], leg: &Point<B>, n: usize) -> (Vec<ImageSample>, Point<C>) {
         // Lighthouse 0.5 m above the table looking down 30°; the table normal in C.
         let tilt = so3::exp(&Vector3::new(-0.5, 0.0, 0.0));
         let up = tilt * Vector3::new(0.0, 1.0, 0.0);
@@ -168,49 +164,49 @@ mod tests {
         for k in 0..n {
             let a = k as f64 * 0.0063;
             let r = so3::exp(&(up * a)) * base;
-            let pose = Pose::new(r, anchor - r * leg);
+            let pose = BToC::from_matrix_unchecked(r, anchor - r * leg.coords);
             let points = sensors.iter().map(|(c, s)| (*c, pose.project(s))).collect();
             samples.push(ImageSample {
                 time: k as f64 / 60.0,
                 points,
             });
         }
-        (samples, anchor)
+        (samples, Point::from_coords(anchor))
     }
 
     #[test]
     fn noise_free_swivel_has_zero_spread() {
-        let sensors: Vec<(u8, Vector3<f64>)> = square_frame()
+        let sensors: Vec<(u8, Point<B>)> = square_frame()
             .into_iter()
             .enumerate()
             .map(|(i, s)| (i as u8, s))
             .collect();
-        let leg = Vector3::new(0.314, 0.0, 0.0);
+        let leg = Point::new(0.314, 0.0, 0.0);
         let (samples, anchor) = swivel_samples(&sensors, &leg, 1000);
         let path = swivel_path(&sensors, &leg, &samples, &PathOptions::default());
         assert_eq!(path.points.len(), 1000);
         assert_eq!(path.skipped, 0);
         let s = spread(&path.points).unwrap();
         assert!(s.sigma < 1e-12, "{}", s.sigma);
-        assert!((s.mean - anchor).norm() < 1e-12);
-        assert!((s.distance - anchor.norm()).abs() < 1e-12);
+        assert!(s.mean.distance(&anchor) < 1e-12);
+        assert!((s.distance - anchor.coords.norm()).abs() < 1e-12);
         let t = spread(&path.triplet_points).unwrap();
         assert!(t.sigma < 1e-11, "{}", t.sigma);
         // Wrong sensor positions make the swivel point wander.
         let mut wrong = sensors.clone();
-        wrong[2].1 += Vector3::new(0.002, -0.001, 0.0);
+        wrong[2].1 = wrong[2].1 + Vector3::new(0.002, -0.001, 0.0);
         let bad = spread(&swivel_path(&wrong, &leg, &samples, &PathOptions::default()).points).unwrap();
         assert!(bad.sigma > 1e-4, "{}", bad.sigma);
     }
 
     #[test]
     fn samples_with_too_few_known_sensors_are_skipped() {
-        let sensors: Vec<(u8, Vector3<f64>)> = square_frame()
+        let sensors: Vec<(u8, Point<B>)> = square_frame()
             .into_iter()
             .enumerate()
             .map(|(i, s)| (i as u8, s))
             .collect();
-        let leg = Vector3::zeros();
+        let leg = Point::origin();
         let (mut samples, _) = swivel_samples(&sensors, &leg, 5);
         samples[0].points.truncate(3); // three, but no previous pose yet
         samples[2].points.truncate(3); // three, resolved by the previous pose
@@ -220,10 +216,10 @@ mod tests {
         assert_eq!(path.points.len(), 2);
         assert_eq!(path.skipped, 3);
         assert!(spread(&[]).is_none());
-        let s = spread(&[Vector3::new(1.0, 0.0, 0.0), Vector3::new(-1.0, 0.0, 0.0)]).unwrap();
+        let s = spread(&[Point::new(1.0, 0.0, 0.0), Point::new(-1.0, 0.0, 0.0)]).unwrap();
         assert_eq!(s.sigma, 1.0);
         assert_eq!(
-            SwivelPath::deviations(&[Vector3::new(1.0, 0.0, 0.0), Vector3::new(3.0, 0.0, 0.0)]),
+            SwivelPath::deviations(&[Point::new(1.0, 0.0, 0.0), Point::new(3.0, 0.0, 0.0)]),
             vec![1.0, 1.0]
         );
     }

@@ -6,10 +6,11 @@
 //! frame B's origin in frame C.
 
 use anyhow::{bail, Context, Result};
+use lighthouse_geometry::frames::{self, Rotation, B, C};
 use lighthouse_geometry::kappa;
-use lighthouse_geometry::pose::Pose;
+use lighthouse_geometry::pose::BToC;
 use lighthouse_geometry::so3;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -83,9 +84,9 @@ impl Axis {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
-    pub sensors: Vec<[f64; 3]>,
-    /// Rows of the rotation of frame B in frame C.
-    pub rotation: [[f64; 3]; 3],
+    pub sensors: Vec<frames::Point<B>>,
+    /// The rotation of frame B in frame C (by rows in the file); checked by [`Config::parse`].
+    pub rotation: Rotation<B, C>,
     pub x: Axis,
     pub y: Axis,
     pub z: Axis,
@@ -118,15 +119,12 @@ impl Config {
                 self.sensors.len()
             );
         }
-        let all = self
-            .sensors
-            .iter()
-            .flatten()
-            .chain(self.rotation.iter().flatten());
-        if all.clone().any(|v| !v.is_finite()) {
+        let finite = self.sensors.iter().all(frames::Point::is_finite)
+            && self.rotation.matrix().iter().all(|v| v.is_finite());
+        if !finite {
             bail!("`sensors` and `rotation` must be finite numbers");
         }
-        if !so3::is_rotation(&self.rotation_matrix(), 1e-6) {
+        if !so3::is_rotation(self.rotation.matrix(), 1e-6) {
             bail!("`rotation` is not a rotation matrix (orthonormal rows, determinant +1)");
         }
         let mut n = 1usize;
@@ -146,20 +144,14 @@ impl Config {
         }
         Ok(())
     }
-
-    pub fn rotation_matrix(&self) -> Matrix3<f64> {
-        let r = &self.rotation;
-        Matrix3::new(
-            r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
-        )
-    }
 }
 
 /// κ at one grid point; `None` (JSON `null`) where it is undefined (a sensor behind the
 /// lighthouse, or a pose the images do not determine).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Point {
-    pub position: [f64; 3],
+    /// Frame B's origin in frame C.
+    pub position: frames::Point<C>,
     pub kappa: Option<f64>,
 }
 
@@ -185,16 +177,14 @@ impl KappaMap {
 
 /// κ over the config's grid.
 pub fn compute(config: &Config) -> KappaMap {
-    let r = config.rotation_matrix();
-    let sensors: Vec<Vector3<f64>> = config.sensors.iter().map(|s| Vector3::from(*s)).collect();
     let mut points = Vec::new();
     for x in config.x.values() {
         for y in config.y.values() {
             for z in config.z.values() {
-                let pose = Pose::new(r, Vector3::new(x, y, z));
+                let pose = BToC::new(config.rotation, Vector3::new(x, y, z));
                 points.push(Point {
-                    position: [x, y, z],
-                    kappa: kappa::kappa(&pose, &sensors).ok(),
+                    position: pose.origin(),
+                    kappa: kappa::kappa(&pose, &config.sensors).ok(),
                 });
             }
         }
@@ -229,7 +219,7 @@ mod tests {
         let far: Vec<f64> = map
             .points
             .iter()
-            .filter(|p| Vector3::from(p.position).norm() > 2.0 && p.position[0].abs() < 0.5)
+            .filter(|p| p.position.coords.norm() > 2.0 && p.position.x().abs() < 0.5)
             .filter_map(|p| p.kappa)
             .collect();
         assert!(far.iter().all(|k| (1.4..1.7).contains(k)), "{far:?}");

@@ -53,7 +53,8 @@ fn faults(corrupt: f64, drop_fraction: f64) -> LinkFaults {
     }
 }
 
-fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+fn dist(a: impl Into<[f64; 3]>, b: impl Into<[f64; 3]>) -> f64 {
+    let (a, b) = (a.into(), b.into());
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 

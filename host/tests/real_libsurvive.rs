@@ -180,7 +180,8 @@ fn static_position_in_w(
     slot: lighthouse_lh1::Slot,
     flip: [f64; 3],
 ) -> (nalgebra::Vector3<f64>, usize) {
-    use nalgebra::{Matrix3, Vector2, Vector3};
+    use lighthouse_geometry::image::ImagePoint;
+    use nalgebra::{Matrix3, Vector3};
     let s = d.station_samples(
         &lighthouse_decode::SampleOptions {
             slot: Some(slot),
@@ -199,10 +200,9 @@ fn static_position_in_w(
     for smp in &s.samples {
         let (mut ob, mut im) = (vec![], vec![]);
         for x in &smp.sensors {
-            if let Some(sp) = frame.sensor(x.channel) {
-                let p: [f64; 3] = sp.position.into();
-                ob.push(Vector3::from(p));
-                im.push(Vector2::new(x.theta.tan(), x.phi.tan()));
+            if let (Some(sp), Some(m)) = (frame.sensor(x.channel), ImagePoint::from_angles(x.theta, x.phi)) {
+                ob.push(sp.position);
+                im.push(m);
             }
         }
         if ob.len() < 5 {

@@ -6,6 +6,7 @@
 use lighthouse::calibrate::{calibrate_decoded, Calibration, Options};
 use lighthouse::validate::{self, validate_decoded};
 use lighthouse_decode::{decode_recording, Decoded};
+use lighthouse_geometry::frames::{Point, B};
 use lighthouse_geometry::rig::FrameSpec;
 use lighthouse_sim::{recording_name, simulate, Experiment, Scene, SimOptions, Truth};
 
@@ -40,16 +41,23 @@ fn true_frame(frame: &FrameSpec, truth: &Truth) -> FrameSpec {
             .iter()
             .find(|t| t.channel == s.channel)
             .unwrap()
-            .position;
+            .position
+            .into();
     }
     for l in &mut f.legs {
-        l.position = truth.legs.iter().find(|t| t.name == l.name).unwrap().position;
+        l.position = truth
+            .legs
+            .iter()
+            .find(|t| t.name == l.name)
+            .unwrap()
+            .position
+            .into();
     }
     f
 }
 
-fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+fn dist(a: &Point<B>, b: &Point<B>) -> f64 {
+    ((a.x() - b.x()).powi(2) + (a.y() - b.y()).powi(2) + (a.z() - b.z()).powi(2)).sqrt()
 }
 
 /// Largest error of a sensor-to-leg distance of `frame` against `truth` (matched by channel

@@ -6,6 +6,7 @@
 //! and angle are for the reports, the plots and the size check of a fit.
 
 use super::ConicError;
+use crate::image::ImagePoint;
 use nalgebra::{Matrix2, Matrix3, SymmetricEigen};
 
 /// A conic `a1 x² + a2 xy + a3 y² + a4 x + a5 y + a6 = 0`, coefficients of unit norm.
@@ -30,7 +31,7 @@ pub enum ConicKind {
 /// Centre, semi-axes (major first) and orientation of the major axis (radians from x).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ellipse {
-    pub centre: [f64; 2],
+    pub centre: ImagePoint,
     pub semi_axes: [f64; 2],
     pub angle: f64,
 }
@@ -143,7 +144,7 @@ impl Conic {
             angle += std::f64::consts::PI;
         }
         Ok(Ellipse {
-            centre: [c.x, c.y],
+            centre: ImagePoint::new(c.x, c.y),
             semi_axes: [semi(i_major), semi(i_minor)],
             angle,
         })
@@ -152,9 +153,9 @@ impl Conic {
 
 impl Ellipse {
     /// The point at parameter `t` (radians) on the ellipse.
-    pub fn point(&self, t: f64) -> [f64; 2] {
+    pub fn point(&self, t: f64) -> ImagePoint {
         let (s, c) = self.angle.sin_cos();
         let (x, y) = (self.semi_axes[0] * t.cos(), self.semi_axes[1] * t.sin());
-        [self.centre[0] + c * x - s * y, self.centre[1] + s * x + c * y]
+        ImagePoint::new(self.centre.x + c * x - s * y, self.centre.y + s * x + c * y)
     }
 }

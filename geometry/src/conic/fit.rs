@@ -11,26 +11,31 @@
 //! order, so they agree bit for bit.
 
 use super::{Conic, ConicError};
+use crate::image::ImagePoint;
 use nalgebra::{DMatrix, Matrix3, Matrix6, SymmetricEigen, Vector6};
 
 /// The similarity `p' = s (p − m)` that gives points mean 0 and mean distance √2 from it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Normalisation {
-    pub mean: [f64; 2],
+    pub mean: ImagePoint,
     pub scale: f64,
 }
 
 impl Normalisation {
     /// From the points (all finite, at least one).
-    pub fn of(points: &[[f64; 2]]) -> Result<Normalisation, ConicError> {
+    pub fn of(points: &[ImagePoint]) -> Result<Normalisation, ConicError> {
         let n = points.len() as f64;
-        let [mx, my] = mean_of(points);
-        let d: f64 = points.iter().map(|p| (p[0] - mx).hypot(p[1] - my)).sum::<f64>() / n;
-        Normalisation::from_parts([mx, my], d)
+        let mean = mean_of(points);
+        let d: f64 = points
+            .iter()
+            .map(|p| (p.x - mean.x).hypot(p.y - mean.y))
+            .sum::<f64>()
+            / n;
+        Normalisation::from_parts(mean, d)
     }
 
-    fn from_parts(mean: [f64; 2], mean_distance: f64) -> Result<Normalisation, ConicError> {
-        if !(mean[0].is_finite() && mean[1].is_finite() && mean_distance.is_finite()) {
+    fn from_parts(mean: ImagePoint, mean_distance: f64) -> Result<Normalisation, ConicError> {
+        if !(mean.is_finite() && mean_distance.is_finite()) {
             return Err(ConicError::NotFinite);
         }
         if mean_distance <= f64::MIN_POSITIVE * 1e10 {
@@ -45,24 +50,12 @@ impl Normalisation {
     /// `T` with `(p', 1) = T (p, 1)`.
     pub fn matrix(&self) -> Matrix3<f64> {
         let s = self.scale;
-        Matrix3::new(
-            s,
-            0.0,
-            -s * self.mean[0],
-            0.0,
-            s,
-            -s * self.mean[1],
-            0.0,
-            0.0,
-            1.0,
-        )
+        Matrix3::new(s, 0.0, -s * self.mean.x, 0.0, s, -s * self.mean.y, 0.0, 0.0, 1.0)
     }
 
-    pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
-        [
-            self.scale * (p[0] - self.mean[0]),
-            self.scale * (p[1] - self.mean[1]),
-        ]
+    /// The normalised coordinates of `p`.
+    pub fn apply(&self, p: ImagePoint) -> [f64; 2] {
+        [self.scale * (p.x - self.mean.x), self.scale * (p.y - self.mean.y)]
     }
 }
 
@@ -82,7 +75,7 @@ impl NormalisedConic {
 
     /// Sampson distance in original units, computed where it is well conditioned (Sampson
     /// distance is covariant under similarities, so it is the normalised one over the scale).
-    pub fn sampson(&self, p: [f64; 2]) -> f64 {
+    pub fn sampson(&self, p: ImagePoint) -> f64 {
         let q = self.normalisation.apply(p);
         self.conic.sampson(q[0], q[1]) / self.normalisation.scale
     }
@@ -90,30 +83,30 @@ impl NormalisedConic {
 
 /// At least five points, and a finite mean; only a non-finite mean sends us through the points
 /// one by one to tell a non-finite point (`NotFinite`) from sums that overflowed (`Degenerate`).
-fn checked_mean(points: &[[f64; 2]]) -> Result<[f64; 2], ConicError> {
+fn checked_mean(points: &[ImagePoint]) -> Result<ImagePoint, ConicError> {
     if points.len() < 5 {
         return Err(ConicError::TooFewPoints(points.len()));
     }
     let mean = mean_of(points);
-    if mean[0].is_finite() && mean[1].is_finite() {
+    if mean.is_finite() {
         return Ok(mean);
     }
     check_points(points)?;
     Err(ConicError::Degenerate)
 }
 
-pub(super) fn check_points(points: &[[f64; 2]]) -> Result<(), ConicError> {
+pub(super) fn check_points(points: &[ImagePoint]) -> Result<(), ConicError> {
     if points.len() < 5 {
         return Err(ConicError::TooFewPoints(points.len()));
     }
-    if points.iter().any(|p| !(p[0].is_finite() && p[1].is_finite())) {
+    if points.iter().any(|p| !p.is_finite()) {
         return Err(ConicError::NotFinite);
     }
     Ok(())
 }
 
 /// The reference fit: the last right singular vector of the normalised N×6 design matrix.
-pub fn fit_svd(points: &[[f64; 2]]) -> Result<NormalisedConic, ConicError> {
+pub fn fit_svd(points: &[ImagePoint]) -> Result<NormalisedConic, ConicError> {
     check_points(points)?;
     let norm = Normalisation::of(points)?;
     let x = DMatrix::from_fn(points.len(), 6, |r, c| {
@@ -146,7 +139,7 @@ pub fn fit_svd(points: &[[f64; 2]]) -> Result<NormalisedConic, ConicError> {
 ///
 /// A non-finite coordinate makes the mean non-finite, so callers that check the mean need no
 /// separate (short-circuiting, hence scalar) pass over the points for that.
-pub(super) fn mean_of(points: &[[f64; 2]]) -> [f64; 2] {
+pub(super) fn mean_of(points: &[ImagePoint]) -> ImagePoint {
     const L: usize = 8;
     let mut sx = [0.0f64; L];
     let mut sy = [0.0f64; L];
@@ -154,17 +147,17 @@ pub(super) fn mean_of(points: &[[f64; 2]]) -> [f64; 2] {
     let rest = chunks.remainder();
     for c in chunks {
         for l in 0..L {
-            sx[l] += c[l][0];
-            sy[l] += c[l][1];
+            sx[l] += c[l].x;
+            sy[l] += c[l].y;
         }
     }
     let (mut x, mut y) = (sx.iter().sum::<f64>(), sy.iter().sum::<f64>());
     for p in rest {
-        x += p[0];
-        y += p[1];
+        x += p.x;
+        y += p.y;
     }
     let n = points.len() as f64;
-    [x / n, y / n]
+    ImagePoint::new(x / n, y / n)
 }
 
 /// The 15 moments `Σ u^i v^j`, `i + j ≤ 4`, of centred points, and their mean distance.
@@ -183,7 +176,7 @@ pub(super) const fn moment_index(i: usize, j: usize) -> usize {
 /// The moments pass, on the widest vector unit the processor has. Every lane does the same
 /// IEEE operations in the same order on every path (no fused multiply–add), so the result is
 /// bit-for-bit the same with or without AVX2; only the number of lanes per instruction differs.
-pub(super) fn moments(points: &[[f64; 2]], mean: [f64; 2]) -> Moments {
+pub(super) fn moments(points: &[ImagePoint], mean: ImagePoint) -> Moments {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor has AVX2, checked just above.
@@ -194,12 +187,12 @@ pub(super) fn moments(points: &[[f64; 2]], mean: [f64; 2]) -> Moments {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn moments_avx2(points: &[[f64; 2]], mean: [f64; 2]) -> Moments {
+fn moments_avx2(points: &[ImagePoint], mean: ImagePoint) -> Moments {
     moments_lanes(points, mean)
 }
 
 #[inline(always)]
-pub(super) fn moments_lanes(points: &[[f64; 2]], mean: [f64; 2]) -> Moments {
+pub(super) fn moments_lanes(points: &[ImagePoint], mean: ImagePoint) -> Moments {
     // Lanes of independent partial sums, laid out so that each moment's lanes are one short
     // vector: the compiler turns the inner loop into SIMD and keeps the additions in flight.
     const L: usize = 8;
@@ -210,14 +203,14 @@ pub(super) fn moments_lanes(points: &[[f64; 2]], mean: [f64; 2]) -> Moments {
         let mut u = [0.0; L];
         let mut v = [0.0; L];
         for l in 0..L {
-            u[l] = c[l][0] - mean[0];
-            v[l] = c[l][1] - mean[1];
+            u[l] = c[l].x - mean.x;
+            v[l] = c[l].y - mean.y;
         }
         accumulate(&mut acc, &u, &v);
     }
     let mut tail = [[0.0f64; 1]; 16];
     for p in rest {
-        accumulate(&mut tail, &[p[0] - mean[0]], &[p[1] - mean[1]]);
+        accumulate(&mut tail, &[p.x - mean.x], &[p.y - mean.y]);
     }
     let mut m = [0.0; 15];
     m[0] = points.len() as f64;
@@ -254,7 +247,7 @@ fn accumulate<const L: usize>(acc: &mut [[f64; L]; 16], u: &[f64; L], v: &[f64; 
 
 /// The fast fit: the smallest eigenvector of the normalised 6×6 scatter matrix. Minimises the
 /// same `‖X a‖` as [`fit_svd`].
-pub fn fit_scatter(points: &[[f64; 2]]) -> Result<NormalisedConic, ConicError> {
+pub fn fit_scatter(points: &[ImagePoint]) -> Result<NormalisedConic, ConicError> {
     let mean = checked_mean(points)?;
     let mo = moments(points, mean);
     let norm = Normalisation::from_parts(mean, mo.dist)?;

@@ -8,6 +8,7 @@
 
 use super::fit::check_points;
 use super::{fit_scatter, fit_svd, Conic, ConicError, ConicKind, NormalisedConic};
+use crate::image::ImagePoint;
 
 /// Which solver [`fit_robust`] uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -59,7 +60,7 @@ pub struct ConicFit {
     pub threshold: f64,
 }
 
-fn fit_with(points: &[[f64; 2]], solver: Solver) -> Result<NormalisedConic, ConicError> {
+fn fit_with(points: &[ImagePoint], solver: Solver) -> Result<NormalisedConic, ConicError> {
     match solver {
         Solver::Svd => fit_svd(points),
         Solver::Scatter => fit_scatter(points),
@@ -80,11 +81,11 @@ fn median(v: &mut [f64]) -> f64 {
 
 /// Fits, rejects samples beyond `sigmas` robust deviations of the Sampson distance, refits,
 /// until the inlier set stops changing. Fails if the result is not a real ellipse.
-pub fn fit_robust(points: &[[f64; 2]], opts: &RobustOptions) -> Result<ConicFit, ConicError> {
+pub fn fit_robust(points: &[ImagePoint], opts: &RobustOptions) -> Result<ConicFit, ConicError> {
     check_points(points)?;
     let mut fit = fit_with(points, opts.solver)?;
     let mut inlier = vec![true; points.len()];
-    let mut kept: Vec<[f64; 2]> = Vec::with_capacity(points.len());
+    let mut kept: Vec<ImagePoint> = Vec::with_capacity(points.len());
     let mut d = vec![0.0; points.len()];
     let mut threshold = f64::INFINITY;
     for _ in 0..opts.max_rounds.max(1) {

@@ -5,6 +5,7 @@
 //! metre-sized plane coordinates lose several digits. `h₃₃ = 1` is safe because the plane's
 //! centroid, which the normalisation puts at the origin, images at a finite point.
 
+use crate::image::ImagePoint;
 use nalgebra::{Matrix3, Vector2};
 
 /// The similarity `x ↦ k (x − mean)` bringing points to mean 0 and RMS radius √2.
@@ -55,7 +56,7 @@ fn apply(h: &Matrix3<f64>, p: &Vector2<f64>) -> Vector2<f64> {
 
 /// The homography `H` with `image ≃ H · [plane; 1]`, scaled so `H₃₃ = 1`; least squares for more
 /// than four points. `None` when the points are degenerate (three collinear, or coincident).
-pub fn fit(plane: &[Vector2<f64>], image: &[Vector2<f64>]) -> Option<Matrix3<f64>> {
+pub fn fit(plane: &[Vector2<f64>], image: &[ImagePoint]) -> Option<Matrix3<f64>> {
     if plane.len() != image.len() {
         return None;
     }
@@ -64,23 +65,20 @@ pub fn fit(plane: &[Vector2<f64>], image: &[Vector2<f64>]) -> Option<Matrix3<f64
 
 /// [`fit`] with the plane points given by index, so a caller holding them in another form (the
 /// pose start's sensors in their principal frame) need not collect them into a `Vec` first.
-pub(crate) fn fit_with(
-    image: &[Vector2<f64>],
-    plane: impl Fn(usize) -> Vector2<f64>,
-) -> Option<Matrix3<f64>> {
+pub(crate) fn fit_with(image: &[ImagePoint], plane: impl Fn(usize) -> Vector2<f64>) -> Option<Matrix3<f64>> {
     let n = image.len();
     if n < 4 {
         return None;
     }
     let tp = Normaliser::of(n, &plane)?;
-    let ti = Normaliser::of(n, |i| image[i])?;
+    let ti = Normaliser::of(n, |i| image[i].vector())?;
     // Normal equations of the DLT, upper triangle only, solved by LDLᵀ (they are a Gram
     // matrix): a fraction of the cost of a pivoting LU at 8×8.
     let mut ata = [[0.0f64; 8]; 8];
     let mut atb = [0.0f64; 8];
     for (i, m) in image.iter().enumerate() {
         let p = tp.apply(&plane(i));
-        let m = ti.apply(m);
+        let m = ti.apply(&m.vector());
         let r1 = [p.x, p.y, 1.0, 0.0, 0.0, 0.0, -p.x * m.x, -p.y * m.x];
         let r2 = [0.0, 0.0, 0.0, p.x, p.y, 1.0, -p.x * m.y, -p.y * m.y];
         for a in 0..8 {
@@ -114,7 +112,7 @@ mod tests {
             .iter()
             .map(|&(x, y)| Vector2::new(x - 0.11, y - 0.12))
             .collect();
-        let image: Vec<_> = plane.iter().map(|p| apply(&h, p)).collect();
+        let image: Vec<ImagePoint> = plane.iter().map(|p| apply(&h, p).into()).collect();
         let fitted = fit(&plane[..4], &image[..4]).unwrap();
         assert!((fitted - h).norm() < 1e-12, "{fitted}");
         let fitted = fit(&plane, &image).unwrap();
@@ -122,5 +120,7 @@ mod tests {
         assert!(fit(&plane[..3], &image[..3]).is_none());
         let same = vec![Vector2::new(0.1, 0.1); 4];
         assert!(fit(&same, &image[..4]).is_none());
+        let flat = vec![ImagePoint::new(0.1, 0.1); 4];
+        assert!(fit(&plane[..4], &flat).is_none());
     }
 }

@@ -7,7 +7,9 @@
 //! homography cannot tell apart to first order (the "flip"); the caller refines both and keeps
 //! the one with the smaller reprojection error.
 
-use super::{homography, principal_frame, Pose, PoseError};
+use super::{homography, principal_frame, BToC, PoseError};
+use crate::frames::{Point, B};
+use crate::image::ImagePoint;
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 /// The two IPPE rotations of the plane frame (plane z = 0) from the homography's Jacobian `j`
@@ -76,15 +78,19 @@ fn decompose(v: &Vector2<f64>, j: &Matrix2<f64>) -> Option<[Matrix3<f64>; 2]> {
 
 /// Least-squares translation for a known rotation: `u (r₃·s + t_z) = r₁·s + t_x`, etc. is linear
 /// in `t`.
-pub fn translation_for(
+///
+/// Out of line: inlined into [`candidates_in`] (its only caller) it made the compiler build the
+/// two candidates on the stack and copy them out, a net loss measured on the pose bench.
+#[inline(never)]
+fn translation_for(
     rotation: &Matrix3<f64>,
-    object: &[Vector3<f64>],
-    image: &[Vector2<f64>],
+    object: &[Point<B>],
+    image: &[ImagePoint],
 ) -> Option<Vector3<f64>> {
     let mut ata = Matrix3::zeros();
     let mut atb = Vector3::zeros();
     for (s, m) in object.iter().zip(image) {
-        let q = rotation * s;
+        let q = rotation * s.coords;
         let r1 = Vector3::new(1.0, 0.0, -m.x);
         let r2 = Vector3::new(0.0, 1.0, -m.y);
         ata += r1 * r1.transpose() + r2 * r2.transpose();
@@ -95,22 +101,23 @@ pub fn translation_for(
 
 /// Both IPPE poses of frame B for sensors that lie (nearly) in a plane; at least four sensors.
 /// Sensors slightly off the plane are projected onto it for the start only.
-pub fn candidates(object: &[Vector3<f64>], image: &[Vector2<f64>]) -> Result<[Pose; 2], PoseError> {
+pub fn candidates(object: &[Point<B>], image: &[ImagePoint]) -> Result<[BToC; 2], PoseError> {
     candidates_in(object, image, &principal_frame(object))
 }
 
 /// [`candidates`] with the sensors' principal frame (centroid, axes, extents) already known.
 pub(crate) fn candidates_in(
-    object: &[Vector3<f64>],
-    image: &[Vector2<f64>],
+    object: &[Point<B>],
+    image: &[ImagePoint],
     frame: &(Vector3<f64>, Matrix3<f64>, Vector3<f64>),
-) -> Result<[Pose; 2], PoseError> {
+) -> Result<[BToC; 2], PoseError> {
     if object.len() < 4 {
         return Err(PoseError::TooFewPoints(object.len()));
     }
     let (c, e) = (frame.0, frame.1);
     let et = e.transpose();
-    let h = homography::fit_with(image, |i| (et * (object[i] - c)).xy()).ok_or(PoseError::Degenerate)?;
+    let h =
+        homography::fit_with(image, |i| (et * (object[i].coords - c)).xy()).ok_or(PoseError::Degenerate)?;
     // With H₃₃ = 1 the plane origin images at (h₁₃, h₂₃) and the Jacobian there is
     // J_ab = h_ab − h_3b h_a3.
     let v = Vector2::new(h[(0, 2)], h[(1, 2)]);
@@ -121,12 +128,13 @@ pub(crate) fn candidates_in(
         h[(1, 1)] - h[(2, 1)] * h[(1, 2)],
     );
     let rots = decompose(&v, &j).ok_or(PoseError::Degenerate)?;
-    let mut out = [Pose::identity(); 2];
+    let mut out = [BToC::identity(); 2];
     for (k, rp) in rots.iter().enumerate() {
         // Plane frame P: s = c + E (q, 0); so s_C = R_p Eᵀ (s − c) + t_p = R s + T.
         let r = rp * et;
         let t = translation_for(&r, object, image).ok_or(PoseError::Degenerate)?;
-        out[k] = Pose::new(r, t);
+        // Products of rotations: rotations to rounding.
+        out[k] = BToC::from_matrix_unchecked(r, t);
     }
     Ok(out)
 }
@@ -146,7 +154,7 @@ mod tests {
             let image = images(&truth, &object);
             let c = candidates(&object, &image).unwrap();
             for p in &c {
-                assert!(so3::is_rotation(&p.rotation, 1e-12));
+                assert!(so3::is_rotation(p.matrix(), 1e-12));
             }
             let best = c
                 .iter()

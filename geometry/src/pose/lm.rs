@@ -8,7 +8,9 @@
 //! rotation and translation steps decouple), the unknowns are `R` and the centroid's position
 //! `T_c = T + R c`, and a step `(δ, t)` updates `R ← exp([δ]×) R`, `T_c ← T_c + t`.
 
-use super::Pose;
+use super::BToC;
+use crate::frames::{Point, B};
+use crate::image::ImagePoint;
 use nalgebra::{Matrix2x3, Matrix3, Vector2, Vector3};
 
 /// Stopping rules.
@@ -39,14 +41,15 @@ impl Default for LmOptions {
 }
 
 /// Sum of squared image-point residuals; infinite when a sensor is not in front (z ≤ 0).
-pub fn cost(pose: &Pose, object: &[Vector3<f64>], image: &[Vector2<f64>]) -> f64 {
+#[inline]
+pub fn cost(pose: &BToC, object: &[Point<B>], image: &[ImagePoint]) -> f64 {
     let mut c = 0.0;
     for (s, m) in object.iter().zip(image) {
-        let p = pose.transform(s);
+        let p = pose.transform(s).coords;
         if p.z <= 0.0 || !p.z.is_finite() {
             return f64::INFINITY;
         }
-        c += (Vector2::new(p.x / p.z, p.y / p.z) - m).norm_squared();
+        c += (Vector2::new(p.x / p.z, p.y / p.z) - m.vector()).norm_squared();
     }
     c
 }
@@ -64,7 +67,7 @@ pub fn projection_jacobian(p: &Vector3<f64>) -> Matrix2x3<f64> {
 pub fn residual_and_jacobian(
     q: &Vector3<f64>,
     p: &Vector3<f64>,
-    m: &Vector2<f64>,
+    m: &ImagePoint,
 ) -> (Vector2<f64>, [[f64; 6]; 2]) {
     let iz = 1.0 / p.z;
     let (u, v) = (p.x * iz, p.y * iz);
@@ -101,8 +104,8 @@ struct Normal {
 /// (the test checks the result against that product).
 #[inline]
 fn normal_equations(
-    object: &[Vector3<f64>],
-    image: &[Vector2<f64>],
+    object: &[Point<B>],
+    image: &[ImagePoint],
     c: &Vector3<f64>,
     r: &Matrix3<f64>,
     tc: &Vector3<f64>,
@@ -115,7 +118,7 @@ fn normal_equations(
     let mut tt = [0.0f64; 4];
     let mut g = [0.0f64; 6];
     for (s, m) in object.iter().zip(image) {
-        let q = r * (s - c);
+        let q = r * (s.coords - c);
         let p = q + tc;
         if !(p.z > 0.0 && p.z.is_finite()) {
             return None;
@@ -162,15 +165,15 @@ fn normal_equations(
 /// The cost alone at `(r, tc)`: for the last step, whose Jacobian nobody needs.
 #[inline]
 fn cost_centred(
-    object: &[Vector3<f64>],
-    image: &[Vector2<f64>],
+    object: &[Point<B>],
+    image: &[ImagePoint],
     c: &Vector3<f64>,
     r: &Matrix3<f64>,
     tc: &Vector3<f64>,
 ) -> f64 {
     let mut cost = 0.0;
     for (s, m) in object.iter().zip(image) {
-        let p = r * (s - c) + tc;
+        let p = r * (s.coords - c) + tc;
         if !(p.z > 0.0 && p.z.is_finite()) {
             return f64::INFINITY;
         }
@@ -221,14 +224,14 @@ fn rotate_left(d: &Vector3<f64>, r: &Matrix3<f64>) -> Matrix3<f64> {
 /// closed form on exact data, a warm start from the previous sample) thus costs one pass with
 /// the Jacobian, one 6×6 solve and one pass without.
 pub fn refine(
-    object: &[Vector3<f64>],
-    image: &[Vector2<f64>],
-    start: &Pose,
+    object: &[Point<B>],
+    image: &[ImagePoint],
+    start: &BToC,
     opts: &LmOptions,
 ) -> super::PoseSolution {
     let n = object.len().max(1);
-    let c = object.iter().sum::<Vector3<f64>>() / n as f64;
-    let mut r = start.rotation;
+    let c = object.iter().map(|s| s.coords).sum::<Vector3<f64>>() / n as f64;
+    let mut r = *start.matrix();
     let mut tc = start.translation + r * c;
     let mut lambda = 1e-6;
     let mut iterations = 0;
@@ -295,7 +298,8 @@ pub fn refine(
             break;
         }
     }
-    let pose = Pose::new(r, tc - r * c);
+    // `r` is exp([δ]×) applied to a rotation at every step: a rotation to rounding.
+    let pose = BToC::from_matrix_unchecked(r, tc - r * c);
     super::PoseSolution {
         pose,
         rms: (cur.cost / n as f64).sqrt(),
@@ -321,14 +325,14 @@ mod tests {
             let pose = random_pose(&mut rng);
             let image: Vec<_> = images(&pose, &object)
                 .iter()
-                .map(|m| m + Vector2::new(0.003, -0.002))
+                .map(|m| *m + Vector2::new(0.003, -0.002))
                 .collect();
-            let c = object.iter().sum::<Vector3<f64>>() / object.len() as f64;
-            let tc = pose.translation + pose.rotation * c;
-            let ne = normal_equations(&object, &image, &c, &pose.rotation, &tc).unwrap();
+            let c = object.iter().map(|s| s.coords).sum::<Vector3<f64>>() / object.len() as f64;
+            let tc = pose.translation + pose.matrix() * c;
+            let ne = normal_equations(&object, &image, &c, pose.matrix(), &tc).unwrap();
             let (mut jtj, mut jtr, mut cost) = ([[0.0f64; 6]; 6], [0.0f64; 6], 0.0);
             for (s, m) in object.iter().zip(&image) {
-                let q = pose.rotation * (s - c);
+                let q = pose.matrix() * (s.coords - c);
                 let (res, rows) = residual_and_jacobian(&q, &(q + tc), m);
                 cost += res.norm_squared();
                 for k in 0..2 {
@@ -357,7 +361,7 @@ mod tests {
     fn rotate_left_is_exp_times_r() {
         let mut rng = Lcg(8);
         for k in 0..200 {
-            let r = random_pose(&mut rng).rotation;
+            let r = *random_pose(&mut rng).matrix();
             let axis = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
             let angle = 10f64.powf(rng.range(-9.0, 0.0)) * if k % 2 == 0 { 1.0 } else { 3.0 };
             let d = axis.normalize() * angle;
@@ -373,9 +377,9 @@ mod tests {
         let mut rng = Lcg(21);
         for _ in 0..20 {
             let pose = random_pose(&mut rng);
-            let s = Vector3::new(rng.range(-0.2, 0.2), rng.range(-0.2, 0.2), rng.range(-0.05, 0.05));
-            let m = Vector2::new(0.01, -0.02);
-            let q = pose.rotation * s;
+            let s = Point::new(rng.range(-0.2, 0.2), rng.range(-0.2, 0.2), rng.range(-0.05, 0.05));
+            let m = ImagePoint::new(0.01, -0.02);
+            let q = pose.matrix() * s.coords;
             let p = q + pose.translation;
             let (r0, rows) = residual_and_jacobian(&q, &p, &m);
             assert!((r0 - (pose.project(&s) - m)).norm() < 1e-15);
@@ -387,7 +391,7 @@ mod tests {
                     let d = Vector3::new(e[0], e[1], e[2]);
                     let t = Vector3::new(e[3], e[4], e[5]);
                     let pp = so3::exp(&d) * q + pose.translation + t;
-                    Vector2::new(pp.x / pp.z, pp.y / pp.z) - m
+                    Vector2::new(pp.x / pp.z, pp.y / pp.z) - m.vector()
                 };
                 let fd = (moved(&e) - moved(&(-e))) / (2.0 * h);
                 for k in 0..2 {
@@ -412,7 +416,7 @@ mod tests {
         let sol = refine(&object, &image, &truth, &LmOptions::default());
         assert!(pose_error(&sol.pose, &truth) < 1e-14);
         // A start with the frame behind the lighthouse cannot be evaluated.
-        let behind = Pose::new(truth.rotation, -truth.translation);
+        let behind = BToC::new(truth.rotation, -truth.translation);
         assert!(refine(&object, &image, &behind, &LmOptions::default())
             .rms
             .is_infinite());

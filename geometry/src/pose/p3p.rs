@@ -8,8 +8,10 @@
 //! pose by aligning the two triangles. Up to four poses come out; they all image exactly, so
 //! choosing among them needs a fourth sensor or a reference pose.
 
-use super::Pose;
-use nalgebra::{Matrix3, Vector2, Vector3};
+use super::BToC;
+use crate::frames::{Point, B};
+use crate::image::ImagePoint;
+use nalgebra::{Matrix3, Vector3};
 
 type Poly = [f64; 5]; // ascending coefficients, degree ≤ 4
 
@@ -187,8 +189,9 @@ fn polish_depths(mut l: [f64; 3], c: [f64; 3], a: [f64; 3]) -> [f64; 3] {
     l
 }
 
-/// The rigid transform taking triangle `b` onto triangle `c` (exact when they are congruent).
-fn align(b: &[Vector3<f64>; 3], c: &[Vector3<f64>; 3]) -> Option<Pose> {
+/// The rigid transform taking triangle `b` (in B) onto triangle `c` (in C; exact when they are
+/// congruent).
+fn align(b: &[Vector3<f64>; 3], c: &[Vector3<f64>; 3]) -> Option<BToC> {
     let frame = |t: &[Vector3<f64>; 3]| -> Option<Matrix3<f64>> {
         let e1 = (t[1] - t[0]).try_normalize(1e-300)?;
         let e3 = e1.cross(&(t[2] - t[0])).try_normalize(1e-300)?;
@@ -199,16 +202,15 @@ fn align(b: &[Vector3<f64>; 3], c: &[Vector3<f64>; 3]) -> Option<Pose> {
     let r = fc * fb.transpose();
     let cb = (b[0] + b[1] + b[2]) / 3.0;
     let cc = (c[0] + c[1] + c[2]) / 3.0;
-    Some(Pose::new(r, cc - r * cb))
+    // Two orthonormal frames: a rotation to rounding.
+    Some(BToC::from_matrix_unchecked(r, cc - r * cb))
 }
 
 /// All poses (up to four) that image the three sensors `object` exactly at `image`, with every
 /// sensor in front of the lighthouse.
-pub fn solve(object: &[Vector3<f64>; 3], image: &[Vector2<f64>; 3]) -> Vec<Pose> {
-    let y: Vec<Vector3<f64>> = image
-        .iter()
-        .map(|m| Vector3::new(m.x, m.y, 1.0).normalize())
-        .collect();
+pub fn solve(object: &[Point<B>; 3], image: &[ImagePoint; 3]) -> Vec<BToC> {
+    let y: Vec<Vector3<f64>> = image.iter().map(|m| m.ray().coords).collect();
+    let object = object.map(|s| s.coords);
     let d2 = |i: usize, j: usize| (object[i] - object[j]).norm_squared();
     let scale = d2(0, 2);
     if scale <= 0.0 || !scale.is_finite() {
@@ -230,7 +232,7 @@ pub fn solve(object: &[Vector3<f64>; 3], image: &[Vector2<f64>; 3]) -> Vec<Pose>
     for i in 0..5 {
         quartic[i] = a13 * (nn[i] - 2.0 * c12 * nd[i] + dd[i]) - a12 * gdd[i];
     }
-    let mut out: Vec<Pose> = Vec::new();
+    let mut out: Vec<BToC> = Vec::new();
     for v in real_roots(&quartic) {
         let dv = den[0] + den[1] * v;
         if v <= 0.0 || dv.abs() < 1e-14 {
@@ -250,8 +252,8 @@ pub fn solve(object: &[Vector3<f64>; 3], image: &[Vector2<f64>; 3]) -> Vec<Pose>
         if (d23 - a23).abs() > 1e-6 * (1.0 + a23) {
             continue;
         }
-        if let Some(p) = align(object, &pts) {
-            if p.rotation.iter().all(|x| x.is_finite()) && !out.iter().any(|q| q.distance_to(&p) < 1e-9) {
+        if let Some(p) = align(&object, &pts) {
+            if p.matrix().iter().all(|x| x.is_finite()) && !out.iter().any(|q| q.distance_to(&p) < 1e-9) {
                 out.push(p);
             }
         }
@@ -261,7 +263,7 @@ pub fn solve(object: &[Vector3<f64>; 3], image: &[Vector2<f64>; 3]) -> Vec<Pose>
 
 /// Indices of three sensors spanning a large triangle (largest area among the first few
 /// candidates), the best-conditioned P3P start.
-pub fn spread_triplet(object: &[Vector3<f64>]) -> [usize; 3] {
+pub fn spread_triplet(object: &[Point<B>]) -> [usize; 3] {
     let n = object.len().min(8);
     let mut best = ([0, 1, 2], -1.0);
     for i in 0..n {
@@ -361,7 +363,7 @@ mod tests {
             worst = worst.max(best);
             for p in &sols {
                 for (o, m) in obj.iter().zip(&img) {
-                    assert!((p.project(o) - m).norm() < 1e-8);
+                    assert!((p.project(o) - *m).norm() < 1e-8);
                 }
             }
         }
@@ -372,19 +374,19 @@ mod tests {
     #[test]
     fn degenerate_triangles_give_no_pose() {
         let obj = [
-            Vector3::zeros(),
-            Vector3::new(1.0, 0.0, 0.0),
-            Vector3::new(2.0, 0.0, 0.0),
+            Point::origin(),
+            Point::new(1.0, 0.0, 0.0),
+            Point::new(2.0, 0.0, 0.0),
         ];
         let img = [
-            Vector2::new(0.0, 0.0),
-            Vector2::new(0.1, 0.0),
-            Vector2::new(0.2, 0.0),
+            ImagePoint::new(0.0, 0.0),
+            ImagePoint::new(0.1, 0.0),
+            ImagePoint::new(0.2, 0.0),
         ];
         for p in solve(&obj, &img) {
-            assert!(p.rotation.iter().all(|x| x.is_finite()));
+            assert!(p.matrix().iter().all(|x| x.is_finite()));
         }
-        let same = [Vector3::zeros(); 3];
+        let same = [Point::origin(); 3];
         assert!(solve(&same, &img).is_empty());
     }
 }

@@ -2,8 +2,9 @@
 //! of frame B (the swivel point) mapped by each, and the mean of those points after dropping the
 //! worst 25 % (the ones farthest from the plain mean).
 
-use super::{solve_near, Pose, PoseError};
-use nalgebra::{Vector2, Vector3};
+use super::{solve_near, BToC, PoseError};
+use crate::frames::{Point, B, C};
+use crate::image::ImagePoint;
 
 /// Fraction of triplet points dropped by the paper's trimmed mean.
 pub const TRIM_FRACTION: f64 = 0.25;
@@ -23,30 +24,28 @@ pub fn combinations(n: usize) -> Vec<[usize; 3]> {
 
 /// Mean of `points` after dropping the `floor(fraction · n)` points farthest from their plain
 /// mean (one of four for the paper's four triplets). `None` for no points.
-pub fn trimmed_mean(points: &[Vector3<f64>], fraction: f64) -> Option<Vector3<f64>> {
-    if points.is_empty() {
-        return None;
-    }
+pub fn trimmed_mean<F>(points: &[Point<F>], fraction: f64) -> Option<Point<F>> {
+    let mean = Point::mean(points)?;
     let n = points.len();
-    let mean = points.iter().sum::<Vector3<f64>>() / n as f64;
     let drop = ((fraction.clamp(0.0, 1.0) * n as f64).floor() as usize).min(n - 1);
     let mut by_dist: Vec<(f64, usize)> = points
         .iter()
         .enumerate()
-        .map(|(i, p)| ((p - mean).norm(), i))
+        .map(|(i, p)| (p.distance(&mean), i))
         .collect();
     by_dist.sort_by(|a, b| a.0.total_cmp(&b.0));
     let keep = &by_dist[..n - drop];
-    Some(keep.iter().map(|&(_, i)| points[i]).sum::<Vector3<f64>>() / keep.len() as f64)
+    let sum: nalgebra::Vector3<f64> = keep.iter().map(|&(_, i)| points[i].coords).sum();
+    Some(Point::from_coords(sum / keep.len() as f64))
 }
 
 /// One pose per sensor triplet, each chosen nearest to `reference` (normally the all-sensor pose
 /// of the same sample). Triplets without a pose are left out.
 pub fn triplet_poses(
-    object: &[Vector3<f64>],
-    image: &[Vector2<f64>],
-    reference: &Pose,
-) -> Result<Vec<([usize; 3], Pose)>, PoseError> {
+    object: &[Point<B>],
+    image: &[ImagePoint],
+    reference: &BToC,
+) -> Result<Vec<([usize; 3], BToC)>, PoseError> {
     super::check_inputs(object, image)?;
     let mut out = Vec::new();
     for t in combinations(object.len()) {
@@ -63,13 +62,13 @@ pub fn triplet_poses(
 
 /// The paper's estimate of a frame-B point `point` in frame C: trimmed mean over triplets.
 pub fn triplet_point(
-    object: &[Vector3<f64>],
-    image: &[Vector2<f64>],
-    reference: &Pose,
-    point: &Vector3<f64>,
-) -> Result<Vector3<f64>, PoseError> {
+    object: &[Point<B>],
+    image: &[ImagePoint],
+    reference: &BToC,
+    point: &Point<B>,
+) -> Result<Point<C>, PoseError> {
     let poses = triplet_poses(object, image, reference)?;
-    let pts: Vec<Vector3<f64>> = poses.iter().map(|(_, p)| p.transform(point)).collect();
+    let pts: Vec<Point<C>> = poses.iter().map(|(_, p)| p.transform(point)).collect();
     trimmed_mean(&pts, TRIM_FRACTION).ok_or(PoseError::NoSolution)
 }
 
@@ -81,24 +80,26 @@ mod tests {
     #[test]
     fn trimmed_mean_drops_the_farthest_quarter() {
         let pts = [
-            Vector3::new(1.0, 0.0, 0.0),
-            Vector3::new(1.2, 0.0, 0.0),
-            Vector3::new(0.8, 0.2, 0.0),
-            Vector3::new(5.0, 5.0, 5.0),
+            Point::<B>::new(1.0, 0.0, 0.0),
+            Point::<B>::new(1.2, 0.0, 0.0),
+            Point::<B>::new(0.8, 0.2, 0.0),
+            Point::<B>::new(5.0, 5.0, 5.0),
         ];
         // Plain mean (2, 1.3, 1.25); the outlier is farthest and goes.
         let m = trimmed_mean(&pts, 0.25).unwrap();
-        assert!((m - Vector3::new(1.0, 0.2 / 3.0, 0.0)).norm() < 1e-15);
+        assert!(m.distance(&Point::new(1.0, 0.2 / 3.0, 0.0)) < 1e-15);
         // Eight points: two dropped.
-        let mut eight: Vec<_> = (0..6).map(|i| Vector3::new(i as f64 * 0.01, 0.0, 0.0)).collect();
-        eight.push(Vector3::new(9.0, 0.0, 0.0));
-        eight.push(Vector3::new(0.0, -7.0, 0.0));
+        let mut eight: Vec<_> = (0..6)
+            .map(|i| Point::<B>::new(i as f64 * 0.01, 0.0, 0.0))
+            .collect();
+        eight.push(Point::<B>::new(9.0, 0.0, 0.0));
+        eight.push(Point::<B>::new(0.0, -7.0, 0.0));
         let m = trimmed_mean(&eight, 0.25).unwrap();
-        assert!((m - Vector3::new(0.025, 0.0, 0.0)).norm() < 1e-15);
+        assert!(m.distance(&Point::new(0.025, 0.0, 0.0)) < 1e-15);
         // Three points: none dropped (floor of 0.75).
         let m = trimmed_mean(&pts[..3], 0.25).unwrap();
-        assert!((m - Vector3::new(1.0, 0.2 / 3.0, 0.0)).norm() < 1e-15);
-        assert!(trimmed_mean(&[], 0.25).is_none());
+        assert!(m.distance(&Point::new(1.0, 0.2 / 3.0, 0.0)) < 1e-15);
+        assert!(trimmed_mean::<B>(&[], 0.25).is_none());
         assert_eq!(combinations(4), vec![[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]]);
     }
 
@@ -106,7 +107,7 @@ mod tests {
     fn triplet_point_is_exact_on_exact_images() {
         let mut rng = Lcg(31);
         let object = square_frame();
-        let leg = Vector3::new(0.314, 0.0, 0.0);
+        let leg = Point::<B>::new(0.314, 0.0, 0.0);
         for _ in 0..20 {
             let truth = random_pose(&mut rng);
             let image = images(&truth, &object);
@@ -114,7 +115,7 @@ mod tests {
             let poses = triplet_poses(&object, &image, &all.pose).unwrap();
             assert_eq!(poses.len(), 4);
             let p = triplet_point(&object, &image, &all.pose, &leg).unwrap();
-            assert!((p - truth.transform(&leg)).norm() < 1e-11);
+            assert!(p.distance(&truth.transform(&leg)) < 1e-11);
         }
     }
 }

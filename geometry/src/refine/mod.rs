@@ -28,7 +28,15 @@
 //! * [`solver`]: Levenberg–Marquardt with the headings eliminated by a Schur complement;
 //! * [`outliers`]: the passes that drop outlying image points and solve again.
 
-pub mod model;
+//!
+//! The public types carry their frames (`crate::frames`): sensor and leg positions are
+//! [`Point<B>`]s, a run's swivel point a [`Point<C>`], its tilt `A_j` a [`Rotation<Table, C>`]
+//! and the frame's tilt `T` a [`Rotation<B, Table>`], so `q = A_j Rz(ψ) T (s − p_j) + c_j`
+//! reads off the types. Inside, the solver works on plain nalgebra values in centred
+//! coordinates ([`solver`]); the projection and its Jacobian ([`model`]) are the solver's own
+//! business and not public.
+
+pub(crate) mod model;
 pub mod outliers;
 pub mod priors;
 pub mod solver;
@@ -36,11 +44,12 @@ pub mod start;
 #[cfg(test)]
 mod tests;
 
-pub use model::{point_jacobian, PointInputs, PointJacobian};
+pub(crate) use model::{point_jacobian, PointInputs};
 pub use outliers::MAX_REJECT_PASSES;
 pub use start::{start_run, RunStart};
 
-use nalgebra::{Matrix3, Vector3};
+use crate::frames::{Direction, Point, Rotation, Table, B, C};
+use crate::image::ImagePoint;
 
 /// One image point of one sensor in a sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,7 +57,7 @@ pub struct Observation {
     /// Index into the sensors.
     pub sensor: usize,
     /// `(tan θ, tan φ)`.
-    pub image: [f64; 2],
+    pub image: ImagePoint,
     /// Time of the θ and of the φ hit relative to the sample time, seconds.
     pub dt: [f64; 2],
 }
@@ -68,20 +77,20 @@ pub struct SwivelSample {
 pub struct SwivelRun {
     /// Index into the legs of the leg standing still.
     pub leg: usize,
-    /// Start value of `A_j` (B's z axis in C is its third column).
-    pub tilt: Matrix3<f64>,
-    /// Start value of the swivel point `c_j` in C.
-    pub anchor: Vector3<f64>,
+    /// Start value of `A_j` (the swivel axis in C is its third column).
+    pub tilt: Rotation<Table, C>,
+    /// Start value of the swivel point `c_j`.
+    pub anchor: Point<C>,
     pub samples: Vec<SwivelSample>,
 }
 
 /// What the adjustment needs.
 #[derive(Debug, Clone, Copy)]
 pub struct BundleInput<'a> {
-    /// Start sensor positions in B (their mean z is kept: see the gauge in [`priors`]).
-    pub sensors: &'a [[f64; 3]],
-    /// Start leg positions in B (z is kept: the tips are the contact points).
-    pub legs: &'a [[f64; 3]],
+    /// Start sensor positions (their mean z is kept: see the gauge in [`priors`]).
+    pub sensors: &'a [Point<B>],
+    /// Start leg positions (z is kept: the tips are the contact points).
+    pub legs: &'a [Point<B>],
     /// Hand-measured leg distances `(leg a, leg b, length)`.
     pub distances: &'a [(usize, usize, f64)],
     pub runs: &'a [SwivelRun],
@@ -101,8 +110,8 @@ pub struct BundleInput<'a> {
 /// One run after the adjustment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSolution {
-    pub tilt: Matrix3<f64>,
-    pub anchor: Vector3<f64>,
+    pub tilt: Rotation<Table, C>,
+    pub anchor: Point<C>,
     pub headings: Vec<f64>,
     /// RMS image residual (per coordinate) of this run at the solution.
     pub rms: f64,
@@ -111,11 +120,11 @@ pub struct RunSolution {
 /// The adjusted frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BundleSolution {
-    pub sensors: Vec<[f64; 3]>,
-    pub legs: Vec<[f64; 3]>,
+    pub sensors: Vec<Point<B>>,
+    pub legs: Vec<Point<B>>,
     /// `T`: the frame's tilt on the table, the swivel axis in B being `Tᵀ e_z` (identity unless
     /// [`BundleInput::frame_tilt`]; its turn about z is arbitrary).
-    pub frame_tilt: Matrix3<f64>,
+    pub frame_tilt: Rotation<B, Table>,
     pub runs: Vec<RunSolution>,
     /// RMS image residual per coordinate at the start and at the solution.
     pub rms_before: f64,
@@ -127,6 +136,13 @@ pub struct BundleSolution {
     pub iterations: usize,
     /// Image points dropped as outliers (see [`BundleInput::reject_sigmas`]).
     pub rejected: usize,
+}
+
+impl BundleSolution {
+    /// The swivel axis in B, `Tᵀ e_z` (B's z unless the frame tilt was estimated).
+    pub fn swivel_axis(&self) -> Direction<B> {
+        self.frame_tilt.inverse().rotate(&Direction::z_axis())
+    }
 }
 
 /// Why the adjustment could not run.
@@ -157,7 +173,7 @@ pub enum RefineError {
 /// point at the latest solution (so a good point that a gross outlier pushed off the first fit
 /// comes back), until the set of kept points stops changing (at most [`MAX_REJECT_PASSES`]).
 pub fn refine(input: &BundleInput) -> Result<BundleSolution, RefineError> {
-    let first = solver::solve(input, Matrix3::identity(), input.sensors)?;
+    let first = solver::solve(input, nalgebra::Matrix3::identity(), input.sensors)?;
     match input.reject_sigmas {
         None => Ok(first),
         Some(k) => outliers::reject(input, first, k),

@@ -10,8 +10,11 @@
 //!   again a constant added to every heading, so it has two.
 //!
 //! The Jacobian is analytic because it is evaluated for every image point in every iteration,
-//! which is the whole cost of the adjustment; it is public so that tests can hold it against
-//! finite differences.
+//! which is the whole cost of the adjustment; the tests hold it against finite differences.
+//!
+//! It works on plain nalgebra values in the solver's centred coordinates (B with its origin at
+//! the legs' centroid): the typed positions and rotations of the public API are unwrapped once,
+//! where the solver takes its input, not once per image point.
 
 use super::Observation;
 use crate::so3::hat;
@@ -27,7 +30,7 @@ pub(super) fn rz(psi: f64) -> Matrix3<f64> {
 /// x, y, z (3), leg x, y (2), the frame's tilt on the table δx, δy (2, `T ← exp([δx, δy, 0]×) T`),
 /// run tilt δx, δy and anchor (5), heading (1).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PointJacobian {
+pub(crate) struct PointJacobian {
     pub residual: [f64; 2],
     pub d_sensor: [[f64; 3]; 2],
     pub d_leg: [[f64; 2]; 2],
@@ -40,7 +43,7 @@ pub struct PointJacobian {
 /// observation itself. B's origin is free (the solver puts it at the legs' centroid): moving it
 /// moves `s` and `p_j` alike, and only `s − p_j` enters.
 #[derive(Debug, Clone, Copy)]
-pub struct PointInputs<'a> {
+pub(crate) struct PointInputs<'a> {
     /// `s`: the observed sensor's position in B.
     pub sensor: &'a Vector3<f64>,
     /// `p_j`: the tip of the leg that stands still during the run, in B.
@@ -64,7 +67,7 @@ pub struct PointInputs<'a> {
 
 /// The residual `project(q) − image` of one observation and its analytic Jacobian. `None`
 /// when the point is not in front of the lighthouse.
-pub fn point_jacobian(at: &PointInputs) -> Option<PointJacobian> {
+pub(crate) fn point_jacobian(at: &PointInputs) -> Option<PointJacobian> {
     let PointInputs {
         sensor: s,
         leg: p,
@@ -76,6 +79,7 @@ pub fn point_jacobian(at: &PointInputs) -> Option<PointJacobian> {
         obs,
     } = *at;
     let u = frame * (s - p);
+    let image = [obs.image.x, obs.image.y];
     let mut out = PointJacobian {
         residual: [0.0; 2],
         d_sensor: [[0.0; 3]; 2],
@@ -95,7 +99,7 @@ pub fn point_jacobian(at: &PointInputs) -> Option<PointJacobian> {
             return None;
         }
         let proj = q[k] / q.z;
-        out.residual[k] = proj - obs.image[k];
+        out.residual[k] = proj - image[k];
         // d proj / d q
         let mut g = Vector3::zeros();
         g[k] = 1.0 / q.z;

@@ -9,7 +9,6 @@
 
 use super::solver::solve;
 use super::{point_jacobian, BundleInput, BundleSolution, PointInputs, RefineError, SwivelRun, SwivelSample};
-use nalgebra::Vector3;
 
 /// Passes of outlier rejection at most.
 pub const MAX_REJECT_PASSES: usize = 4;
@@ -65,7 +64,7 @@ pub(super) fn reject(
                 runs: &runs,
                 ..*input
             },
-            current.frame_tilt,
+            *current.frame_tilt.matrix(),
             // The heights' gauge stays the input's: it is not a pure gauge for the distances
             // between sensors and legs, so it must not follow an outlier-pulled first pass.
             input.sensors,
@@ -93,7 +92,7 @@ fn inliers(
     let mut norms = Vec::new();
     let mut flag = 0;
     for (run, rs) in input.runs.iter().zip(&sol.runs) {
-        let p = Vector3::from(sol.legs[run.leg]);
+        let p = sol.legs[run.leg].coords;
         for (smp, &psi0) in run.samples.iter().zip(&rs.headings) {
             let m = smp.observations.len();
             let stale = kept.is_some_and(|f| f[flag..flag + m].iter().all(|&x| !x));
@@ -104,15 +103,15 @@ fn inliers(
                 // outlier among the sample's points does not move it.
                 let mut each = Vec::with_capacity(m);
                 for o in &smp.observations {
-                    let s = Vector3::from(sol.sensors[o.sensor]);
+                    let s = sol.sensors[o.sensor].coords;
                     let mut a = psi0;
                     for _ in 0..10 {
                         let pj = point_jacobian(&PointInputs {
                             sensor: &s,
                             leg: &p,
-                            frame: &sol.frame_tilt,
-                            tilt: &rs.tilt,
-                            anchor: &rs.anchor,
+                            frame: sol.frame_tilt.matrix(),
+                            tilt: rs.tilt.matrix(),
+                            anchor: &rs.anchor.coords,
                             heading: a,
                             rate: smp.rate,
                             obs: o,
@@ -131,13 +130,13 @@ fn inliers(
                 }
             }
             for o in &smp.observations {
-                let s = Vector3::from(sol.sensors[o.sensor]);
+                let s = sol.sensors[o.sensor].coords;
                 let pj = point_jacobian(&PointInputs {
                     sensor: &s,
                     leg: &p,
-                    frame: &sol.frame_tilt,
-                    tilt: &rs.tilt,
-                    anchor: &rs.anchor,
+                    frame: sol.frame_tilt.matrix(),
+                    tilt: rs.tilt.matrix(),
+                    anchor: &rs.anchor.coords,
                     heading: psi,
                     rate: smp.rate,
                     obs: o,

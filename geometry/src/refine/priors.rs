@@ -16,6 +16,7 @@
 //! Without the gauge conditions the normal equations are singular in those directions.
 
 use super::solver::{Problem, State};
+use crate::frames::{Point, B};
 use nalgebra::Vector3;
 
 /// What the gauge conditions hold the solution to, in the solver's coordinates.
@@ -32,7 +33,7 @@ pub(super) struct Gauge {
 
 impl Gauge {
     /// From the start legs and the sensors whose heights' mean and slope are to be kept.
-    pub(super) fn new(legs0: Vec<Vector3<f64>>, heights_ref: &[[f64; 3]]) -> Gauge {
+    pub(super) fn new(legs0: Vec<Vector3<f64>>, heights_ref: &[Point<B>]) -> Gauge {
         let nl = legs0.len();
         let legs0_centroid = legs0.iter().sum::<Vector3<f64>>() / nl as f64;
         let legs0_spread = (legs0
@@ -43,7 +44,7 @@ impl Gauge {
         // Height-slope gauge weights: the sensors' start x and y about their mean, each scaled to
         // unit norm (so a slope residual is a height, weighted like the distances).
         let ns = heights_ref.len();
-        let reference: Vec<Vector3<f64>> = heights_ref.iter().map(|p| Vector3::from(*p)).collect();
+        let reference: Vec<Vector3<f64>> = heights_ref.iter().map(|p| p.coords).collect();
         let s_mean = reference.iter().sum::<Vector3<f64>>() / ns as f64;
         let mut slope_weights = vec![[0.0; 2]; ns];
         for k in 0..2 {

@@ -16,6 +16,7 @@ use super::{
     point_jacobian, BundleInput, BundleSolution, Observation, PointInputs, RefineError, RunSolution,
     SwivelRun,
 };
+use crate::frames::{Point, Rotation, B};
 use crate::so3::{exp, nearest_rotation};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -75,23 +76,27 @@ impl<'a> Problem<'a> {
     pub(super) fn new(
         input: &'a BundleInput<'a>,
         frame0: Matrix3<f64>,
-        heights_ref: &[[f64; 3]],
+        heights_ref: &[Point<B>],
     ) -> (Problem<'a>, State) {
         let nl = input.legs.len();
-        let mut centre = input.legs.iter().map(|p| Vector3::from(*p)).sum::<Vector3<f64>>() / nl as f64;
+        let mut centre = input.legs.iter().map(|p| p.coords).sum::<Vector3<f64>>() / nl as f64;
         centre.z = 0.0;
         // The runs' anchors are in C; moving B's origin by `centre` moves p_j by −centre and leaves
         // `c_j` (the leg tip in C) where it is.
         let st0 = State {
-            sensors: input.sensors.iter().map(|p| Vector3::from(*p) - centre).collect(),
-            legs: input.legs.iter().map(|p| Vector3::from(*p) - centre).collect(),
+            sensors: input.sensors.iter().map(|p| p.coords - centre).collect(),
+            legs: input.legs.iter().map(|p| p.coords - centre).collect(),
             frame: if input.frame_tilt {
                 nearest_rotation(&frame0)
             } else {
                 Matrix3::identity()
             },
-            tilts: input.runs.iter().map(|r| nearest_rotation(&r.tilt)).collect(),
-            anchors: input.runs.iter().map(|r| r.anchor).collect(),
+            tilts: input
+                .runs
+                .iter()
+                .map(|r| nearest_rotation(r.tilt.matrix()))
+                .collect(),
+            anchors: input.runs.iter().map(|r| r.anchor.coords).collect(),
             headings: input
                 .runs
                 .iter()
@@ -291,7 +296,7 @@ impl Problem<'_> {
 
 fn check(input: &BundleInput) -> Result<(), RefineError> {
     let (ns, nl) = (input.sensors.len(), input.legs.len());
-    let finite3 = |v: &[[f64; 3]]| v.iter().all(|p| p.iter().all(|x| x.is_finite()));
+    let finite3 = |v: &[Point<B>]| v.iter().all(Point::is_finite);
     let positive = |x: f64| x > 0.0 && x.is_finite();
     let ok = finite3(input.sensors)
         && finite3(input.legs)
@@ -319,7 +324,7 @@ fn check(input: &BundleInput) -> Result<(), RefineError> {
         if r.leg >= nl {
             return Err(RefineError::BadLeg(r.leg, nl));
         }
-        if !(r.tilt.iter().all(|x| x.is_finite()) && r.anchor.iter().all(|x| x.is_finite())) {
+        if !(r.tilt.matrix().iter().all(|x| x.is_finite()) && r.anchor.is_finite()) {
             return Err(RefineError::NotFinite);
         }
         for s in &r.samples {
@@ -330,7 +335,7 @@ fn check(input: &BundleInput) -> Result<(), RefineError> {
                 if o.sensor >= ns {
                     return Err(RefineError::BadSensor(o.sensor, ns));
                 }
-                if !o.image.iter().chain(&o.dt).all(|x| x.is_finite()) {
+                if !(o.image.is_finite() && o.dt.iter().all(|x| x.is_finite())) {
                     return Err(RefineError::NotFinite);
                 }
                 seen[o.sensor] = true;
@@ -348,7 +353,7 @@ fn check(input: &BundleInput) -> Result<(), RefineError> {
 pub(super) fn solve(
     input: &BundleInput,
     frame0: Matrix3<f64>,
-    heights_ref: &[[f64; 3]],
+    heights_ref: &[Point<B>],
 ) -> Result<BundleSolution, RefineError> {
     check(input)?;
     let (pb, st0) = Problem::new(input, frame0, heights_ref);
@@ -389,7 +394,7 @@ pub(super) fn solve(
         }
     }
     let (img, _, per_run) = pb.image_cost(&st).ok_or(RefineError::Behind)?;
-    let back = |v: &Vector3<f64>| -> [f64; 3] { (v + pb.centre).into() };
+    let back = |v: &Vector3<f64>| Point::from_coords(v + pb.centre);
     let distance_residuals = input
         .distances
         .iter()
@@ -398,11 +403,12 @@ pub(super) fn solve(
     Ok(BundleSolution {
         sensors: st.sensors.iter().map(back).collect(),
         legs: st.legs.iter().map(back).collect(),
-        frame_tilt: st.frame,
+        // Every update goes through `nearest_rotation`: rotations.
+        frame_tilt: Rotation::from_matrix_unchecked(st.frame),
         runs: (0..input.runs.len())
             .map(|j| RunSolution {
-                tilt: st.tilts[j],
-                anchor: st.anchors[j],
+                tilt: Rotation::from_matrix_unchecked(st.tilts[j]),
+                anchor: Point::from_coords(st.anchors[j]),
                 headings: st.headings[j].clone(),
                 rms: (per_run[j].0 / per_run[j].1.max(1) as f64).sqrt(),
             })

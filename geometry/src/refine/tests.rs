@@ -3,19 +3,25 @@
 use super::model::rz;
 use super::solver::{Problem, State};
 use super::*;
+use crate::frames::{BToC, Point, Rotation, B};
 use crate::pose::testdata::Lcg;
 use crate::so3::exp;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 struct World {
-    sensors: Vec<[f64; 3]>,
-    legs: Vec<[f64; 3]>,
+    sensors: Vec<Point<B>>,
+    legs: Vec<Point<B>>,
     distances: Vec<(usize, usize, f64)>,
     runs: Vec<SwivelRun>,
 }
 
-fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    (Vector3::from(*a) - Vector3::from(*b)).norm()
+fn dist(a: &Point<B>, b: &Point<B>) -> f64 {
+    a.distance(b)
+}
+
+/// A rotation from a matrix the test made of rotations.
+fn rot<F, T>(m: Matrix3<f64>) -> Rotation<F, T> {
+    Rotation::from_matrix_unchecked(m)
 }
 
 /// The seed paper's square frame, each leg swivelled in front of a lighthouse 1 m away,
@@ -27,16 +33,16 @@ fn world(rng: &mut Lcg, samples: usize) -> World {
 /// [`world`] with the sensors at `heights` and the frame tilted by `frame` on the table.
 fn world_with(rng: &mut Lcg, samples: usize, heights: &[f64; 4], frame: &Matrix3<f64>) -> World {
     let sensors = vec![
-        [0.0418, 0.0400, heights[0]],
-        [0.0406, 0.2736, heights[1]],
-        [0.2712, 0.2716, heights[2]],
-        [0.2729, 0.0403, heights[3]],
+        Point::new(0.0418, 0.0400, heights[0]),
+        Point::new(0.0406, 0.2736, heights[1]),
+        Point::new(0.2712, 0.2716, heights[2]),
+        Point::new(0.2729, 0.0403, heights[3]),
     ];
     let legs = vec![
-        [0.0, 0.0, 0.0],
-        [-0.0015, 0.3159, 0.0],
-        [0.3151, 0.3130, 0.0],
-        [0.3140, -0.0012, 0.0],
+        Point::new(0.0, 0.0, 0.0),
+        Point::new(-0.0015, 0.3159, 0.0),
+        Point::new(0.3151, 0.3130, 0.0),
+        Point::new(0.3140, -0.0012, 0.0),
     ];
     let mut distances = Vec::new();
     for a in 0..4 {
@@ -64,11 +70,14 @@ fn world_with(rng: &mut Lcg, samples: usize, heights: &[f64; 4], frame: &Matrix3
                     let mut image = [0.0; 2];
                     for k in 0..2 {
                         let a = heading + rate * dt[k];
-                        let q = tilt * rz(a) * frame * (Vector3::from(sensors[i]) - Vector3::from(*leg_pos))
-                            + anchor;
+                        let q = tilt * rz(a) * frame * (sensors[i] - *leg_pos) + anchor;
                         image[k] = q[k] / q.z;
                     }
-                    Observation { sensor: i, image, dt }
+                    Observation {
+                        sensor: i,
+                        image: image.into(),
+                        dt,
+                    }
                 })
                 .collect();
             smp.push(SwivelSample {
@@ -79,8 +88,8 @@ fn world_with(rng: &mut Lcg, samples: usize, heights: &[f64; 4], frame: &Matrix3
         }
         runs.push(SwivelRun {
             leg,
-            tilt,
-            anchor,
+            tilt: rot(tilt),
+            anchor: Point::from_coords(anchor),
             samples: smp,
         });
     }
@@ -92,9 +101,13 @@ fn world_with(rng: &mut Lcg, samples: usize, heights: &[f64; 4], frame: &Matrix3
     }
 }
 
-fn perturb(v: &[[f64; 3]], rng: &mut Lcg, by: f64) -> Vec<[f64; 3]> {
+fn perturb(v: &[Point<B>], rng: &mut Lcg, by: f64) -> Vec<Point<B>> {
     v.iter()
-        .map(|p| [p[0] + rng.range(-by, by), p[1] + rng.range(-by, by), p[2]])
+        .map(|p| {
+            let x = p.x() + rng.range(-by, by);
+            let y = p.y() + rng.range(-by, by);
+            Point::new(x, y, p.z())
+        })
         .collect()
 }
 
@@ -105,8 +118,9 @@ fn jacobian_matches_finite_differences() {
     let run = &w.runs[2];
     let smp = &run.samples[1];
     let o = &smp.observations[3];
-    let s = Vector3::from(w.sensors[3]);
-    let p = Vector3::from(w.legs[2]);
+    let s = w.sensors[3].coords;
+    let p = w.legs[2].coords;
+    let (tilt, anchor) = (*run.tilt.matrix(), run.anchor.coords);
     let frame = exp(&Vector3::new(0.01, -0.02, 0.3));
     let eval_f =
         |f: Matrix3<f64>, s: Vector3<f64>, p: Vector3<f64>, a: Matrix3<f64>, c: Vector3<f64>, psi: f64| {
@@ -128,8 +142,8 @@ fn jacobian_matches_finite_differences() {
         sensor: &s,
         leg: &p,
         frame: &frame,
-        tilt: &run.tilt,
-        anchor: &run.anchor,
+        tilt: &tilt,
+        anchor: &anchor,
         heading: smp.heading + 0.1,
         rate: smp.rate,
         obs: o,
@@ -141,8 +155,8 @@ fn jacobian_matches_finite_differences() {
     for k in 0..2 {
         for (c, e) in [Vector3::x(), Vector3::y(), Vector3::z()].iter().enumerate() {
             let ds = fd(
-                eval(s + e * h, p, run.tilt, run.anchor, psi),
-                eval(s - e * h, p, run.tilt, run.anchor, psi),
+                eval(s + e * h, p, tilt, anchor, psi),
+                eval(s - e * h, p, tilt, anchor, psi),
                 k,
             );
             assert!(
@@ -151,8 +165,8 @@ fn jacobian_matches_finite_differences() {
                 j.d_sensor[k][c]
             );
             let dl = fd(
-                eval(s, p + e * h, run.tilt, run.anchor, psi),
-                eval(s, p - e * h, run.tilt, run.anchor, psi),
+                eval(s, p + e * h, tilt, anchor, psi),
+                eval(s, p - e * h, tilt, anchor, psi),
                 k,
             );
             if c < 2 {
@@ -164,8 +178,8 @@ fn jacobian_matches_finite_differences() {
             let mut d = Vector3::zeros();
             d[c] = h;
             let df = fd(
-                eval_f(exp(&d) * frame, s, p, run.tilt, run.anchor, psi),
-                eval_f(exp(&-d) * frame, s, p, run.tilt, run.anchor, psi),
+                eval_f(exp(&d) * frame, s, p, tilt, anchor, psi),
+                eval_f(exp(&-d) * frame, s, p, tilt, anchor, psi),
                 k,
             );
             assert!(
@@ -179,8 +193,8 @@ fn jacobian_matches_finite_differences() {
             let mut d = Vector3::zeros();
             d[c] = h;
             let dd = fd(
-                eval(s, p, run.tilt * exp(&d), run.anchor, psi),
-                eval(s, p, run.tilt * exp(&-d), run.anchor, psi),
+                eval(s, p, tilt * exp(&d), anchor, psi),
+                eval(s, p, tilt * exp(&-d), anchor, psi),
                 k,
             );
             assert!((dd - j.d_run[k][c]).abs() < 1e-7, "tilt {k} {c}");
@@ -189,15 +203,15 @@ fn jacobian_matches_finite_differences() {
             let mut d = Vector3::zeros();
             d[c] = h;
             let dc = fd(
-                eval(s, p, run.tilt, run.anchor + d, psi),
-                eval(s, p, run.tilt, run.anchor - d, psi),
+                eval(s, p, tilt, anchor + d, psi),
+                eval(s, p, tilt, anchor - d, psi),
                 k,
             );
             assert!((dc - j.d_run[k][2 + c]).abs() < 1e-7, "anchor {k} {c}");
         }
         let dp = fd(
-            eval(s, p, run.tilt, run.anchor, psi + h),
-            eval(s, p, run.tilt, run.anchor, psi - h),
+            eval(s, p, tilt, anchor, psi + h),
+            eval(s, p, tilt, anchor, psi - h),
             k,
         );
         assert!((dp - j.d_heading[k]).abs() < 1e-7);
@@ -213,8 +227,8 @@ fn exact_swivel_data_give_back_the_true_frame() {
     let legs0 = perturb(&w.legs, &mut rng, 1e-4);
     let truth_runs = w.runs.clone();
     for r in &mut w.runs {
-        r.tilt *= exp(&Vector3::new(1e-3, -2e-3, 1e-3));
-        r.anchor += Vector3::new(2e-4, -1e-4, 3e-4);
+        r.tilt = rot(r.tilt.matrix() * exp(&Vector3::new(1e-3, -2e-3, 1e-3)));
+        r.anchor = r.anchor + Vector3::new(2e-4, -1e-4, 3e-4);
         for s in &mut r.samples {
             s.heading += 1e-3;
         }
@@ -244,8 +258,8 @@ fn exact_swivel_data_give_back_the_true_frame() {
     assert_eq!(sol.observations, 4 * 4 * 200);
     // The solution is the truth up to the gauge (a turn and shift in the plane): compare
     // every distance between points of the frame.
-    let pts_true: Vec<[f64; 3]> = w.sensors.iter().chain(&w.legs).copied().collect();
-    let pts: Vec<[f64; 3]> = sol.sensors.iter().chain(&sol.legs).copied().collect();
+    let pts_true: Vec<Point<B>> = w.sensors.iter().chain(&w.legs).copied().collect();
+    let pts: Vec<Point<B>> = sol.sensors.iter().chain(&sol.legs).copied().collect();
     let mut worst = 0.0f64;
     for a in 0..pts.len() {
         for b in a + 1..pts.len() {
@@ -255,17 +269,17 @@ fn exact_swivel_data_give_back_the_true_frame() {
     assert!(worst < 1e-9, "worst distance error {worst:e}");
     // Equal heights at the start and in truth: measured, they come back.
     for (s, t) in sol.sensors.iter().zip(&w.sensors) {
-        assert!((s[2] - t[2]).abs() < 1e-9, "z {} {}", s[2], t[2]);
+        assert!((s.z() - t.z()).abs() < 1e-9, "z {} {}", s.z(), t.z());
     }
-    assert_eq!(sol.frame_tilt, Matrix3::identity());
+    assert_eq!(sol.frame_tilt, Rotation::identity());
     assert!(sol.distance_residuals.iter().all(|r| r.abs() < 1e-9));
     // The gauge held: the legs' centroid did not move.
-    let c = |v: &[[f64; 3]]| v.iter().map(|p| Vector3::from(*p)).sum::<Vector3<f64>>() / 4.0;
-    assert!((c(&sol.legs) - c(&legs0)).norm() < 1e-9);
+    let c = |v: &[Point<B>]| Point::mean(v).unwrap();
+    assert!(c(&sol.legs).distance(&c(&legs0)) < 1e-9);
     // The runs' axes and anchors are the truth's (the anchors do not depend on the gauge).
     for (r, t) in sol.runs.iter().zip(&truth_runs) {
-        assert!((r.tilt.column(2) - t.tilt.column(2)).norm() < 1e-9);
-        assert!((r.anchor - t.anchor).norm() < 1e-9);
+        assert!((r.tilt.matrix().column(2) - t.tilt.matrix().column(2)).norm() < 1e-9);
+        assert!(r.anchor.distance(&t.anchor) < 1e-9);
         assert!(r.rms < 1e-13);
     }
 }
@@ -284,7 +298,7 @@ fn unequal_heights_and_a_tilted_frame_are_measured() {
     let mut dev = [0.8e-3, -0.5e-3, 0.6e-3, -0.3e-3];
     // Project out 1, x, y (Gram–Schmidt over the start positions).
     let mut basis: Vec<[f64; 4]> = Vec::new();
-    for f in [|_: &[f64; 3]| 1.0, |p: &[f64; 3]| p[0], |p: &[f64; 3]| p[1]] {
+    for f in [|_: &Point<B>| 1.0, |p: &Point<B>| p.x(), |p: &Point<B>| p.y()] {
         let mut b: [f64; 4] = std::array::from_fn(|i| f(&sensors0[i]));
         for e in &basis {
             let d: f64 = (0..4).map(|i| b[i] * e[i]).sum();
@@ -298,7 +312,7 @@ fn unequal_heights_and_a_tilted_frame_are_measured() {
         (0..4).for_each(|i| dev[i] -= d * e[i]);
     }
     assert!(dev.iter().all(|d| d.abs() > 1e-4), "{dev:?}");
-    let heights: [f64; 4] = std::array::from_fn(|i| sensors0[i][2] + dev[i]);
+    let heights: [f64; 4] = std::array::from_fn(|i| sensors0[i].z() + dev[i]);
     let tilt_true = exp(&Vector3::new(
         0.3f64.to_radians() * 0.6,
         0.3f64.to_radians() * 0.8,
@@ -320,10 +334,10 @@ fn unequal_heights_and_a_tilted_frame_are_measured() {
     assert!(sol.rms_before > 1e-5);
     assert!(sol.rms_after < 1e-13, "{}", sol.rms_after);
     for (s, t) in sol.sensors.iter().zip(&w.sensors) {
-        assert!((s[2] - t[2]).abs() < 1e-9, "z {} {}", s[2], t[2]);
+        assert!((s.z() - t.z()).abs() < 1e-9, "z {} {}", s.z(), t.z());
     }
-    let pts_true: Vec<[f64; 3]> = w.sensors.iter().chain(&w.legs).copied().collect();
-    let pts: Vec<[f64; 3]> = sol.sensors.iter().chain(&sol.legs).copied().collect();
+    let pts_true: Vec<Point<B>> = w.sensors.iter().chain(&w.legs).copied().collect();
+    let pts: Vec<Point<B>> = sol.sensors.iter().chain(&sol.legs).copied().collect();
     for a in 0..pts.len() {
         for b in a + 1..pts.len() {
             let e = (dist(&pts[a], &pts[b]) - dist(&pts_true[a], &pts_true[b])).abs();
@@ -332,7 +346,8 @@ fn unequal_heights_and_a_tilted_frame_are_measured() {
     }
     // The axis in B: its angle from z is the truth's (its azimuth turns with the in-plane gauge).
     let angle = |t: &Matrix3<f64>| (t.transpose() * Vector3::z()).z.acos();
-    assert!((angle(&sol.frame_tilt) - angle(&tilt_true)).abs() < 1e-9);
+    assert!((angle(sol.frame_tilt.matrix()) - angle(&tilt_true)).abs() < 1e-9);
+    assert!((sol.swivel_axis().coords.z.acos() - angle(&tilt_true)).abs() < 1e-9);
     // Without the tilt the images still fit (a tilt and sloped heights look alike), but the
     // frame is then the axis-aligned one: the heights take the slope.
     let flat = refine(&BundleInput {
@@ -344,7 +359,7 @@ fn unequal_heights_and_a_tilted_frame_are_measured() {
         .sensors
         .iter()
         .zip(&w.sensors)
-        .map(|(s, t)| (s[2] - t[2]).abs())
+        .map(|(s, t)| (s.z() - t.z()).abs())
         .fold(0.0, f64::max);
     assert!(worst_z > 1e-4, "{worst_z}");
 }
@@ -359,7 +374,7 @@ fn outlying_image_points_are_dropped() {
         (3, 77, 3, -5e-3),
     ];
     for &(j, n, i, by) in &bad {
-        w.runs[j].samples[n].observations[i].image[1] += by;
+        w.runs[j].samples[n].observations[i].image.y += by;
     }
     let sensors0 = perturb(&w.sensors, &mut rng, 1e-4);
     let legs0 = perturb(&w.legs, &mut rng, 1e-4);
@@ -378,8 +393,8 @@ fn outlying_image_points_are_dropped() {
     assert_eq!(sol.rejected, bad.len());
     assert_eq!(sol.observations, 4 * 4 * 150 - sol.rejected);
     assert!(sol.rms_after < 1e-13, "{}", sol.rms_after);
-    let pts_true: Vec<[f64; 3]> = w.sensors.iter().chain(&w.legs).copied().collect();
-    let pts: Vec<[f64; 3]> = sol.sensors.iter().chain(&sol.legs).copied().collect();
+    let pts_true: Vec<Point<B>> = w.sensors.iter().chain(&w.legs).copied().collect();
+    let pts: Vec<Point<B>> = sol.sensors.iter().chain(&sol.legs).copied().collect();
     for a in 0..pts.len() {
         for b in a + 1..pts.len() {
             let e = (dist(&pts[a], &pts[b]) - dist(&pts_true[a], &pts_true[b])).abs();
@@ -401,14 +416,14 @@ fn outlying_image_points_are_dropped() {
     for r in &mut noisy.runs {
         for smp in &mut r.samples {
             for o in &mut smp.observations {
-                for v in &mut o.image {
+                for v in [&mut o.image.x, &mut o.image.y] {
                     *v += (0..12).map(|_| rng.range(-1e-5, 1e-5)).sum::<f64>() / 2.0;
                 }
             }
         }
     }
     for &(j, n, i, by) in &bad {
-        noisy.runs[j].samples[n].observations[i].image[1] += by;
+        noisy.runs[j].samples[n].observations[i].image.y += by;
     }
     let sol = refine(&BundleInput {
         runs: &noisy.runs,
@@ -428,18 +443,22 @@ fn start_values_come_from_per_sample_poses() {
     let mut rng = Lcg(3);
     let w = world(&mut rng, 50);
     let run = &w.runs[1];
-    let p = Vector3::from(w.legs[run.leg]);
-    let poses: Vec<(Matrix3<f64>, Vector3<f64>)> = run
+    let p = w.legs[run.leg].coords;
+    let poses: Vec<BToC> = run
         .samples
         .iter()
         .map(|s| {
-            let r = run.tilt * rz(s.heading);
-            (r, run.anchor - r * p)
+            let r = run.tilt.matrix() * rz(s.heading);
+            BToC::from_matrix_unchecked(r, run.anchor.coords - r * p)
         })
         .collect();
-    let (tilt, anchor, headings) = start_run(&poses, &w.legs[run.leg]).unwrap();
-    assert!((tilt.column(2) - run.tilt.column(2)).norm() < 1e-12);
-    assert!((anchor - run.anchor).norm() < 1e-12);
+    let RunStart {
+        tilt,
+        anchor,
+        headings,
+    } = start_run(&poses, &w.legs[run.leg]).unwrap();
+    assert!((tilt.matrix().column(2) - run.tilt.matrix().column(2)).norm() < 1e-12);
+    assert!(anchor.distance(&run.anchor) < 1e-12);
     // The headings are the truth's up to one constant (the choice of A about its axis).
     let off = headings[0] - run.samples[0].heading;
     for (h, s) in headings.iter().zip(&run.samples) {
@@ -489,7 +508,7 @@ fn bad_input_is_an_error_not_a_panic() {
         Err(RefineError::NoData)
     );
     let mut five = w.sensors.clone();
-    five.push([0.1, 0.1, 0.035]);
+    five.push(Point::new(0.1, 0.1, 0.035));
     assert_eq!(
         refine(&BundleInput {
             sensors: &five,
@@ -569,8 +588,8 @@ fn schur_step_is_the_full_damped_solve() {
     let mut rng = Lcg(17);
     let mut w = world(&mut rng, 5);
     for r in &mut w.runs {
-        r.tilt *= exp(&Vector3::new(1e-3, -2e-3, 1e-3));
-        r.anchor += Vector3::new(2e-4, -1e-4, 3e-4);
+        r.tilt = rot(r.tilt.matrix() * exp(&Vector3::new(1e-3, -2e-3, 1e-3)));
+        r.anchor = r.anchor + Vector3::new(2e-4, -1e-4, 3e-4);
         for s in &mut r.samples {
             s.heading += 1e-3;
         }

@@ -9,6 +9,7 @@
 //! and the distances fix the scale, which ratios cannot.
 
 use super::{LegRatio, SensorSolution, SwivelError};
+use crate::frames::{Point, B};
 use crate::legs::Gauge;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
@@ -17,15 +18,15 @@ use nalgebra::{storage::Owned, DMatrix, DVector, Dyn};
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointInput<'a> {
     /// Starting leg positions (e.g. from `legs::solve_legs`); z kept.
-    pub legs: &'a [[f64; 3]],
+    pub legs: &'a [Point<B>],
     /// Design leg positions: the result is placed onto them by a rigid fit.
-    pub design_legs: &'a [[f64; 3]],
+    pub design_legs: &'a [Point<B>],
     /// Measured distances (leg a, leg b, length).
     pub distances: &'a [(usize, usize, f64)],
     /// Per sensor, its ratios.
     pub ratios: &'a [Vec<LegRatio>],
     /// Per sensor, the starting position (z kept).
-    pub starts: &'a [[f64; 3]],
+    pub starts: &'a [Point<B>],
     /// Uncertainty of a hand-measured distance, metres.
     pub sigma_distance: f64,
     /// Uncertainty of a radius residual `r_j − ρ_j r_max`, metres.
@@ -35,7 +36,7 @@ pub struct JointInput<'a> {
 /// Legs and sensors adjusted together.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointSolution {
-    pub legs: Vec<[f64; 3]>,
+    pub legs: Vec<Point<B>>,
     pub sensors: Vec<SensorSolution>,
 }
 /// Legs and sensors from the distances and the ratios together (see the module notes for
@@ -61,11 +62,11 @@ pub fn solve_joint(input: &JointInput) -> Result<JointSolution, SwivelError> {
             }
         }
     }
-    let start2: Vec<[f64; 2]> = input.legs.iter().map(|p| [p[0], p[1]]).collect();
+    let start2: Vec<[f64; 2]> = input.legs.iter().map(Point::xy).collect();
     let gauge = Gauge::through(&start2).ok_or(SwivelError::BadLeg(1))?;
     let mut params = gauge.params_of(&start2);
     for s in input.starts {
-        params.extend_from_slice(&[s[0], s[1]]);
+        params.extend_from_slice(&s.xy());
     }
     let mut refs = Vec::with_capacity(input.ratios.len());
     for r in input.ratios {
@@ -89,29 +90,29 @@ pub fn solve_joint(input: &JointInput) -> Result<JointSolution, SwivelError> {
         return Err(SwivelError::NoConvergence(format!("{:?}", rep.termination)));
     }
     let (legs2, sensors2) = solved.unpack(solved.p.as_slice());
-    let design2: Vec<[f64; 2]> = input.design_legs.iter().map(|p| [p[0], p[1]]).collect();
+    let design2: Vec<[f64; 2]> = input.design_legs.iter().map(Point::xy).collect();
     let place = crate::legs::Rigid2::fit(&legs2, &design2);
-    let legs: Vec<[f64; 3]> = legs2
+    let legs: Vec<Point<B>> = legs2
         .iter()
         .zip(input.legs)
         .map(|(p, l)| {
             let q = place.apply(*p);
-            [q[0], q[1], l[2]]
+            Point::new(q[0], q[1], l.z())
         })
         .collect();
     let mut sensors = Vec::with_capacity(sensors2.len());
     for ((s, r), start) in sensors2.iter().zip(input.ratios).zip(input.starts) {
         let q = place.apply(*s);
-        sensors.push(evaluate(&legs, r, [q[0], q[1], start[2]])?);
+        sensors.push(evaluate(&legs, r, Point::new(q[0], q[1], start.z()))?);
     }
     Ok(JointSolution { legs, sensors })
 }
 
 /// The solution record of a sensor at `position` (radii, residuals about the reference leg).
 fn evaluate(
-    legs: &[[f64; 3]],
+    legs: &[Point<B>],
     ratios: &[LegRatio],
-    position: [f64; 3],
+    position: Point<B>,
 ) -> Result<SensorSolution, SwivelError> {
     let reference = ratios
         .iter()
@@ -119,7 +120,7 @@ fn evaluate(
         .ok_or(SwivelError::NoReference)?;
     let radii: Vec<f64> = ratios
         .iter()
-        .map(|r| (position[0] - legs[r.leg][0]).hypot(position[1] - legs[r.leg][1]))
+        .map(|r| position.distance_xy(&legs[r.leg]))
         .collect();
     if let Some((j, &r)) = radii.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) {
         if r < 1e-3 {

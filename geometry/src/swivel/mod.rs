@@ -29,6 +29,8 @@ pub mod sensor;
 #[cfg(test)]
 mod tests;
 
+use crate::frames::{Point, B};
+
 pub use joint::{solve_joint, JointInput, JointSolution};
 pub use sensor::{axis_ratios, solve_sensor, solve_sensors};
 
@@ -45,7 +47,7 @@ pub struct LegRatio {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensorSolution {
     /// Measured x, y; z as given.
-    pub position: [f64; 3],
+    pub position: Point<B>,
     /// Index of the leg with the largest circle (the reference of the ratios).
     pub max_leg: usize,
     /// Per ratio given: `r_j − ρ_j r_max` at the solution, metres (0 for the reference leg).

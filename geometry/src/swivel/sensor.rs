@@ -7,6 +7,7 @@
 //! the right one of the mirror solutions.
 
 use super::{LegRatio, SensorSolution, SwivelError};
+use crate::frames::{Point, B};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{storage::Owned, DVector, Dyn, Vector2};
 
@@ -74,9 +75,9 @@ impl LeastSquaresProblem<f64, Dyn, nalgebra::U2> for SensorProblem {
 /// Places one sensor from its ratios about `legs` (x, y used; legs stand at z = 0), starting
 /// from `start` (whose z is kept).
 pub fn solve_sensor(
-    legs: &[[f64; 3]],
+    legs: &[Point<B>],
     ratios: &[LegRatio],
-    start: [f64; 3],
+    start: Point<B>,
 ) -> Result<SensorSolution, SwivelError> {
     if ratios.len() < 3 {
         return Err(SwivelError::TooFewLegs(ratios.len()));
@@ -102,10 +103,10 @@ pub fn solve_sensor(
         return Err(SwivelError::NoReference);
     };
     let problem = SensorProblem {
-        legs: ratios.iter().map(|r| [legs[r.leg][0], legs[r.leg][1]]).collect(),
+        legs: ratios.iter().map(|r| legs[r.leg].xy()).collect(),
         rho: ratios.iter().map(|r| r.rho).collect(),
         max: reference,
-        p: Vector2::new(start[0], start[1]),
+        p: Vector2::new(start.x(), start.y()),
     };
     let (solved, rep) = LevenbergMarquardt::new().with_patience(200).minimize(problem);
     if !rep.termination.was_successful() {
@@ -128,7 +129,7 @@ pub fn solve_sensor(
         .collect();
     let rms = (residuals.iter().map(|r| r * r).sum::<f64>() / (ratios.len() - 1) as f64).sqrt();
     Ok(SensorSolution {
-        position: [solved.p.x, solved.p.y, start[2]],
+        position: Point::new(solved.p.x, solved.p.y, start.z()),
         max_leg: ratios[solved.max].leg,
         residuals,
         rms,
@@ -139,9 +140,9 @@ pub fn solve_sensor(
 /// Places every sensor (see the module notes: under the axis model the sensors do not couple,
 /// so this is the per-sensor solve, whether or not the sensors share a plane).
 pub fn solve_sensors(
-    legs: &[[f64; 3]],
+    legs: &[Point<B>],
     ratios: &[Vec<LegRatio>],
-    starts: &[[f64; 3]],
+    starts: &[Point<B>],
 ) -> Vec<Result<SensorSolution, SwivelError>> {
     ratios
         .iter()
@@ -151,8 +152,8 @@ pub fn solve_sensors(
 }
 
 /// Ratios `r_j / r_max` of a sensor at `s` about `legs` (axis model): for tests and simulation.
-pub fn axis_ratios(legs: &[[f64; 3]], s: [f64; 3]) -> Vec<LegRatio> {
-    let r: Vec<f64> = legs.iter().map(|l| (s[0] - l[0]).hypot(s[1] - l[1])).collect();
+pub fn axis_ratios(legs: &[Point<B>], s: Point<B>) -> Vec<LegRatio> {
+    let r: Vec<f64> = legs.iter().map(|l| s.distance_xy(l)).collect();
     let rmax = r.iter().copied().fold(0.0, f64::max);
     r.iter()
         .enumerate()

@@ -9,12 +9,12 @@
 
 use super::{Options, RefinedRun, Refinement, SensorResult};
 use lighthouse_decode::Sample;
-use lighthouse_geometry::image::image_point;
+use lighthouse_geometry::frames::{Point, B};
+use lighthouse_geometry::image::ImagePoint;
 use lighthouse_geometry::legs::{LegSolution, LegSource};
-use lighthouse_geometry::pose;
+use lighthouse_geometry::pose::{self, BToC};
 use lighthouse_geometry::refine::{self as bundle_math, BundleInput, Observation, SwivelRun, SwivelSample};
 use lighthouse_geometry::rig::FrameSpec;
-use nalgebra::{Matrix3, Vector2, Vector3};
 
 /// A per-sample pose worse than this (≈ rad) is a bad sample, not a start value.
 const MAX_POSE_RMS: f64 = 1e-3;
@@ -29,8 +29,7 @@ const MIN_HEADING_SPAN: f64 = std::f64::consts::PI / 6.0;
 struct Posed {
     index: usize,
     time: f64,
-    rotation: Matrix3<f64>,
-    translation: Vector3<f64>,
+    pose: BToC,
 }
 
 pub(super) fn bundle(
@@ -42,17 +41,16 @@ pub(super) fn bundle(
     opts: &Options,
 ) -> Result<Refinement, String> {
     let index_of = |ch: u8| frame.sensors.iter().position(|s| s.channel == ch);
-    let start_sensors: Vec<[f64; 3]> = sensors.iter().map(|s| s.position).collect();
-    let object_all: Vec<Vector3<f64>> = start_sensors.iter().map(|p| Vector3::from(*p)).collect();
+    let start_sensors: Vec<Point<B>> = sensors.iter().map(|s| s.position).collect();
     let mut bundle_runs = Vec::new();
     for (li, samples) in runs {
         let mut posed = Vec::new();
         for (k, smp) in samples.iter().enumerate() {
             let (mut object, mut image) = (Vec::new(), Vec::new());
             for x in &smp.sensors {
-                if let (Some(i), Some(p)) = (index_of(x.channel), image_point(x.theta, x.phi)) {
-                    object.push(object_all[i]);
-                    image.push(Vector2::from(p));
+                if let (Some(i), Some(p)) = (index_of(x.channel), ImagePoint::from_angles(x.theta, x.phi)) {
+                    object.push(start_sensors[i]);
+                    image.push(p);
                 }
             }
             if object.len() < 4 {
@@ -63,8 +61,7 @@ pub(super) fn bundle(
                     posed.push(Posed {
                         index: k,
                         time: smp.time,
-                        rotation: sol.pose.rotation,
-                        translation: sol.pose.translation,
+                        pose: sol.pose,
                     });
                 }
             }
@@ -72,10 +69,12 @@ pub(super) fn bundle(
         if posed.len() < 10 {
             continue;
         }
-        let poses: Vec<(Matrix3<f64>, Vector3<f64>)> =
-            posed.iter().map(|p| (p.rotation, p.translation)).collect();
-        let (tilt, anchor, headings) =
-            bundle_math::start_run(&poses, &legs.positions[*li]).map_err(|e| e.to_string())?;
+        let poses: Vec<BToC> = posed.iter().map(|p| p.pose).collect();
+        let bundle_math::RunStart {
+            tilt,
+            anchor,
+            headings,
+        } = bundle_math::start_run(&poses, &legs.positions[*li]).map_err(|e| e.to_string())?;
         // Poses that all sit at about one heading (on a saturated link only the rest before
         // the first turn kept all four sensors) leave the run's swivel axis and point free:
         // such a run bent the frame by 0.84 mm (7.9 mm with the frame tilt estimated) on the
@@ -122,7 +121,7 @@ pub(super) fn bundle(
                 .filter_map(|x| {
                     Some(Observation {
                         sensor: index_of(x.channel)?,
-                        image: image_point(x.theta, x.phi)?,
+                        image: ImagePoint::from_angles(x.theta, x.phi)?,
                         dt: [x.t_theta - smp.time, x.t_phi - smp.time],
                     })
                 })
@@ -176,15 +175,13 @@ pub(super) fn bundle(
             sol.rms_after, opts.refine_max_rms
         ));
     }
-    let shift = |a: &[f64; 3], b: &[f64; 3]| (a[0] - b[0]).hypot(a[1] - b[1]);
-    let shift3 = |a: &[f64; 3], b: &[f64; 3]| (Vector3::from(*a) - Vector3::from(*b)).norm();
     let max_shift = start_sensors
         .iter()
         .zip(&sol.sensors)
         .chain(legs.positions.iter().zip(&sol.legs))
-        .map(|(a, b)| shift3(a, b))
+        .map(|(a, b)| a.distance(b))
         .fold(0.0, f64::max);
-    let axis = sol.frame_tilt.transpose() * Vector3::z();
+    let axis = sol.swivel_axis().coords;
     let frame_tilt_deg = opts
         .refine_frame_tilt
         .then(|| axis.z.clamp(-1.0, 1.0).acos().to_degrees());
@@ -193,7 +190,7 @@ pub(super) fn bundle(
         // Radii about the refined legs, and the ratio residual they leave.
         for (leg, r) in s.radii.iter_mut() {
             if let Some(l) = leg_names.iter().position(|n| n == leg) {
-                *r = shift(p, &sol.legs[l]);
+                *r = p.distance_xy(&sol.legs[l]);
             }
         }
         if let Some(&r_max) = s.radii.get(&s.max_leg) {

@@ -40,6 +40,7 @@ pub use tracks::{ConicResult, Track};
 use crate::io::swivel_args::SwivelRecording;
 use anyhow::{bail, Result};
 use lighthouse_decode::{Decoded, Pairing, Sample};
+use lighthouse_geometry::frames::{Point, B};
 use lighthouse_geometry::legs::{solve_legs, LegSolution, LegSource};
 use lighthouse_geometry::rig::FrameSpec;
 
@@ -181,8 +182,8 @@ pub fn calibrate_decoded(
         }
     };
 
-    let sensor_pos: Vec<Option<[f64; 3]>> = sensors.iter().map(|s| Some(s.position)).collect();
-    let leg_pos: Vec<Option<[f64; 3]>> = match legs.source {
+    let sensor_pos: Vec<Option<Point<B>>> = sensors.iter().map(|s| Some(s.position)).collect();
+    let leg_pos: Vec<Option<Point<B>>> = match legs.source {
         LegSource::Fitted | LegSource::Joint => legs.positions.iter().map(|p| Some(*p)).collect(),
         LegSource::Design(_) => vec![None; legs.positions.len()],
     };
@@ -220,10 +221,11 @@ mod tests {
     use super::tracks::fit_track;
     use super::*;
     use lighthouse_geometry::conic::Ellipse;
+    use lighthouse_geometry::image::ImagePoint;
 
-    fn ellipse(a: f64, n: usize) -> Vec<[f64; 2]> {
+    fn ellipse(a: f64, n: usize) -> Vec<ImagePoint> {
         let e = Ellipse {
-            centre: [0.02, -0.4],
+            centre: ImagePoint::new(0.02, -0.4),
             semi_axes: [a, 0.4 * a],
             angle: 0.3,
         };
@@ -240,8 +242,8 @@ mod tests {
         // A sensor 0.05 mm from the axis at ~1 m: the ellipse is 1e-4 across.
         let e = fit_track(&ellipse(5e-5, 700), &opts).unwrap_err();
         assert!(e.contains("almost on this leg's swivel axis"), "{e}");
-        let line: Vec<[f64; 2]> = (0..100)
-            .map(|k| [k as f64 * 1e-3, 0.5 * k as f64 * 1e-3])
+        let line: Vec<ImagePoint> = (0..100)
+            .map(|k| ImagePoint::new(k as f64 * 1e-3, 0.5 * k as f64 * 1e-3))
             .collect();
         assert!(fit_track(&line, &opts).unwrap_err().contains("no ellipse"));
     }

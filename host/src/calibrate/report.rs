@@ -134,10 +134,10 @@ impl Calibration {
             let _ = writeln!(
                 s,
                 " {:>10.6} {:>10.6} {:>10.6} {:>10.6} {:>10.4}",
-                x.position[0],
-                x.position[1],
-                x.design[0],
-                x.design[1],
+                x.position.x(),
+                x.position.y(),
+                x.design.x(),
+                x.design.y(),
                 x.residual * 1e3
             );
             for (leg, why) in &x.skipped {
@@ -213,10 +213,10 @@ pub fn legs_table(sol: &LegSolution, names: &[String]) -> String {
         let _ = writeln!(
             s,
             "{n:<8} {:>10.1} {:>10.1} {:>12.2} {:>12.2}",
-            d[0] * 1e3,
-            d[1] * 1e3,
-            p[0] * 1e3,
-            p[1] * 1e3
+            d.x() * 1e3,
+            d.y() * 1e3,
+            p.x() * 1e3,
+            p.y() * 1e3
         );
     }
     if !sol.distances.is_empty() {

@@ -5,6 +5,7 @@
 use super::{Options, Track};
 use anyhow::{bail, Result};
 use lighthouse_geometry::circle::radius_ratios;
+use lighthouse_geometry::frames::{Point, B};
 use lighthouse_geometry::legs::{LegSolution, LegSource};
 use lighthouse_geometry::rig::FrameSpec;
 use lighthouse_geometry::swivel::{solve_joint, solve_sensor, JointInput, LegRatio, SensorSolution};
@@ -16,8 +17,8 @@ use std::fmt::Write as _;
 pub struct SensorResult {
     pub channel: u8,
     pub name: Option<String>,
-    pub position: [f64; 3],
-    pub design: [f64; 3],
+    pub position: Point<B>,
+    pub design: Point<B>,
     /// Leg name → ρ, for the legs used.
     pub ratios: BTreeMap<String, f64>,
     /// Leg name → radius about that leg's axis at the solution, metres.
@@ -54,7 +55,7 @@ pub fn place_sensors(
             }
         }
         let design = frame.sensor_design(s);
-        let start = [design[0], design[1], s.position[2]];
+        let start = Point::new(design.x(), design.y(), s.position.z());
         let mut ratios_used: Vec<f64> = Vec::new();
         let solved = (|| -> Result<SensorSolution, String> {
             let d: Vec<f64> = used.iter().map(|u| u.1).collect();
@@ -140,7 +141,7 @@ pub fn adjust_jointly(
                 .collect()
         })
         .collect();
-    let starts: Vec<[f64; 3]> = sensors.iter().map(|s| s.position).collect();
+    let starts: Vec<Point<B>> = sensors.iter().map(|s| s.position).collect();
     let joint = solve_joint(&JointInput {
         legs: &legs.positions,
         design_legs: &legs.design,

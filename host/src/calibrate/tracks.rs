@@ -6,7 +6,7 @@ use super::Options;
 use lighthouse_decode::Sample;
 use lighthouse_geometry::circle::unit_circle;
 use lighthouse_geometry::conic::{fit_robust, ConicFit, Ellipse};
-use lighthouse_geometry::image::image_point;
+use lighthouse_geometry::image::ImagePoint;
 use lighthouse_geometry::rig::FrameSpec;
 
 /// The ellipse of one sensor on one leg.
@@ -38,7 +38,7 @@ pub fn fit_tracks(frame: &FrameSpec, leg: usize, samples: &[Sample], opts: &Opti
             let (mut times, mut theta, mut phi, mut points) = (vec![], vec![], vec![], vec![]);
             for smp in samples {
                 if let Some(x) = smp.sensor(s.channel) {
-                    if let Some(p) = image_point(x.theta, x.phi) {
+                    if let Some(p) = ImagePoint::from_angles(x.theta, x.phi) {
                         times.push(smp.time);
                         theta.push(x.theta);
                         phi.push(x.phi);
@@ -59,7 +59,7 @@ pub fn fit_tracks(frame: &FrameSpec, leg: usize, samples: &[Sample], opts: &Opti
         .collect()
 }
 
-pub(crate) fn fit_track(points: &[[f64; 2]], opts: &Options) -> Result<ConicResult, String> {
+pub(crate) fn fit_track(points: &[ImagePoint], opts: &Options) -> Result<ConicResult, String> {
     if points.len() < opts.min_samples {
         return Err(format!(
             "{} samples; at least {} are needed",

@@ -173,13 +173,13 @@ fn true_frame(frame: &FrameSpec, truth: &Truth) -> FrameSpec {
     for s in &mut f.sensors {
         if let Some(t) = truth.sensors.iter().find(|t| t.channel == s.channel) {
             s.design = Some(s.design.unwrap_or(s.position));
-            s.position = t.position;
+            s.position = t.position.into();
         }
     }
     for l in &mut f.legs {
         if let Some(t) = truth.legs.iter().find(|t| t.name == l.name) {
             l.design = Some(l.design.unwrap_or(l.position));
-            l.position = t.position;
+            l.position = t.position.into();
         }
     }
     f
@@ -202,10 +202,10 @@ fn accuracy_table(cal: &FrameSpec, truth: &Truth) -> String {
                 continue;
             };
             let true_d = dist(ts.position, tl.position);
-            worst_cal = worst_cal.max((dist(sensor.position, leg.position) - true_d).abs());
+            worst_cal = worst_cal.max((dist(sensor.position.into(), leg.position.into()) - true_d).abs());
             let design = sensor.design.unwrap_or(sensor.position);
             let leg_design = leg.design.unwrap_or(leg.position);
-            worst_design = worst_design.max((dist(design, leg_design) - true_d).abs());
+            worst_design = worst_design.max((dist(design.into(), leg_design.into()) - true_d).abs());
         }
         s.push_str(&format!(
             "  channel {:>2} {:<6} calibrated {:.3}   design {:.3}\n",

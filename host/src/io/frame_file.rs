@@ -45,6 +45,7 @@ pub fn write(path: &Path, frame: &FrameSpec, header: &str) -> anyhow::Result<()>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use lighthouse_geometry::frames::Point;
 
     const GOOD: &str = r#"# test frame
 name = "t"
@@ -84,7 +85,7 @@ length = 0.314
         let f = parse(GOOD, "good.toml").unwrap();
         assert_eq!(f.sensors.len(), 3);
         assert_eq!(f.sensors[1].name.as_deref(), Some("s2"));
-        assert_eq!(f.legs[2].position, [0.314, 0.314, 0.0]);
+        assert_eq!(f.legs[2].position, Point::new(0.314, 0.314, 0.0));
         assert_eq!(f.distances[0].length, 0.314);
     }
 
@@ -148,19 +149,19 @@ length = 0.314
     fn calibrated_frame_round_trips_and_keeps_design() {
         let f = parse(GOOD, "good.toml").unwrap();
         let m = f.with_measured(
-            &[Some([0.041, 0.039, 0.035]), None, None],
-            &[None, Some([0.001, 0.3141, 0.0]), None],
+            &[Some(Point::new(0.041, 0.039, 0.035)), None, None],
+            &[None, Some(Point::new(0.001, 0.3141, 0.0)), None],
         );
-        assert_eq!(m.sensors[0].design, Some([0.04, 0.04, 0.035]));
-        assert_eq!(m.sensors[0].position, [0.041, 0.039, 0.035]);
+        assert_eq!(m.sensors[0].design, Some(Point::new(0.04, 0.04, 0.035)));
+        assert_eq!(m.sensors[0].position, Point::new(0.041, 0.039, 0.035));
         assert_eq!(m.sensors[1].design, None);
-        assert_eq!(m.legs[1].design, Some([0.0, 0.314, 0.0]));
+        assert_eq!(m.legs[1].design, Some(Point::new(0.0, 0.314, 0.0)));
         let text = to_toml(&m, "calibrated\nby test").unwrap();
         assert!(text.starts_with("# calibrated\n# by test\n"));
         let back = parse(&text, "out.toml").unwrap();
         assert_eq!(back, m);
         // Calibrating a calibrated frame keeps the original design.
-        let again = back.with_measured(&[Some([0.05, 0.05, 0.035]), None, None], &[]);
-        assert_eq!(again.sensors[0].design, Some([0.04, 0.04, 0.035]));
+        let again = back.with_measured(&[Some(Point::new(0.05, 0.05, 0.035)), None, None], &[]);
+        assert_eq!(again.sensors[0].design, Some(Point::new(0.04, 0.04, 0.035)));
     }
 }

@@ -221,7 +221,7 @@ mod tests {
                 .map(|c| SensorSpec {
                     channel: c,
                     name: None,
-                    position: [c as f64 * 0.1, 0.1, 0.03],
+                    position: [c as f64 * 0.1, 0.1, 0.03].into(),
                     design: None,
                     normal: None,
                 })
@@ -231,7 +231,7 @@ mod tests {
                 .enumerate()
                 .map(|(i, n)| LegSpec {
                     name: n.to_string(),
-                    position: [i as f64 * 0.3, 0.0, 0.0],
+                    position: [i as f64 * 0.3, 0.0, 0.0].into(),
                     design: None,
                 })
                 .collect(),

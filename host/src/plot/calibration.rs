@@ -126,7 +126,7 @@ pub fn ellipses_svg(cal: &Calibration) -> Result<String> {
                     let e = fit.ellipse;
                     let curve = (0..=360).map(|i| {
                         let p = e.point(i as f64 * std::f64::consts::PI / 180.0);
-                        (p[0], p[1])
+                        (p.x, p.y)
                     });
                     chart
                         .draw_series(LineSeries::new(curve, BLACK.stroke_width(1)))

@@ -75,7 +75,7 @@ pub fn map_svg(config: &Config, map: &KappaMap) -> Result<String> {
                     .map_err(|e| anyhow!("plot: {e}"))?;
                 chart
                     .draw_series(map.points.iter().map(|p| {
-                        let (x, y) = (p.position[*a], p.position[*b]);
+                        let (x, y) = (p.position.coords[*a], p.position.coords[*b]);
                         let c = p.kappa.map_or(RGBColor(190, 190, 190), |k| ramp((k - lo) / span));
                         Rectangle::new([(x - ha, y - hb), (x + ha, y + hb)], c.filled())
                     }))
@@ -85,7 +85,7 @@ pub fn map_svg(config: &Config, map: &KappaMap) -> Result<String> {
                 let pts: Vec<(f64, f64)> = map
                     .points
                     .iter()
-                    .filter_map(|p| p.kappa.map(|k| (p.position[*a], k)))
+                    .filter_map(|p| p.kappa.map(|k| (p.position.coords[*a], k)))
                     .collect();
                 let ra = pts
                     .iter()

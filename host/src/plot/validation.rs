@@ -111,11 +111,11 @@ mod tests {
     #[test]
     fn draws_one_panel_per_leg_with_both_lines() {
         let f = Figures {
-            anchor: [0.0, -0.4, 0.9],
+            anchor: [0.0, -0.4, 0.9].into(),
             distance: 0.98,
             sigma: 0.0014,
             relative: 0.0014,
-            anchor_triplets: [0.0, -0.4, 0.9],
+            anchor_triplets: [0.0, -0.4, 0.9].into(),
             sigma_triplets: 0.0015,
             relative_triplets: 0.0015,
             samples: 100,

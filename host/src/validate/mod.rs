@@ -11,11 +11,11 @@ mod report;
 use crate::io::swivel_args::SwivelRecording;
 use anyhow::{bail, Result};
 use lighthouse_decode::{Decoded, FcalApplied, Pairing, Sample, SampleOptions, StationSamples};
-use lighthouse_geometry::image::image_point;
+use lighthouse_geometry::frames::{Point, B, C};
+use lighthouse_geometry::image::ImagePoint;
 use lighthouse_geometry::rig::FrameSpec;
 use lighthouse_geometry::validation::{self, ImageSample, PathOptions, Spread};
 use lighthouse_lh1::Slot;
-use nalgebra::{Vector2, Vector3};
 use serde::Serialize;
 
 /// How recordings become samples and poses.
@@ -55,13 +55,13 @@ impl Options {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Figures {
     /// Mean swivel point in frame C (all-sensor poses), metres.
-    pub anchor: [f64; 3],
+    pub anchor: Point<C>,
     pub distance: f64,
     /// RMS distance of the per-sample swivel point from its mean (all-sensor poses).
     pub sigma: f64,
     pub relative: f64,
     /// The same with the triplet trimmed mean per sample.
-    pub anchor_triplets: [f64; 3],
+    pub anchor_triplets: Point<C>,
     pub sigma_triplets: f64,
     pub relative_triplets: f64,
     /// Samples used (pose found, residual acceptable) and dropped.
@@ -104,7 +104,7 @@ pub fn image_samples(samples: &[Sample]) -> Vec<ImageSample> {
             points: s
                 .sensors
                 .iter()
-                .filter_map(|x| image_point(x.theta, x.phi).map(|p| (x.channel, Vector2::from(p))))
+                .filter_map(|x| ImagePoint::from_angles(x.theta, x.phi).map(|p| (x.channel, p)))
                 .collect(),
         })
         .collect()
@@ -114,11 +114,11 @@ fn figures(path: &validation::SwivelPath) -> Option<Figures> {
     let a: Spread = validation::spread(&path.points)?;
     let t = validation::spread(&path.triplet_points).unwrap_or(a);
     Some(Figures {
-        anchor: a.mean.into(),
+        anchor: a.mean,
         distance: a.distance,
         sigma: a.sigma,
         relative: a.relative,
-        anchor_triplets: t.mean.into(),
+        anchor_triplets: t.mean,
         sigma_triplets: t.sigma,
         relative_triplets: t.relative,
         samples: path.points.len(),
@@ -139,19 +139,15 @@ pub fn validate_leg(
     };
     let images = image_samples(&station.samples);
     let (fcal, station) = (station.fcal.clone(), station.slot);
-    let measured: Vec<(u8, Vector3<f64>)> = frame
+    let measured: Vec<(u8, Point<B>)> = frame.sensors.iter().map(|s| (s.channel, s.position)).collect();
+    let design: Vec<(u8, Point<B>)> = frame
         .sensors
         .iter()
-        .map(|s| (s.channel, Vector3::from(s.position)))
-        .collect();
-    let design: Vec<(u8, Vector3<f64>)> = frame
-        .sensors
-        .iter()
-        .map(|s| (s.channel, Vector3::from(frame.sensor_design(s))))
+        .map(|s| (s.channel, frame.sensor_design(s)))
         .collect();
     let leg_spec = &frame.legs[li];
-    let leg_measured = Vector3::from(leg_spec.position);
-    let leg_design = Vector3::from(leg_spec.design.unwrap_or(leg_spec.position));
+    let leg_measured = leg_spec.position;
+    let leg_design = leg_spec.design.unwrap_or(leg_spec.position);
     let has_design = measured != design || leg_measured != leg_design;
 
     if images.is_empty() {
@@ -167,7 +163,7 @@ pub fn validate_leg(
     let (path_d, fd) = if has_design {
         let p = validation::swivel_path(&design, &leg_design, &images, opts);
         // No pose with the design positions: every figure undefined (JSON null), none borrowed.
-        let nan = [f64::NAN; 3];
+        let nan = Point::new(f64::NAN, f64::NAN, f64::NAN);
         let f = figures(&p).unwrap_or(Figures {
             anchor: nan,
             distance: f64::NAN,
@@ -225,9 +221,10 @@ pub fn validate_recordings(
 mod tests {
     use super::*;
     use lighthouse_decode::SensorSample;
-    use lighthouse_geometry::pose::Pose;
+    use lighthouse_geometry::pose::BToC;
     use lighthouse_geometry::rig::{LegSpec, SensorSpec};
     use lighthouse_geometry::so3;
+    use nalgebra::Vector3;
 
     fn frame(offset: f64) -> FrameSpec {
         let pos = [
@@ -244,9 +241,9 @@ mod tests {
                 .map(|(i, p)| SensorSpec {
                     channel: i as u8,
                     name: None,
-                    position: [p[0] + if i == 1 { offset } else { 0.0 }, p[1], 0.035],
+                    position: Point::new(p[0] + if i == 1 { offset } else { 0.0 }, p[1], 0.035),
                     design: if offset != 0.0 {
-                        Some([p[0], p[1], 0.035])
+                        Some(Point::new(p[0], p[1], 0.035))
                     } else {
                         None
                     },
@@ -257,7 +254,7 @@ mod tests {
                 .iter()
                 .map(|(n, p)| LegSpec {
                     name: n.to_string(),
-                    position: [p[0], p[1], 0.0],
+                    position: Point::new(p[0], p[1], 0.0),
                     design: None,
                 })
                 .collect(),
@@ -279,16 +276,16 @@ mod tests {
         let up = tilt * Vector3::new(0.0, 1.0, 0.0);
         let base = tilt * so3::exp(&Vector3::new(-std::f64::consts::FRAC_PI_2, 0.0, 0.0));
         let anchor = Vector3::new(-0.03, -0.45, 0.85);
-        let p = Vector3::from(truth.legs[leg].position);
+        let p = truth.legs[leg].position.coords;
         (0..n)
             .map(|k| {
                 let r = so3::exp(&(up * (k as f64 * 0.006))) * base;
-                let pose = Pose::new(r, anchor - r * p);
+                let pose = BToC::from_matrix_unchecked(r, anchor - r * p);
                 let sensors = truth
                     .sensors
                     .iter()
                     .map(|s| {
-                        let c = pose.transform(&Vector3::from(s.position));
+                        let c = pose.transform(&s.position).coords;
                         SensorSample {
                             channel: s.channel,
                             theta: c.x.atan2(c.z),
@@ -329,7 +326,7 @@ mod tests {
 
         // A "calibrated" frame whose measured positions are the truth and design is off by 3 mm.
         let mut cal = truth.clone();
-        cal.sensors[1].design = Some([0.0445, 0.2725, 0.035]);
+        cal.sensors[1].design = Some(Point::new(0.0445, 0.2725, 0.035));
         let v = validate_leg(&cal, "l1", &one_station(samples.clone()), &PathOptions::default()).unwrap();
         assert!(v.has_design);
         assert!(v.measured.sigma < 1e-12);
@@ -392,11 +389,11 @@ mod tests {
         let mut f = crate::io::frame_file::read(std::path::Path::new(&format!("{dir}/frame.toml"))).unwrap();
         for (i, s) in f.sensors.iter_mut().enumerate() {
             s.design = Some(s.position);
-            s.position = v3(&truth["sensors"][i]);
+            s.position = v3(&truth["sensors"][i]).into();
         }
         for (i, l) in f.legs.iter_mut().enumerate() {
             l.design = Some(l.position);
-            l.position = v3(&truth["legs"][i]);
+            l.position = v3(&truth["legs"][i]).into();
         }
         let bytes = std::fs::read(format!("{dir}/swivel-l1.lhs")).unwrap();
         let decoded = lighthouse_decode::decode_recording(&bytes);
@@ -406,7 +403,7 @@ mod tests {
         assert!(l.measured.samples > 1000, "{}", l.measured.samples);
         assert!(l.measured.sigma < 1e-4, "{}", l.measured.sigma);
         assert!(l.measured.sigma_triplets < 1e-4, "{}", l.measured.sigma_triplets);
-        assert!((Vector3::from(l.measured.anchor) - anchor).norm() < 1e-4);
+        assert!((l.measured.anchor.coords - anchor).norm() < 1e-4);
         assert!(
             l.design.sigma > 10.0 * l.measured.sigma,
             "{} vs {}",

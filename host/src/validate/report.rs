@@ -3,6 +3,7 @@
 
 use super::Validation;
 use lighthouse_decode::Pairing;
+use lighthouse_geometry::frames::{Point, C};
 use lighthouse_lh1::Slot;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -14,16 +15,16 @@ struct JsonLeg<'a> {
     name: &'a str,
     samples: usize,
     skipped: usize,
-    anchor: [f64; 3],
+    anchor: Point<C>,
     distance: f64,
     sigma: f64,
     relative: f64,
     sigma_triplets: f64,
     relative_triplets: f64,
-    anchor_triplets: [f64; 3],
+    anchor_triplets: Point<C>,
     has_design: bool,
     design_samples: usize,
-    design_anchor: [f64; 3],
+    design_anchor: Point<C>,
     design_distance: f64,
     design_sigma: f64,
     design_relative: f64,
@@ -110,9 +111,9 @@ impl Validation {
                 "{:<6} {:>7} {:>9.5} {:>9.5} {:>9.5} {:>8.4} | {:>10.6} {:>6.3}% {:>10.6} {:>6.3}% | {:>10.6} {:>6.3}%",
                 l.name,
                 m.samples,
-                m.anchor[0],
-                m.anchor[1],
-                m.anchor[2],
+                m.anchor.x(),
+                m.anchor.y(),
+                m.anchor.z(),
                 m.distance,
                 m.sigma,
                 100.0 * m.relative,

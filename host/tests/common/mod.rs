@@ -4,6 +4,7 @@
 
 use lighthouse::io::frame_file;
 use lighthouse_decode as lh1;
+use lighthouse_geometry::frames::{Point, B};
 use lighthouse_geometry::rig::FrameSpec;
 use std::path::{Path, PathBuf};
 
@@ -26,17 +27,17 @@ pub fn frame_and_runs(dir: &Path) -> (FrameSpec, Vec<(String, lh1::Decoded)>) {
     (frame, decoded)
 }
 
-fn points(v: &serde_json::Value) -> Vec<[f64; 3]> {
+fn points(v: &serde_json::Value) -> Vec<Point<B>> {
     v.as_array()
         .unwrap()
         .iter()
         .map(|p| {
             let a = p.as_array().unwrap();
-            [
+            Point::new(
                 a[0].as_f64().unwrap(),
                 a[1].as_f64().unwrap(),
                 a[2].as_f64().unwrap(),
-            ]
+            )
         })
         .collect()
 }
@@ -68,6 +69,6 @@ pub fn true_frame(dir: &Path, frame: &FrameSpec) -> FrameSpec {
     out
 }
 
-pub fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+pub fn dist(a: &Point<B>, b: &Point<B>) -> f64 {
+    ((a.x() - b.x()).powi(2) + (a.y() - b.y()).powi(2) + (a.z() - b.z()).powi(2)).sqrt()
 }
