@@ -22,7 +22,8 @@
 //!
 //! * [`model`]: the projection of one image point and its analytic Jacobian (why each rotation
 //!   is perturbed on the side it is);
-//! * [`start`]: a run's start values from per-sample poses ([`start_run`]);
+//! * [`start`]: which samples start the adjustment, and the runs' start values from their
+//!   per-sample poses ([`run_starts`]);
 //! * [`priors`]: the residuals beside the images — the measured leg distances, the only source
 //!   of scale, and the gauge conditions that pin what the images cannot see;
 //! * [`solver`]: Levenberg–Marquardt with the headings eliminated by a Schur complement;
@@ -45,8 +46,8 @@ pub mod start;
 mod tests;
 
 pub(crate) use model::{point_jacobian, PointInputs};
-pub use outliers::MAX_REJECT_PASSES;
-pub use start::{start_run, RunStart};
+pub use outliers::{MAX_REJECT_PASSES, REJECT_SIGMAS};
+pub use start::{run_start, run_starts, start_run, NoStart, RunSample, RunStart};
 
 use crate::frames::{Direction, Point, Rotation, Table, B, C};
 use crate::image::ImagePoint;
@@ -166,6 +167,8 @@ pub enum RefineError {
     Singular,
     #[error("fewer than two usable poses to start a run from")]
     TooFewPoses,
+    #[error("no run has ten samples with a pose of four or more sensors over 30° of its turn")]
+    NoStart,
 }
 
 /// Adjusts sensors, legs, tilts, anchors and headings together by Levenberg–Marquardt, then,

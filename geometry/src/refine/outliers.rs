@@ -13,6 +13,11 @@ use super::{point_jacobian, BundleInput, BundleSolution, PointInputs, RefineErro
 /// Passes of outlier rejection at most.
 pub const MAX_REJECT_PASSES: usize = 4;
 
+/// The threshold calibrations use ([`BundleInput::reject_sigmas`]): image points further off
+/// than this many robust σ after a first solution are dropped (reflections); for Gaussian noise
+/// that is about four in a million.
+pub const REJECT_SIGMAS: f64 = 5.0;
+
 /// The passes after the `first` solution, points beyond `k` robust σ dropped (see the module
 /// notes); `rms_before` stays the first solution's.
 pub(super) fn reject(

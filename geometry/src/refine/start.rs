@@ -1,17 +1,69 @@
-//! Start values of a run, from the per-sample poses of the frame.
+//! Start values of the runs: which samples start the adjustment, and from what.
 //!
-//! The adjustment is non-linear in every rotation and must start near its solution. The caller
-//! already has a pose of the frame for every sample with enough sensors (`pose::solve` on the
-//! ratio solution), each one close but each with its own axis and swivel point; the run's model
-//! has a single axis, a single swivel point and one heading per sample. So the start is that
-//! model fitted to the poses in closed form, with no iteration to fail: the mean axis, the
-//! least-squares swivel point, and the heading of each pose about that axis — unwrapped along
-//! the samples, since a run can turn the frame through more than one branch of `atan2`.
+//! The adjustment is non-linear in every rotation and must start near its solution. Its start
+//! is the ratio solution's own view of each sample: the pose of the frame from every sample
+//! with enough sensors ([`crate::pose::solve`] on the current sensor positions), each one close
+//! but each with its own axis and swivel point; the run's model has a single axis, a single
+//! swivel point and one heading per sample. So [`start_run`] fits that model to the poses in
+//! closed form, with no iteration to fail: the mean axis, the least-squares swivel point, and
+//! the heading of each pose about that axis — unwrapped along the samples, since a run can turn
+//! the frame through more than one branch of `atan2`.
+//!
+//! The rules around it live here too, so that every caller starts the same adjustment from the
+//! same image points ([`run_start`] for one run, [`run_starts`] for a calibration):
+//!
+//! * a sample is posed with [`MIN_POSE_SENSORS`] or more sensors, and its pose counts when its
+//!   RMS image residual is at most [`MAX_POSE_RMS`] (a worse one is a bad sample, not a start);
+//! * a run needs [`MIN_POSED_SAMPLES`] posed samples whose headings span [`MIN_HEADING_SPAN`]:
+//!   poses that all sit at about one heading (on a saturated link only the rest before the
+//!   first turn kept all four sensors) leave the run's swivel axis and point free — such a run
+//!   bent the frame by 0.84 mm (7.9 mm with the frame tilt estimated) on the paper scene at
+//!   57,600 baud with a 256-deep FIFO, so it stays out;
+//! * the turning rate of a sample, which the adjustment holds fixed (the sensors of one sample
+//!   are struck up to ~0.6 ms apart), is the central difference of the start headings of its
+//!   posed neighbours, unless they are more than [`MAX_RATE_GAP`] away (a gap in the recording);
+//! * at most `max_samples` posed samples per run go in, evenly spaced, first and last included.
+//!
+//! The caller turns its decoded samples into [`RunSample`]s (image points by sensor index) and
+//! applies the result; nothing here knows about channels or decoders.
 
-use super::RefineError;
+use super::{Observation, RefineError, SwivelRun, SwivelSample};
 use crate::frames::{BToC, Point, Rotation, Table, B, C};
+use crate::image::ImagePoint;
+use crate::pose;
 use crate::so3::{exp, nearest_rotation};
 use nalgebra::{Matrix3, Vector3};
+
+/// A sample is posed only with at least this many sensors (three are ambiguous).
+pub const MIN_POSE_SENSORS: usize = 4;
+/// A per-sample pose worse than this RMS image residual (≈ rad) is a bad sample, not a start
+/// value.
+pub const MAX_POSE_RMS: f64 = 1e-3;
+/// A run needs at least this many posed samples.
+pub const MIN_POSED_SAMPLES: usize = 10;
+/// A run's posed samples must cover at least this much of its turn (rad, 30°).
+pub const MIN_HEADING_SPAN: f64 = std::f64::consts::PI / 6.0;
+/// Posed neighbours further apart than this (s) give no turning rate (a gap in the recording).
+pub const MAX_RATE_GAP: f64 = 0.1;
+
+/// One sample of a run as the start rules see it: its time and the image points of the sensors
+/// seen in it (`Observation::dt` relative to `time`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSample {
+    pub time: f64,
+    pub observations: Vec<Observation>,
+}
+
+/// Why a run gives no start values.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NoStart {
+    /// Fewer than [`MIN_POSED_SAMPLES`] samples have a pose.
+    TooFewPoses(usize),
+    /// The posed samples' headings span less than [`MIN_HEADING_SPAN`] (rad; NaN if undefined).
+    NarrowTurn(f64),
+    /// The poses give no start ([`start_run`]).
+    Start(RefineError),
+}
 
 /// Start values of one run.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,4 +119,116 @@ pub fn start_run(poses: &[BToC], leg: &Point<B>) -> Result<RunStart, RefineError
         anchor: Point::from_coords(anchor),
         headings,
     })
+}
+
+/// Run `leg`'s start values and the samples chosen for the adjustment, from its `samples` and
+/// the current sensor positions (indexed by [`Observation::sensor`]) and leg position, by the
+/// rules of the module notes; or why the run gives none.
+pub fn run_start(
+    leg: usize,
+    samples: &[RunSample],
+    sensors: &[Point<B>],
+    leg_position: &Point<B>,
+    max_samples: usize,
+) -> Result<SwivelRun, NoStart> {
+    // (index into `samples`, its pose), for every posed sample.
+    let mut posed: Vec<(usize, BToC)> = Vec::new();
+    let (mut object, mut image): (Vec<Point<B>>, Vec<ImagePoint>) = (Vec::new(), Vec::new());
+    for (k, smp) in samples.iter().enumerate() {
+        if smp.observations.len() < MIN_POSE_SENSORS {
+            continue;
+        }
+        object.clear();
+        image.clear();
+        for o in &smp.observations {
+            object.push(sensors[o.sensor]);
+            image.push(o.image);
+        }
+        if let Ok(sol) = pose::solve(&object, &image) {
+            if sol.rms <= MAX_POSE_RMS {
+                posed.push((k, sol.pose));
+            }
+        }
+    }
+    if posed.len() < MIN_POSED_SAMPLES {
+        return Err(NoStart::TooFewPoses(posed.len()));
+    }
+    let poses: Vec<BToC> = posed.iter().map(|(_, p)| *p).collect();
+    let RunStart {
+        tilt,
+        anchor,
+        headings,
+    } = start_run(&poses, leg_position).map_err(NoStart::Start)?;
+    let (lo, hi) = headings
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &h| {
+            (lo.min(h), hi.max(h))
+        });
+    let span = hi - lo;
+    if span.is_nan() || span < MIN_HEADING_SPAN {
+        return Err(NoStart::NarrowTurn(span));
+    }
+    let time = |n: usize| samples[posed[n].0].time;
+    let rate = |n: usize| -> f64 {
+        let lo = if n > 0 && time(n) - time(n - 1) < MAX_RATE_GAP {
+            n - 1
+        } else {
+            n
+        };
+        let hi = if n + 1 < posed.len() && time(n + 1) - time(n) < MAX_RATE_GAP {
+            n + 1
+        } else {
+            n
+        };
+        if hi == lo {
+            0.0
+        } else {
+            (headings[hi] - headings[lo]) / (time(hi) - time(lo))
+        }
+    };
+    let take = max_samples.max(1).min(posed.len());
+    let chosen = (0..take)
+        .map(|m| {
+            // Evenly spaced, first and last included.
+            let n = if take == 1 {
+                0
+            } else {
+                m * (posed.len() - 1) / (take - 1)
+            };
+            SwivelSample {
+                observations: samples[posed[n].0].observations.clone(),
+                heading: headings[n],
+                rate: rate(n),
+            }
+        })
+        .collect();
+    Ok(SwivelRun {
+        leg,
+        tilt,
+        anchor,
+        samples: chosen,
+    })
+}
+
+/// The start of every run `(leg, samples)` that has one ([`run_start`]); a run without enough
+/// posed samples or turn is left out. An error when a run's poses give no start at all, or when
+/// no run is left ([`RefineError::NoStart`]).
+pub fn run_starts(
+    runs: &[(usize, Vec<RunSample>)],
+    sensors: &[Point<B>],
+    legs: &[Point<B>],
+    max_samples: usize,
+) -> Result<Vec<SwivelRun>, RefineError> {
+    let mut out = Vec::with_capacity(runs.len());
+    for (leg, samples) in runs {
+        match run_start(*leg, samples, sensors, &legs[*leg], max_samples) {
+            Ok(run) => out.push(run),
+            Err(NoStart::TooFewPoses(_) | NoStart::NarrowTurn(_)) => {}
+            Err(NoStart::Start(e)) => return Err(e),
+        }
+    }
+    if out.is_empty() {
+        return Err(RefineError::NoStart);
+    }
+    Ok(out)
 }

@@ -467,6 +467,95 @@ fn start_values_come_from_per_sample_poses() {
     assert_eq!(start_run(&poses[..1], &w.legs[0]), Err(RefineError::TooFewPoses));
 }
 
+/// The start rules on a simulated run: posed samples, even thinning with first and last kept,
+/// the turning rate from the posed neighbours (one-sided across a gap), and the runs left out
+/// for too few poses or too little turn.
+#[test]
+fn run_starts_follow_the_start_rules() {
+    let mut rng = Lcg(29);
+    let w = world(&mut rng, 200);
+    let dt = 1.0 / 60.0;
+    let samples_of = |run: &SwivelRun| -> Vec<RunSample> {
+        run.samples
+            .iter()
+            .enumerate()
+            .map(|(n, s)| RunSample {
+                time: n as f64 * dt,
+                observations: s.observations.clone(),
+            })
+            .collect()
+    };
+    let run = &w.runs[1];
+    let samples = samples_of(run);
+    let start = run_start(run.leg, &samples, &w.sensors, &w.legs[run.leg], 50).unwrap();
+    assert_eq!(start.leg, run.leg);
+    assert_eq!(start.samples.len(), 50);
+    assert_eq!(start.samples[0].observations, samples[0].observations);
+    assert_eq!(start.samples[49].observations, samples[199].observations);
+    // Near the truth (the per-sample poses take each sample's hits as simultaneous).
+    assert!((start.tilt.matrix().column(2) - run.tilt.matrix().column(2)).norm() < 1e-3);
+    assert!(start.anchor.distance(&run.anchor) < 1e-3);
+    let off = start.samples[0].heading - run.samples[0].heading;
+    for (m, s) in start.samples.iter().enumerate() {
+        let n = m * 199 / 49;
+        assert_eq!(s.observations, samples[n].observations);
+        assert!((s.heading - run.samples[n].heading - off).abs() < 1e-3, "{m}");
+        // A pose ~1e-4 rad off over 1/60 s: the rates carry a few per cent.
+        assert!(
+            (s.rate - run.samples[n].rate).abs() < 0.05,
+            "{m}: {} {}",
+            s.rate,
+            run.samples[n].rate
+        );
+    }
+    // A gap of a second after sample 99: the rates on either side are one-sided.
+    let mut gapped = samples.clone();
+    for s in &mut gapped[100..] {
+        s.time += 1.0;
+    }
+    let all = run_start(run.leg, &gapped, &w.sensors, &w.legs[run.leg], 200).unwrap();
+    let h = |n: usize| all.samples[n].heading;
+    assert_eq!(
+        all.samples[99].rate,
+        (h(99) - h(98)) / (gapped[99].time - gapped[98].time)
+    );
+    assert_eq!(
+        all.samples[100].rate,
+        (h(101) - h(100)) / (gapped[101].time - gapped[100].time)
+    );
+    assert_eq!(
+        all.samples[50].rate,
+        (h(51) - h(49)) / (gapped[51].time - gapped[49].time)
+    );
+    // Too few posed samples: nine, or none with four sensors.
+    let few = run_start(run.leg, &samples[..9], &w.sensors, &w.legs[run.leg], 50);
+    assert_eq!(few, Err(NoStart::TooFewPoses(9)));
+    let three: Vec<RunSample> = samples
+        .iter()
+        .map(|s| RunSample {
+            observations: s.observations[..3].to_vec(),
+            ..s.clone()
+        })
+        .collect();
+    let none = run_start(run.leg, &three, &w.sensors, &w.legs[run.leg], 50);
+    assert_eq!(none, Err(NoStart::TooFewPoses(0)));
+    // Twelve samples turn the frame by ~0.1 rad: too little.
+    let narrow = run_start(run.leg, &samples[..12], &w.sensors, &w.legs[run.leg], 50);
+    assert!(
+        matches!(narrow, Err(NoStart::NarrowTurn(span)) if span < 0.2),
+        "{narrow:?}"
+    );
+    // The calibration's view: runs without a start are left out, and none left is an error.
+    let runs = vec![(1, samples.clone()), (2, samples_of(&w.runs[2])[..12].to_vec())];
+    let started = run_starts(&runs, &w.sensors, &w.legs, 50).unwrap();
+    assert_eq!(started.len(), 1);
+    assert_eq!(started[0], start);
+    assert_eq!(
+        run_starts(&runs[1..], &w.sensors, &w.legs, 50),
+        Err(RefineError::NoStart)
+    );
+}
+
 #[test]
 fn bad_input_is_an_error_not_a_panic() {
     let mut rng = Lcg(5);

@@ -1,36 +1,17 @@
 //! The bundle adjustment of the swivel runs, started from the ratio solution.
 //!
-//! Start values per run: the pose of every sample with four or more sensors
-//! (`pose::solve` on the ratio solution), from which `refine::start_run` takes the axis, the
-//! swivel point and the headings. The turning rate of a sample (for the sensors' hit times,
-//! which differ by up to ~0.6 ms within a sample) is the central difference of the start
-//! headings of its neighbours at full rate, held fixed. Then up to `refine_samples` samples,
-//! evenly spaced, go into the adjustment.
+//! The decoded samples become image observations (sensor index, `(tan θ, tan φ)`, hit times);
+//! which of them start the adjustment, and from what, is the geometry's rule
+//! (`lighthouse_geometry::refine::start`: per-sample poses, heading span, turning rates, even
+//! thinning to `refine_samples`). This module applies the result to the calibration.
 
 use super::{Options, RefinedRun, Refinement, SensorResult};
 use lighthouse_decode::Sample;
 use lighthouse_geometry::frames::{Point, B};
 use lighthouse_geometry::image::ImagePoint;
 use lighthouse_geometry::legs::{LegSolution, LegSource};
-use lighthouse_geometry::pose::{self, BToC};
-use lighthouse_geometry::refine::{self as bundle_math, BundleInput, Observation, SwivelRun, SwivelSample};
+use lighthouse_geometry::refine::{self as bundle_math, BundleInput, Observation, RunSample};
 use lighthouse_geometry::rig::FrameSpec;
-
-/// A per-sample pose worse than this (≈ rad) is a bad sample, not a start value.
-const MAX_POSE_RMS: f64 = 1e-3;
-/// Image points further off than this many robust σ after a first solution are dropped
-/// (reflections); for Gaussian noise that is about four in a million.
-const REJECT_SIGMAS: f64 = 5.0;
-/// Neighbours further apart than this give no turning rate (a gap in the recording).
-const MAX_RATE_GAP: f64 = 0.1;
-/// A run's posed samples must cover at least this much of its turn (rad, 30°).
-const MIN_HEADING_SPAN: f64 = std::f64::consts::PI / 6.0;
-
-struct Posed {
-    index: usize,
-    time: f64,
-    pose: BToC,
-}
 
 pub(super) fn bundle(
     frame: &FrameSpec,
@@ -42,106 +23,32 @@ pub(super) fn bundle(
 ) -> Result<Refinement, String> {
     let index_of = |ch: u8| frame.sensors.iter().position(|s| s.channel == ch);
     let start_sensors: Vec<Point<B>> = sensors.iter().map(|s| s.position).collect();
-    let mut bundle_runs = Vec::new();
-    for (li, samples) in runs {
-        let mut posed = Vec::new();
-        for (k, smp) in samples.iter().enumerate() {
-            let (mut object, mut image) = (Vec::new(), Vec::new());
-            for x in &smp.sensors {
-                if let (Some(i), Some(p)) = (index_of(x.channel), ImagePoint::from_angles(x.theta, x.phi)) {
-                    object.push(start_sensors[i]);
-                    image.push(p);
-                }
-            }
-            if object.len() < 4 {
-                continue;
-            }
-            if let Ok(sol) = pose::solve(&object, &image) {
-                if sol.rms <= MAX_POSE_RMS {
-                    posed.push(Posed {
-                        index: k,
-                        time: smp.time,
-                        pose: sol.pose,
-                    });
-                }
-            }
-        }
-        if posed.len() < 10 {
-            continue;
-        }
-        let poses: Vec<BToC> = posed.iter().map(|p| p.pose).collect();
-        let bundle_math::RunStart {
-            tilt,
-            anchor,
-            headings,
-        } = bundle_math::start_run(&poses, &legs.positions[*li]).map_err(|e| e.to_string())?;
-        // Poses that all sit at about one heading (on a saturated link only the rest before
-        // the first turn kept all four sensors) leave the run's swivel axis and point free:
-        // such a run bent the frame by 0.84 mm (7.9 mm with the frame tilt estimated) on the
-        // paper scene at 57,600 baud with a 256-deep FIFO, so it stays out.
-        let (lo, hi) = headings
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &h| {
-                (lo.min(h), hi.max(h))
-            });
-        let span = hi - lo;
-        if span.is_nan() || span < MIN_HEADING_SPAN {
-            continue;
-        }
-        let rate = |n: usize| -> f64 {
-            let lo = if n > 0 && posed[n].time - posed[n - 1].time < MAX_RATE_GAP {
-                n - 1
-            } else {
-                n
-            };
-            let hi = if n + 1 < posed.len() && posed[n + 1].time - posed[n].time < MAX_RATE_GAP {
-                n + 1
-            } else {
-                n
-            };
-            if hi == lo {
-                0.0
-            } else {
-                (headings[hi] - headings[lo]) / (posed[hi].time - posed[lo].time)
-            }
-        };
-        let take = opts.refine_samples.max(1).min(posed.len());
-        let mut chosen = Vec::with_capacity(take);
-        for m in 0..take {
-            // Evenly spaced, first and last included.
-            let n = if take == 1 {
-                0
-            } else {
-                m * (posed.len() - 1) / (take - 1)
-            };
-            let smp = &samples[posed[n].index];
-            let observations = smp
-                .sensors
+    let image_runs: Vec<(usize, Vec<RunSample>)> = runs
+        .iter()
+        .map(|(li, samples)| {
+            let samples = samples
                 .iter()
-                .filter_map(|x| {
-                    Some(Observation {
-                        sensor: index_of(x.channel)?,
-                        image: ImagePoint::from_angles(x.theta, x.phi)?,
-                        dt: [x.t_theta - smp.time, x.t_phi - smp.time],
-                    })
+                .map(|smp| RunSample {
+                    time: smp.time,
+                    observations: smp
+                        .sensors
+                        .iter()
+                        .filter_map(|x| {
+                            Some(Observation {
+                                sensor: index_of(x.channel)?,
+                                image: ImagePoint::from_angles(x.theta, x.phi)?,
+                                dt: [x.t_theta - smp.time, x.t_phi - smp.time],
+                            })
+                        })
+                        .collect(),
                 })
                 .collect();
-            chosen.push(SwivelSample {
-                observations,
-                heading: headings[n],
-                rate: rate(n),
-            });
-        }
-        bundle_runs.push(SwivelRun {
-            leg: *li,
-            tilt,
-            anchor,
-            samples: chosen,
-        });
-    }
-    if bundle_runs.is_empty() {
-        return Err("no run has ten samples with a pose of four or more sensors over 30° of its turn".into());
-    }
+            (*li, samples)
+        })
+        .collect();
+    let bundle_runs =
+        bundle_math::run_starts(&image_runs, &start_sensors, &legs.positions, opts.refine_samples)
+            .map_err(|e| e.to_string())?;
     let distances: Vec<(usize, usize, f64)> = legs
         .distances
         .iter()
@@ -156,7 +63,7 @@ pub(super) fn bundle(
         sigma_distance: opts.sigma_distance,
         max_iterations: 50,
         frame_tilt: opts.refine_frame_tilt,
-        reject_sigmas: Some(REJECT_SIGMAS),
+        reject_sigmas: Some(bundle_math::REJECT_SIGMAS),
     })
     .map_err(|e| format!("bundle adjustment: {e}"))?;
     if sol.rms_after.is_nan() || sol.rms_after > sol.rms_before {
