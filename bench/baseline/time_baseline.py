@@ -10,7 +10,7 @@ same paper-size recordings, in one run; plus the peak resident memory of both.
 2. Runs, each N times under `/usr/bin/time -v` (wall, user + system CPU, peak RSS):
    * `lighthouse calibrate` as a user runs it (plots, bundle adjustment);
    * `lighthouse calibrate --no-plots`;
-   * `lighthouse calibrate --sequential --no-refine --no-plots`: the same method as the
+   * `lighthouse calibrate --sequential --no-bundle --no-plots`: the same method as the
      baseline (legs from distances, then each sensor from its ratios);
    * the baseline, `swivel_baseline.py`, on the same files.
 3. Prints medians and min–max, the ratio baseline / ours for each configuration (CPU time, the
@@ -89,8 +89,8 @@ def main():
     configs = [
         ("lighthouse calibrate (plots, bundle adjustment)", cal(OUT / "cal-default")),
         ("lighthouse calibrate --no-plots", cal(OUT / "cal-noplots", "--no-plots")),
-        ("lighthouse calibrate --sequential --no-refine --no-plots (the baseline's method)",
-         cal(OUT / "cal-same", "--sequential", "--no-refine", "--no-plots")),
+        ("lighthouse calibrate --sequential --no-bundle --no-plots (the baseline's method)",
+         cal(OUT / "cal-same", "--sequential", "--no-bundle", "--no-plots")),
     ]
     base_json = OUT / "baseline-result.json"
     base_cmd = [sys.executable, BASELINE, "--frame", paper / "frame.toml", *swivel, "--json", base_json]

@@ -10,13 +10,13 @@
 //!   [`conic::curve`], the solvers in [`conic::fit`], outlier rejection in [`conic::robust`]),
 //!   circle from its image and radius ratios, leg positions from distances, sensor positions
 //!   from ratios (one by one in [`swivel::sensor`], with the legs in [`swivel::joint`]).
-//! * [`refine`]: bundle adjustment of the swivel runs (every image point, not only the ratios):
-//!   - [`refine::model`]: the projection of one image point and its analytic Jacobian;
-//!   - [`refine::start`]: a run's start values from the per-sample poses;
-//!   - [`refine::priors`]: the measured leg distances and the gauge conditions;
-//!   - [`refine::solver`]: Levenberg–Marquardt, the headings eliminated by a Schur complement;
-//!   - [`refine::outliers`]: the passes that drop outlying image points and solve again;
-//!   - `refine::tests`: a simulated frame, the Jacobians against finite differences, the Schur
+//! * [`bundle`]: bundle adjustment of the swivel runs (every image point, not only the ratios):
+//!   - `bundle::model`: the projection of one image point and its analytic Jacobian;
+//!   - [`bundle::start`]: which samples start it, and the runs' start values from their poses;
+//!   - [`bundle::priors`]: the measured leg distances and the gauge conditions;
+//!   - [`bundle::solver`]: Levenberg–Marquardt, the headings eliminated by a Schur complement;
+//!   - [`bundle::outliers`]: the passes that drop outlying image points and solve again;
+//!   - `bundle::tests`: a simulated frame, the Jacobians against finite differences, the Schur
 //!     step against the full solve, recovery of the true frame.
 //! * [`image`]: measured angles → the [`image::ImagePoint`] `(tan θ, tan φ)` every solver uses.
 //! * [`so3`], [`pose`]: rotations on SO(3); the pose of frame B in frame C from image points.
@@ -26,6 +26,7 @@
 
 pub mod rig;
 // calib: conic fit, circle from its image, leg positions, sensor solve.
+pub mod bundle;
 pub mod circle;
 pub mod conic;
 pub mod frames;
@@ -33,7 +34,6 @@ pub mod image;
 pub mod kappa;
 pub mod legs;
 pub mod pose;
-pub mod refine;
 pub mod so3;
 pub mod stations;
 pub mod swivel;

@@ -32,7 +32,7 @@ fn bench(c: &mut Criterion) {
     let decoded = decode_all(&ex.recordings);
     let cal_opts = CalOptions::default();
     let cal = calibrate_decoded(&ex.frame, &runs(&decoded), &cal_opts, &mut |_| {}).expect("calibrates");
-    assert!(cal.refinement.refined, "the bundle adjustment ran");
+    assert!(cal.bundle.refined, "the bundle adjustment ran");
 
     let mut g = c.benchmark_group("paper experiment");
     g.sample_size(10)
@@ -49,7 +49,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     let ratio_only = CalOptions {
-        refine: false,
+        bundle: false,
         ..CalOptions::default()
     };
     g.bench_function("decode + calibrate, no bundle adjustment", |b| {

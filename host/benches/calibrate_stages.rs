@@ -69,8 +69,8 @@ fn main() {
         decoded.iter().map(|(l, d)| (l.as_str(), d, None)).collect();
     let vruns: Vec<(&str, &Decoded)> = decoded.iter().map(|(l, d)| (l.as_str(), d)).collect();
     let full = CalOptions::default();
-    let no_refine = CalOptions {
-        refine: false,
+    let no_bundle = CalOptions {
+        bundle: false,
         ..CalOptions::default()
     };
     let cal = calibrate_decoded(&ex.frame, &runs, &full, &mut |_| {}).expect("calibrates");
@@ -136,7 +136,7 @@ fn main() {
         (
             "calibration without bundle adjustment",
             time(repeats, || {
-                calibrate_decoded(&ex.frame, &runs, &no_refine, &mut |_| {}).unwrap()
+                calibrate_decoded(&ex.frame, &runs, &no_bundle, &mut |_| {}).unwrap()
             }),
         ),
         (

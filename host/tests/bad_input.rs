@@ -345,7 +345,7 @@ fn cases() -> Vec<Case> {
         ),
         case("calibrate: --sigmas 0", leak(format!("calibrate --frame good.toml {swivel4} --sigmas 0 --out cal")),
             &["--sigmas must be a positive number, not 0"]),
-        case("calibrate: --out is a file", leak(format!("calibrate --frame good.toml {swivel4} --no-plots --no-refine --out afile")),
+        case("calibrate: --out is a file", leak(format!("calibrate --frame good.toml {swivel4} --no-plots --no-bundle --out afile")),
             &["cannot create directory afile: a file of that name exists"]),
         case("calibrate: unknown flag", "calibrate --frame good.toml --swivel l1=l1.lhs --out cal --colour",
             &["unexpected argument '--colour'", "(see --help)"]),

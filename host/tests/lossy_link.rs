@@ -242,7 +242,7 @@ fn outcome(ex: &Experiment, clean: &Calibration, decoded: &[Decoded], name: &str
         o.bad_frames,
         cal.runs.iter().map(|r| r.dropped as u64).sum::<u64>(),
         o.kept * 100.0,
-        if cal.refinement.refined {
+        if cal.bundle.refined {
             "applied"
         } else {
             "not applied"

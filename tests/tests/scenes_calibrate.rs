@@ -85,7 +85,7 @@ fn check(name: &str) {
         .map(|((l, d), f)| (l.as_str(), d, Some(f.as_str())))
         .collect();
     let cal: Calibration = calibrate_decoded(&ex.frame, &runs, &Options::default(), &mut |_| {}).unwrap();
-    assert!(cal.refinement.refined, "{name}: {:?}", cal.refinement.reason);
+    assert!(cal.bundle.refined, "{name}: {:?}", cal.bundle.reason);
     let truth = true_frame(&ex.frame, &ex.truth);
     let worst = worst_distance_error(&cal.frame, &truth);
 

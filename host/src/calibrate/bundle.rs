@@ -2,15 +2,15 @@
 //!
 //! The decoded samples become image observations (sensor index, `(tan θ, tan φ)`, hit times);
 //! which of them start the adjustment, and from what, is the geometry's rule
-//! (`lighthouse_geometry::refine::start`: per-sample poses, heading span, turning rates, even
-//! thinning to `refine_samples`). This module applies the result to the calibration.
+//! (`lighthouse_geometry::bundle::start`: per-sample poses, heading span, turning rates, even
+//! thinning to `bundle_samples`). This module applies the result to the calibration.
 
-use super::{Options, RefinedRun, Refinement, SensorResult};
+use super::{BundleReport, BundleRunReport, Options, SensorResult};
 use lighthouse_decode::Sample;
+use lighthouse_geometry::bundle::{self as bundle_math, BundleInput, Observation, RunSample};
 use lighthouse_geometry::frames::{Point, B};
 use lighthouse_geometry::image::ImagePoint;
 use lighthouse_geometry::legs::{LegSolution, LegSource};
-use lighthouse_geometry::refine::{self as bundle_math, BundleInput, Observation, RunSample};
 use lighthouse_geometry::rig::FrameSpec;
 
 pub(super) fn bundle(
@@ -20,7 +20,7 @@ pub(super) fn bundle(
     leg_names: &[String],
     runs: &[(usize, Vec<Sample>)],
     opts: &Options,
-) -> Result<Refinement, String> {
+) -> Result<BundleReport, String> {
     let index_of = |ch: u8| frame.sensors.iter().position(|s| s.channel == ch);
     let start_sensors: Vec<Point<B>> = sensors.iter().map(|s| s.position).collect();
     let image_runs: Vec<(usize, Vec<RunSample>)> = runs
@@ -47,14 +47,14 @@ pub(super) fn bundle(
         })
         .collect();
     let bundle_runs =
-        bundle_math::run_starts(&image_runs, &start_sensors, &legs.positions, opts.refine_samples)
+        bundle_math::run_starts(&image_runs, &start_sensors, &legs.positions, opts.bundle_samples)
             .map_err(|e| e.to_string())?;
     let distances: Vec<(usize, usize, f64)> = legs
         .distances
         .iter()
         .map(|d| (d.legs[0], d.legs[1], d.measured))
         .collect();
-    let sol = bundle_math::refine(&BundleInput {
+    let sol = bundle_math::adjust(&BundleInput {
         sensors: &start_sensors,
         legs: &legs.positions,
         distances: &distances,
@@ -62,7 +62,7 @@ pub(super) fn bundle(
         sigma_image: opts.sigma_image,
         sigma_distance: opts.sigma_distance,
         max_iterations: 50,
-        frame_tilt: opts.refine_frame_tilt,
+        frame_tilt: opts.bundle_frame_tilt,
         reject_sigmas: Some(bundle_math::REJECT_SIGMAS),
     })
     .map_err(|e| format!("bundle adjustment: {e}"))?;
@@ -75,11 +75,11 @@ pub(super) fn bundle(
     // A residual far above the angle noise means the bundle's model does not fit this
     // frame (e.g. sensor heights or a frame tilt it does not estimate): its positions would
     // absorb the misfit, so the ratio solution is kept.
-    if sol.rms_after > opts.refine_max_rms {
+    if sol.rms_after > opts.bundle_max_rms {
         return Err(format!(
             "the swivel model does not fit (RMS image residual {:.2e} rad after adjustment, more \
              than {:.1e}): kept the ratio solution",
-            sol.rms_after, opts.refine_max_rms
+            sol.rms_after, opts.bundle_max_rms
         ));
     }
     let max_shift = start_sensors
@@ -90,7 +90,7 @@ pub(super) fn bundle(
         .fold(0.0, f64::max);
     let axis = sol.swivel_axis().coords;
     let frame_tilt_deg = opts
-        .refine_frame_tilt
+        .bundle_frame_tilt
         .then(|| axis.z.clamp(-1.0, 1.0).acos().to_degrees());
     for (s, p) in sensors.iter_mut().zip(&sol.sensors) {
         s.position = *p;
@@ -113,7 +113,7 @@ pub(super) fn bundle(
         }
     }
     *legs = legs.with_positions(&sol.legs, LegSource::Joint);
-    Ok(Refinement {
+    Ok(BundleReport {
         refined: true,
         reason: None,
         rms_before: sol.rms_before,
@@ -127,7 +127,7 @@ pub(super) fn bundle(
         runs: bundle_runs
             .iter()
             .zip(&sol.runs)
-            .map(|(r, s)| RefinedRun {
+            .map(|(r, s)| BundleRunReport {
                 leg: leg_names[r.leg].clone(),
                 samples: r.samples.len(),
                 rms: s.rms,

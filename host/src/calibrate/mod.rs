@@ -14,14 +14,14 @@
 //! kept from the frame file). Frame B is the frame of the leg tips (the table plane through
 //! them is its xy plane), as in the paper: a plate tilted on legs of unequal length is then
 //! just a common slope of the sensor heights. The images cannot tell that slope from a tilt
-//! of the frame on the table, so [`Options::refine_frame_tilt`] (a tilt, with the frame
+//! of the frame on the table, so [`Options::bundle_frame_tilt`] (a tilt, with the frame
 //! file's height slope kept) is an opt-in for frames whose heights are known better than their
 //! legs.
 //!
 //! The ratios alone leave the frame's shape poorly conditioned (~20 µm off on the paper's frame,
 //! which the pose amplifies into a validation σ four times that of the true positions), so by
 //! default the ratio solution only starts a bundle adjustment of all swivel image points
-//! (`lighthouse_geometry::refine`, the [`Options::refine`] stage), which brings the validation
+//! (`lighthouse_geometry::bundle`, the [`Options::bundle`] stage), which brings the validation
 //! σ to that of the true positions.
 
 mod bundle;
@@ -56,12 +56,13 @@ pub struct Calibration {
     /// The calibrated frame (measured positions, design kept).
     pub frame: FrameSpec,
     /// What the bundle adjustment did.
-    pub refinement: Refinement,
+    pub bundle: BundleReport,
 }
 
 /// The bundle adjustment's account of itself.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Refinement {
+pub struct BundleReport {
+    /// Whether the adjustment ran and its positions replaced the ratio solution's.
     pub refined: bool,
     /// Why not, when not.
     pub reason: Option<String>,
@@ -77,22 +78,22 @@ pub struct Refinement {
     /// Largest change of a sensor or leg position (3-D), metres.
     pub max_shift: f64,
     /// Tilt of the swivel axis from B's z axis, degrees, when it was estimated
-    /// ([`Options::refine_frame_tilt`]); by default B's z is the swivel axis.
+    /// ([`Options::bundle_frame_tilt`]); by default B's z is the swivel axis.
     pub frame_tilt_deg: Option<f64>,
     /// Per run: leg, samples used, RMS image residual after.
-    pub runs: Vec<RefinedRun>,
+    pub runs: Vec<BundleRunReport>,
 }
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct RefinedRun {
+pub struct BundleRunReport {
     pub leg: String,
     pub samples: usize,
     pub rms: f64,
 }
 
-impl Refinement {
+impl BundleReport {
     fn not_done(reason: impl Into<String>) -> Self {
-        Refinement {
+        BundleReport {
             refined: false,
             reason: Some(reason.into()),
             rms_before: f64::NAN,
@@ -171,14 +172,14 @@ pub fn calibrate_decoded(
     if opts.joint && legs.source == LegSource::Fitted {
         sensors::adjust_jointly(&mut legs, &mut sensors, &leg_names, opts)?;
     }
-    let refinement = if !opts.refine {
-        Refinement::not_done("disabled")
+    let bundle = if !opts.bundle {
+        BundleReport::not_done("disabled")
     } else if let LegSource::Design(_) = legs.source {
-        Refinement::not_done("the legs have no measured distances: the scale is not defined")
+        BundleReport::not_done("the legs have no measured distances: the scale is not defined")
     } else {
         match bundle::bundle(frame, &mut legs, &mut sensors, &leg_names, &run_samples, opts) {
             Ok(r) => r,
-            Err(why) => Refinement::not_done(why),
+            Err(why) => BundleReport::not_done(why),
         }
     };
 
@@ -196,7 +197,7 @@ pub fn calibrate_decoded(
         tracks,
         pairing: opts.pairing,
         frame: calibrated,
-        refinement,
+        bundle,
     })
 }
 

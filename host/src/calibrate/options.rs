@@ -23,20 +23,20 @@ pub struct Options {
     /// Uncertainty of a radius residual, metres (weights the joint adjustment).
     pub sigma_radius: f64,
     /// After the ratio solution, adjust everything by the bundle adjustment of the swivel runs
-    /// (`lighthouse_geometry::refine`), which uses every image point and not only the ellipses.
-    pub refine: bool,
+    /// (`lighthouse_geometry::bundle`), which uses every image point and not only the ellipses.
+    pub bundle: bool,
     /// Samples per run the bundle adjustment uses at most (evenly spaced over the run).
-    pub refine_samples: usize,
+    pub bundle_samples: usize,
     /// Uncertainty of an image coordinate in the bundle adjustment (tangent units ≈ rad); it
     /// only weighs the images against the hand-measured distances.
     pub sigma_image: f64,
     /// The bundle adjustment is kept only if its RMS image residual ends below this (rad):
     /// above it the model does not describe the frame and would bend the positions.
-    pub refine_max_rms: f64,
+    pub bundle_max_rms: f64,
     /// Let the bundle adjustment also estimate a tilt of B on the table (the swivel axis not
     /// B's z, as when B is the plate's frame and the legs differ in length); the sensors'
     /// heights then keep the frame file's common slope, since the images cannot tell the two.
-    pub refine_frame_tilt: bool,
+    pub bundle_frame_tilt: bool,
 }
 
 impl Default for Options {
@@ -50,11 +50,11 @@ impl Default for Options {
             joint: true,
             sigma_distance: 2e-4,
             sigma_radius: 2e-5,
-            refine: true,
-            refine_samples: 300,
+            bundle: true,
+            bundle_samples: 300,
             sigma_image: 2e-5,
-            refine_max_rms: 1e-4,
-            refine_frame_tilt: false,
+            bundle_max_rms: 1e-4,
+            bundle_frame_tilt: false,
         }
     }
 }

@@ -10,8 +10,8 @@ impl Calibration {
     /// The model the positions were measured with, in words: the one description that both
     /// `report.json` and the table print.
     pub fn model(&self) -> String {
-        if self.refinement.refined {
-            let tilt = match self.refinement.frame_tilt_deg {
+        if self.bundle.refined {
+            let tilt = match self.bundle.frame_tilt_deg {
                 Some(t) => format!("; frame tilted {t:.3}° on the table, height slope kept"),
                 None => String::new(),
             };
@@ -89,7 +89,7 @@ impl Calibration {
             "sensors": sensors,
             "runs": self.runs,
             "pairing": self.pairing.name(),
-            "refinement": self.refinement,
+            "bundle": self.bundle,
             "model": self.model(),
         })
     }

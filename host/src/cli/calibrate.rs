@@ -39,11 +39,12 @@ pub struct Args {
     #[arg(long, default_value_t = 0.02)]
     pub radius_sigma: f64,
     /// Keep the ratio solution: skip the bundle adjustment of all swivel image points.
-    #[arg(long)]
-    pub no_refine: bool,
+    // The old spelling stays, hidden, for scripts.
+    #[arg(long, alias = "no-refine")]
+    pub no_bundle: bool,
     /// Samples per run the bundle adjustment uses at most (evenly spaced).
-    #[arg(long, default_value_t = 300)]
-    pub refine_samples: usize,
+    #[arg(long, default_value_t = 300, alias = "refine-samples")]
+    pub bundle_samples: usize,
     /// Measure a tilt of the frame on the table and keep the frame file's common slope of the
     /// sensor heights (for a frame file in the plate's coordinates whose heights are exact but
     /// whose legs may differ in length). The images cannot tell the two apart; by default frame
@@ -118,9 +119,9 @@ pub fn run(args: Args) -> Result<i32> {
         joint: !args.sequential,
         sigma_distance: args.distance_sigma * 1e-3,
         sigma_radius: args.radius_sigma * 1e-3,
-        refine: !args.no_refine,
-        refine_samples: args.refine_samples,
-        refine_frame_tilt: args.tilted,
+        bundle: !args.no_bundle,
+        bundle_samples: args.bundle_samples,
+        bundle_frame_tilt: args.tilted,
         ..Options::default()
     };
     opts.robust.sigmas = args.sigmas;
@@ -167,7 +168,7 @@ pub fn run(args: Args) -> Result<i32> {
     bar.finish_and_clear();
 
     print!("{}\n{}", cal.legs_table(), cal.sensors_table());
-    let r = &cal.refinement;
+    let r = &cal.bundle;
     if r.refined {
         println!(
             "Bundle adjustment: {} samples, {} image points; RMS image residual {:.2e} → {:.2e} rad; largest move {:.3} mm.",

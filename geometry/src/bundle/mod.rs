@@ -28,7 +28,8 @@
 //!   of scale, and the gauge conditions that pin what the images cannot see;
 //! * [`solver`]: Levenberg–Marquardt with the headings eliminated by a Schur complement;
 //! * [`outliers`]: the passes that drop outlying image points and solve again.
-
+//!
+//! [`adjust`] runs it: one solve, then the outlier passes when asked.
 //!
 //! The public types carry their frames (`crate::frames`): sensor and leg positions are
 //! [`Point<B>`]s, a run's swivel point a [`Point<C>`], its tilt `A_j` a [`Rotation<Table, C>`]
@@ -148,7 +149,7 @@ impl BundleSolution {
 
 /// Why the adjustment could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum RefineError {
+pub enum BundleError {
     #[error("no swivel run has samples")]
     NoData,
     #[error("a run refers to leg {0}, but there are {1} legs")]
@@ -175,7 +176,7 @@ pub enum RefineError {
 /// when asked, again without the outlying image points: the outliers are judged on every
 /// point at the latest solution (so a good point that a gross outlier pushed off the first fit
 /// comes back), until the set of kept points stops changing (at most [`MAX_REJECT_PASSES`]).
-pub fn refine(input: &BundleInput) -> Result<BundleSolution, RefineError> {
+pub fn adjust(input: &BundleInput) -> Result<BundleSolution, BundleError> {
     let first = solver::solve(input, nalgebra::Matrix3::identity(), input.sensors)?;
     match input.reject_sigmas {
         None => Ok(first),

@@ -13,7 +13,7 @@
 
 use super::priors::Gauge;
 use super::{
-    point_jacobian, BundleInput, BundleSolution, Observation, PointInputs, RefineError, RunSolution,
+    point_jacobian, BundleError, BundleInput, BundleSolution, Observation, PointInputs, RunSolution,
     SwivelRun,
 };
 use crate::frames::{Point, Rotation, B};
@@ -163,7 +163,7 @@ impl Problem<'_> {
     /// The reduced normal equations (headings eliminated) with damping `lambda`, and the
     /// pieces to recover the heading steps.
     #[allow(clippy::type_complexity)]
-    pub(super) fn step(&self, st: &State, lambda: f64) -> Result<(DVector<f64>, Vec<Vec<f64>>), RefineError> {
+    pub(super) fn step(&self, st: &State, lambda: f64) -> Result<(DVector<f64>, Vec<Vec<f64>>), BundleError> {
         let nr = self.n_reduced();
         let ns = self.n_shared();
         let wi = 1.0 / self.input.sigma_image;
@@ -179,7 +179,7 @@ impl Problem<'_> {
                 let mut gp = 0.0;
                 let mut hbp: Vec<(usize, f64)> = Vec::new();
                 for o in &smp.observations {
-                    let pj = point_jacobian(&st.point(j, run, n, o)).ok_or(RefineError::Behind)?;
+                    let pj = point_jacobian(&st.point(j, run, n, o)).ok_or(BundleError::Behind)?;
                     for k in 0..2 {
                         let mut row: Vec<(usize, f64)> = Vec::with_capacity(12);
                         for c in 0..3 {
@@ -246,10 +246,10 @@ impl Problem<'_> {
             }
             damped.push(v);
         }
-        let chol = h.cholesky().ok_or(RefineError::Singular)?;
+        let chol = h.cholesky().ok_or(BundleError::Singular)?;
         let db = -chol.solve(&g);
         if !db.iter().all(|x| x.is_finite()) {
-            return Err(RefineError::Singular);
+            return Err(BundleError::Singular);
         }
         let dpsi: Vec<Vec<f64>> = damped
             .iter()
@@ -294,7 +294,7 @@ impl Problem<'_> {
     }
 }
 
-fn check(input: &BundleInput) -> Result<(), RefineError> {
+fn check(input: &BundleInput) -> Result<(), BundleError> {
     let (ns, nl) = (input.sensors.len(), input.legs.len());
     let finite3 = |v: &[Point<B>]| v.iter().all(Point::is_finite);
     let positive = |x: f64| x > 0.0 && x.is_finite();
@@ -303,47 +303,47 @@ fn check(input: &BundleInput) -> Result<(), RefineError> {
         && positive(input.sigma_image)
         && positive(input.sigma_distance);
     if !ok {
-        return Err(RefineError::NotFinite);
+        return Err(BundleError::NotFinite);
     }
     if input.distances.is_empty() {
-        return Err(RefineError::NoScale);
+        return Err(BundleError::NoScale);
     }
     for &(a, b, len) in input.distances {
         if a >= nl || b >= nl {
-            return Err(RefineError::BadLeg(a.max(b), nl));
+            return Err(BundleError::BadLeg(a.max(b), nl));
         }
         if !len.is_finite() {
-            return Err(RefineError::NotFinite);
+            return Err(BundleError::NotFinite);
         }
     }
     if input.runs.iter().all(|r| r.samples.is_empty()) {
-        return Err(RefineError::NoData);
+        return Err(BundleError::NoData);
     }
     let mut seen = vec![false; ns];
     for r in input.runs {
         if r.leg >= nl {
-            return Err(RefineError::BadLeg(r.leg, nl));
+            return Err(BundleError::BadLeg(r.leg, nl));
         }
         if !(r.tilt.matrix().iter().all(|x| x.is_finite()) && r.anchor.is_finite()) {
-            return Err(RefineError::NotFinite);
+            return Err(BundleError::NotFinite);
         }
         for s in &r.samples {
             if !(s.heading.is_finite() && s.rate.is_finite()) {
-                return Err(RefineError::NotFinite);
+                return Err(BundleError::NotFinite);
             }
             for o in &s.observations {
                 if o.sensor >= ns {
-                    return Err(RefineError::BadSensor(o.sensor, ns));
+                    return Err(BundleError::BadSensor(o.sensor, ns));
                 }
                 if !(o.image.is_finite() && o.dt.iter().all(|x| x.is_finite())) {
-                    return Err(RefineError::NotFinite);
+                    return Err(BundleError::NotFinite);
                 }
                 seen[o.sensor] = true;
             }
         }
     }
     if let Some(i) = seen.iter().position(|&x| !x) {
-        return Err(RefineError::Unseen(i));
+        return Err(BundleError::Unseen(i));
     }
     Ok(())
 }
@@ -354,20 +354,20 @@ pub(super) fn solve(
     input: &BundleInput,
     frame0: Matrix3<f64>,
     heights_ref: &[Point<B>],
-) -> Result<BundleSolution, RefineError> {
+) -> Result<BundleSolution, BundleError> {
     check(input)?;
     let (pb, st0) = Problem::new(input, frame0, heights_ref);
-    let (img0, count, _) = pb.image_cost(&st0).ok_or(RefineError::Behind)?;
+    let (img0, count, _) = pb.image_cost(&st0).ok_or(BundleError::Behind)?;
     let rms_before = (img0 / count.max(1) as f64).sqrt();
     let mut st = st0;
-    let mut cost = pb.cost(&st).ok_or(RefineError::Behind)?;
+    let mut cost = pb.cost(&st).ok_or(BundleError::Behind)?;
     let mut lambda = 1e-6;
     let mut iterations = 0;
     while iterations < input.max_iterations {
         iterations += 1;
         let (db, dpsi) = match pb.step(&st, lambda) {
             Ok(x) => x,
-            Err(RefineError::Singular) if lambda < 1e6 => {
+            Err(BundleError::Singular) if lambda < 1e6 => {
                 lambda *= 10.0;
                 continue;
             }
@@ -393,7 +393,7 @@ pub(super) fn solve(
             }
         }
     }
-    let (img, _, per_run) = pb.image_cost(&st).ok_or(RefineError::Behind)?;
+    let (img, _, per_run) = pb.image_cost(&st).ok_or(BundleError::Behind)?;
     let back = |v: &Vector3<f64>| Point::from_coords(v + pb.centre);
     let distance_residuals = input
         .distances

@@ -8,7 +8,7 @@
 //! norm), so the outliers being looked for do not inflate it.
 
 use super::solver::solve;
-use super::{point_jacobian, BundleInput, BundleSolution, PointInputs, RefineError, SwivelRun, SwivelSample};
+use super::{point_jacobian, BundleError, BundleInput, BundleSolution, PointInputs, SwivelRun, SwivelSample};
 
 /// Passes of outlier rejection at most.
 pub const MAX_REJECT_PASSES: usize = 4;
@@ -24,7 +24,7 @@ pub(super) fn reject(
     input: &BundleInput,
     first: BundleSolution,
     k: f64,
-) -> Result<BundleSolution, RefineError> {
+) -> Result<BundleSolution, BundleError> {
     let rms_before = first.rms_before;
     let mut current = first;
     let mut kept_before: Option<Vec<bool>> = None;
@@ -93,7 +93,7 @@ fn inliers(
     sol: &BundleSolution,
     k: f64,
     kept: Option<&[bool]>,
-) -> Result<Vec<bool>, RefineError> {
+) -> Result<Vec<bool>, BundleError> {
     let mut norms = Vec::new();
     let mut flag = 0;
     for (run, rs) in input.runs.iter().zip(&sol.runs) {
@@ -121,7 +121,7 @@ fn inliers(
                             rate: smp.rate,
                             obs: o,
                         })
-                        .ok_or(RefineError::Behind)?;
+                        .ok_or(BundleError::Behind)?;
                         let jj = pj.d_heading[0].powi(2) + pj.d_heading[1].powi(2);
                         if jj > 0.0 {
                             a -= (pj.d_heading[0] * pj.residual[0] + pj.d_heading[1] * pj.residual[1]) / jj;
@@ -146,7 +146,7 @@ fn inliers(
                     rate: smp.rate,
                     obs: o,
                 })
-                .ok_or(RefineError::Behind)?;
+                .ok_or(BundleError::Behind)?;
                 norms.push(pj.residual[0].hypot(pj.residual[1]));
             }
         }

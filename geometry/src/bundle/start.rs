@@ -27,7 +27,7 @@
 //! The caller turns its decoded samples into [`RunSample`]s (image points by sensor index) and
 //! applies the result; nothing here knows about channels or decoders.
 
-use super::{Observation, RefineError, SwivelRun, SwivelSample};
+use super::{BundleError, Observation, SwivelRun, SwivelSample};
 use crate::frames::{BToC, Point, Rotation, Table, B, C};
 use crate::image::ImagePoint;
 use crate::pose;
@@ -62,7 +62,7 @@ pub enum NoStart {
     /// The posed samples' headings span less than [`MIN_HEADING_SPAN`] (rad; NaN if undefined).
     NarrowTurn(f64),
     /// The poses give no start ([`start_run`]).
-    Start(RefineError),
+    Start(BundleError),
 }
 
 /// Start values of one run.
@@ -80,13 +80,13 @@ pub struct RunStart {
 /// the leg position: B's z axis in C is the same for every sample (`R_n e_z`), the swivel point
 /// is where the leg tip stays (`R_n p + T_n`, averaged: the linear least-squares solution), and
 /// `A^T R_n` is a turn about z whose angle is the heading, unwrapped along the samples.
-pub fn start_run(poses: &[BToC], leg: &Point<B>) -> Result<RunStart, RefineError> {
+pub fn start_run(poses: &[BToC], leg: &Point<B>) -> Result<RunStart, BundleError> {
     if poses.len() < 2 {
-        return Err(RefineError::TooFewPoses);
+        return Err(BundleError::TooFewPoses);
     }
     let p = leg.coords;
     let axis_sum: Vector3<f64> = poses.iter().map(|q| q.matrix().column(2).into_owned()).sum();
-    let axis = axis_sum.try_normalize(1e-12).ok_or(RefineError::TooFewPoses)?;
+    let axis = axis_sum.try_normalize(1e-12).ok_or(BundleError::TooFewPoses)?;
     let anchor = poses
         .iter()
         .map(|q| q.matrix() * p + q.translation)
@@ -212,13 +212,13 @@ pub fn run_start(
 
 /// The start of every run `(leg, samples)` that has one ([`run_start`]); a run without enough
 /// posed samples or turn is left out. An error when a run's poses give no start at all, or when
-/// no run is left ([`RefineError::NoStart`]).
+/// no run is left ([`BundleError::NoStart`]).
 pub fn run_starts(
     runs: &[(usize, Vec<RunSample>)],
     sensors: &[Point<B>],
     legs: &[Point<B>],
     max_samples: usize,
-) -> Result<Vec<SwivelRun>, RefineError> {
+) -> Result<Vec<SwivelRun>, BundleError> {
     let mut out = Vec::with_capacity(runs.len());
     for (leg, samples) in runs {
         match run_start(*leg, samples, sensors, &legs[*leg], max_samples) {
@@ -228,7 +228,7 @@ pub fn run_starts(
         }
     }
     if out.is_empty() {
-        return Err(RefineError::NoStart);
+        return Err(BundleError::NoStart);
     }
     Ok(out)
 }

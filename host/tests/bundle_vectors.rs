@@ -24,9 +24,9 @@ fn run(name: &str, opts: &Options) -> Figures {
     let t0 = std::time::Instant::now();
     let cal = calibrate_decoded(&frame, &runs, opts, &mut |_| {}).unwrap();
     eprintln!(
-        "{name}: calibration took {:?}; refinement {:?}",
+        "{name}: calibration took {:?}; bundle adjustment {:?}",
         t0.elapsed(),
-        cal.refinement
+        cal.bundle
     );
     let truth = true_frame(&dir, &frame);
     let vruns: Vec<(&str, &lh1::Decoded)> = decoded.iter().map(|(n, d)| (n.as_str(), d)).collect();
@@ -69,7 +69,7 @@ fn run(name: &str, opts: &Options) -> Figures {
 #[test]
 fn refined_frame_validates_like_the_true_frame() {
     let f = run("swivel-paper", &Options::default());
-    let r = &f.cal.refinement;
+    let r = &f.cal.bundle;
     assert!(r.refined, "{:?}", r.reason);
     assert!(r.rms_after < r.rms_before, "{r:?}");
     assert!(r.samples > 0 && r.observations >= 4 * r.samples / 2);
@@ -83,30 +83,27 @@ fn refined_frame_validates_like_the_true_frame() {
     }
     assert!(f.worst_distance < 0.15e-3, "{:.4} mm", f.worst_distance * 1e3);
     let json = f.cal.to_json();
-    assert_eq!(json["refinement"]["refined"], serde_json::json!(true));
-    assert!(
-        json["refinement"]["rms_after"].as_f64().unwrap()
-            < json["refinement"]["rms_before"].as_f64().unwrap()
-    );
+    assert_eq!(json["bundle"]["refined"], serde_json::json!(true));
+    assert!(json["bundle"]["rms_after"].as_f64().unwrap() < json["bundle"]["rms_before"].as_f64().unwrap());
 }
 
 #[test]
-fn refinement_can_be_switched_off() {
+fn the_bundle_adjustment_can_be_switched_off() {
     let opts = Options {
-        refine: false,
+        bundle: false,
         ..Options::default()
     };
     let f = run("swivel-paper", &opts);
-    assert!(!f.cal.refinement.refined);
-    assert_eq!(f.cal.refinement.reason.as_deref(), Some("disabled"));
-    assert_eq!(f.cal.to_json()["refinement"]["refined"], serde_json::json!(false));
+    assert!(!f.cal.bundle.refined);
+    assert_eq!(f.cal.bundle.reason.as_deref(), Some("disabled"));
+    assert_eq!(f.cal.to_json()["bundle"]["refined"], serde_json::json!(false));
 }
 
 /// The figures with 40 ns edge jitter (reported, loosely bounded).
 #[test]
 fn noisy_vectors_refined() {
     let f = run("swivel-paper-noisy", &Options::default());
-    assert!(f.cal.refinement.refined, "{:?}", f.cal.refinement.reason);
+    assert!(f.cal.bundle.refined, "{:?}", f.cal.bundle.reason);
     assert!(f.worst_distance < 0.3e-3, "{:.4} mm", f.worst_distance * 1e3);
     for (leg, c, t) in &f.sigma {
         assert!(
@@ -125,15 +122,23 @@ fn cli(args: &[&str]) -> anyhow::Result<i32> {
     lighthouse::cli::run(lighthouse::cli::Cli::try_parse_from(full)?)
 }
 
+/// `--no-bundle` skips the adjustment and `--bundle-samples` thins it; the old spellings
+/// (`--no-refine`, `--refine-samples`) still work, for scripts.
 #[test]
-fn cli_reports_the_refinement_and_no_refine_skips_it() {
+fn cli_reports_the_bundle_adjustment_and_no_bundle_skips_it() {
     let v = vectors("swivel-paper");
     let frame = v.join("frame.toml").display().to_string();
     let sw: Vec<String> = ["l1", "l2", "l3", "l4"]
         .iter()
         .map(|l| format!("{l}={}", v.join(format!("swivel-{l}.lhs")).display()))
         .collect();
-    for (extra, refined) in [(None, true), (Some("--no-refine"), false)] {
+    for (extra, refined, samples) in [
+        (None, true, None),
+        (Some("--no-bundle"), false, None),
+        (Some("--no-refine"), false, None),
+        (Some("--bundle-samples=100"), true, Some(400)),
+        (Some("--refine-samples=100"), true, Some(400)),
+    ] {
         let out = tempfile::tempdir().unwrap();
         let mut args = vec![
             "calibrate",
@@ -150,8 +155,12 @@ fn cli_reports_the_refinement_and_no_refine_skips_it() {
         assert_eq!(cli(&args).unwrap(), 0);
         let report: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.path().join("report.json")).unwrap()).unwrap();
-        let r = &report["refinement"];
-        assert_eq!(r["refined"], serde_json::json!(refined), "{r}");
+        assert!(report.get("refinement").is_none());
+        let r = &report["bundle"];
+        assert_eq!(r["refined"], serde_json::json!(refined), "{extra:?}: {r}");
+        if let Some(n) = samples {
+            assert_eq!(r["samples"], serde_json::json!(n), "{extra:?}");
+        }
         if refined {
             assert!(r["samples"].as_u64().unwrap() >= 4 * 100);
             assert!(r["rms_after"].as_f64().unwrap() < 0.1 * r["rms_before"].as_f64().unwrap());

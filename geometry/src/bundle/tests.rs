@@ -245,7 +245,7 @@ fn exact_swivel_data_give_back_the_true_frame() {
         reject_sigmas: None,
     };
     let t0 = std::time::Instant::now();
-    let sol = refine(&input).unwrap();
+    let sol = adjust(&input).unwrap();
     eprintln!(
         "{} iterations in {:?}; rms {:.2e} → {:.2e}",
         sol.iterations,
@@ -330,7 +330,7 @@ fn unequal_heights_and_a_tilted_frame_are_measured() {
         frame_tilt: true,
         reject_sigmas: None,
     };
-    let sol = refine(&input).unwrap();
+    let sol = adjust(&input).unwrap();
     assert!(sol.rms_before > 1e-5);
     assert!(sol.rms_after < 1e-13, "{}", sol.rms_after);
     for (s, t) in sol.sensors.iter().zip(&w.sensors) {
@@ -350,7 +350,7 @@ fn unequal_heights_and_a_tilted_frame_are_measured() {
     assert!((sol.swivel_axis().coords.z.acos() - angle(&tilt_true)).abs() < 1e-9);
     // Without the tilt the images still fit (a tilt and sloped heights look alike), but the
     // frame is then the axis-aligned one: the heights take the slope.
-    let flat = refine(&BundleInput {
+    let flat = adjust(&BundleInput {
         frame_tilt: false,
         ..input
     })
@@ -389,7 +389,7 @@ fn outlying_image_points_are_dropped() {
         frame_tilt: true,
         reject_sigmas: Some(5.0),
     };
-    let sol = refine(&input).unwrap();
+    let sol = adjust(&input).unwrap();
     assert_eq!(sol.rejected, bad.len());
     assert_eq!(sol.observations, 4 * 4 * 150 - sol.rejected);
     assert!(sol.rms_after < 1e-13, "{}", sol.rms_after);
@@ -402,7 +402,7 @@ fn outlying_image_points_are_dropped() {
         }
     }
     // Without the rejection the outliers pull the frame off.
-    let kept = refine(&BundleInput {
+    let kept = adjust(&BundleInput {
         reject_sigmas: None,
         ..input
     })
@@ -425,7 +425,7 @@ fn outlying_image_points_are_dropped() {
     for &(j, n, i, by) in &bad {
         noisy.runs[j].samples[n].observations[i].image.y += by;
     }
-    let sol = refine(&BundleInput {
+    let sol = adjust(&BundleInput {
         runs: &noisy.runs,
         ..input
     })
@@ -464,7 +464,7 @@ fn start_values_come_from_per_sample_poses() {
     for (h, s) in headings.iter().zip(&run.samples) {
         assert!((h - s.heading - off).abs() < 1e-12);
     }
-    assert_eq!(start_run(&poses[..1], &w.legs[0]), Err(RefineError::TooFewPoses));
+    assert_eq!(start_run(&poses[..1], &w.legs[0]), Err(BundleError::TooFewPoses));
 }
 
 /// The start rules on a simulated run: posed samples, even thinning with first and last kept,
@@ -552,7 +552,7 @@ fn run_starts_follow_the_start_rules() {
     assert_eq!(started[0], start);
     assert_eq!(
         run_starts(&runs[1..], &w.sensors, &w.legs, 50),
-        Err(RefineError::NoStart)
+        Err(BundleError::NoStart)
     );
 }
 
@@ -572,41 +572,41 @@ fn bad_input_is_an_error_not_a_panic() {
         reject_sigmas: None,
     };
     assert_eq!(
-        refine(&BundleInput {
+        adjust(&BundleInput {
             distances: &[],
             ..base
         }),
-        Err(RefineError::NoScale)
+        Err(BundleError::NoScale)
     );
     assert_eq!(
-        refine(&BundleInput {
+        adjust(&BundleInput {
             sensors: &w.sensors[..3],
             ..base
         }),
-        Err(RefineError::BadSensor(3, 3))
+        Err(BundleError::BadSensor(3, 3))
     );
     assert_eq!(
-        refine(&BundleInput {
+        adjust(&BundleInput {
             sigma_image: 0.0,
             ..base
         }),
-        Err(RefineError::NotFinite)
+        Err(BundleError::NotFinite)
     );
     assert_eq!(
-        refine(&BundleInput { runs: &[], ..base }),
-        Err(RefineError::NoData)
+        adjust(&BundleInput { runs: &[], ..base }),
+        Err(BundleError::NoData)
     );
     let mut five = w.sensors.clone();
     five.push(Point::new(0.1, 0.1, 0.035));
     assert_eq!(
-        refine(&BundleInput {
+        adjust(&BundleInput {
             sensors: &five,
             ..base
         }),
-        Err(RefineError::Unseen(4))
+        Err(BundleError::Unseen(4))
     );
     // Exact start: nothing to do, and it says so.
-    let sol = refine(&base).unwrap();
+    let sol = adjust(&base).unwrap();
     assert!(sol.rms_before < 1e-14 && sol.rms_after < 1e-14);
 }
 
