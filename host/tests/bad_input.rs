@@ -363,6 +363,55 @@ fn cases() -> Vec<Case> {
             &["cannot create directory afile: a file of that name exists"]),
     ]);
 
+    // import libsurvive.
+    let real = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../data/real/libsurvive-lh1/T20.rec.gz"
+    ))
+    .unwrap();
+    all.extend([
+        case(
+            "import: missing recording",
+            "import libsurvive nope.rec.gz --out imp",
+            &["cannot read nope.rec.gz", "No such file"],
+        ),
+        case(
+            "import: a gzip file cut short",
+            "import libsurvive cut.rec.gz --out imp",
+            &["cut.rec.gz: the gzip stream is damaged or cut short", "nothing was imported"],
+        )
+        .with("cut.rec.gz", real[..real.len() / 2].to_vec()),
+        case(
+            "import: named .gz but not gzip",
+            "import libsurvive plain.rec.gz --out imp",
+            &["plain.rec.gz: not a gzip file"],
+        )
+        .with("plain.rec.gz", "0.1 T20 C 1 2 3\n"),
+        case(
+            "import: no raw light (an LH2 session)",
+            "import libsurvive lh2.rec --out imp",
+            &["lh2.rec: no device has raw light (no `C` records in 2 lines)"],
+        )
+        .with("lh2.rec", "0.1 INFO LOG start\n0.2 T20 POSE 0 0 0 1 0 0 0\n"),
+        case(
+            "import: not a libsurvive recording",
+            "import libsurvive notes.txt --out imp",
+            &["notes.txt: no libsurvive record in 2 lines"],
+        )
+        .with("notes.txt", "hello\nworld\n"),
+        case(
+            "import: not text",
+            "import libsurvive random.bin --out imp",
+            &["random.bin: not text"],
+        ),
+        case(
+            "import: --device the recording lacks",
+            "import libsurvive real.rec.gz --out imp --device NOPE",
+            &["--device NOPE: the recording has no device NOPE with raw light (devices with raw light: T20)"],
+        )
+        .with("real.rec.gz", real.clone()),
+    ]);
+
     // decode.
     all.extend([
         case(
@@ -900,6 +949,8 @@ fn source_text() -> String {
     let mut text = String::new();
     let mut stack: Vec<PathBuf> = [
         "host/src",
+        "decode/src",
+        "toml/src",
         "geometry/src",
         "sim/src",
         "gateware/src",
