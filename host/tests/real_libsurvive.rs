@@ -344,3 +344,59 @@ fn a_wrap_of_the_32_bit_timecodes_mid_recording_changes_nothing() {
         assert_eq!(a.base_stations[0].frames, b.base_stations[0].frames);
     }
 }
+
+#[test]
+fn export_then_import_gives_the_same_frame() {
+    // The imported tracker's frame, exported as a libsurvive configuration, put into a
+    // recording with the tracker's raw light, and imported again: the same sensors.
+    let dir = tempfile::tempdir().unwrap();
+    let first = dir.path().join("first");
+    assert!(
+        lighthouse(&["import", "libsurvive", REC, "--out", first.to_str().unwrap()])
+            .status
+            .success()
+    );
+    for (name, dev) in devices() {
+        let frame_path = first.join(format!("{name}.frame.toml"));
+        let config = dir.path().join(format!("{name}.json"));
+        let o = lighthouse(&[
+            "export",
+            "libsurvive",
+            "--frame",
+            frame_path.to_str().unwrap(),
+            "--out",
+            config.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&config).unwrap()).unwrap();
+        let mut rec = format!("0.5 {name} CONFIG {}\n", serde_json::to_string(&json).unwrap());
+        for p in &dev.pulses {
+            rec += &format!(
+                "{} {name} C {} {} {}\n",
+                p.time, p.channel, p.rise as u32, p.length
+            );
+        }
+        let rec_path = dir.path().join("again.rec");
+        std::fs::write(&rec_path, rec).unwrap();
+        let again = dir.path().join("again");
+        let o = lighthouse(&[
+            "import",
+            "libsurvive",
+            rec_path.to_str().unwrap(),
+            "--out",
+            again.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let a = lighthouse::io::frame_file::read_object(&frame_path).unwrap();
+        let b = lighthouse::io::frame_file::read_object(&again.join(format!("{name}.frame.toml"))).unwrap();
+        assert_eq!(a.sensors.len(), b.sensors.len());
+        for (x, y) in a.sensors.iter().zip(&b.sensors) {
+            assert_eq!(
+                (x.channel, x.position, x.normal),
+                (y.channel, y.position, y.normal),
+                "{name}"
+            );
+        }
+    }
+}

@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 pub mod calibrate;
 pub mod decode;
 pub mod demo;
+pub mod export;
 pub mod gateware;
 pub mod import;
 pub mod kappa;
@@ -43,6 +44,8 @@ pub enum Command {
     Kappa(kappa::Args),
     /// Convert another tool's recording (libsurvive) into recordings, frame and stations files.
     Import(import::Args),
+    /// Write a frame's sensors in another tool's format (a libsurvive device configuration).
+    Export(export::Args),
 }
 
 /// Runs one subcommand; returns the process exit code on success.
@@ -58,5 +61,6 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Validate(a) => validate::run(a),
         Command::Kappa(a) => kappa::run(a),
         Command::Import(a) => import::run(a),
+        Command::Export(a) => export::run(a),
     }
 }

@@ -248,8 +248,14 @@ fn frame_of(name: &str, dev: &Device) -> Result<FrameSpec> {
         .enumerate()
         .map(|(k, (&channel, p))| {
             let normal = normals.as_ref().and_then(|n| n.get(k)).map(|n| {
+                // libsurvive's normals are unit to ~1e-7; made exact once (and kept as they are
+                // when already unit, so an export and import round trip is exact).
                 let v = Vector3::from(*n);
-                let v = if v.norm() > 0.0 { v / v.norm() } else { v };
+                let v = if (v.norm() - 1.0).abs() > 1e-12 && v.norm() > 0.0 {
+                    v / v.norm()
+                } else {
+                    v
+                };
                 [v.x, v.y, v.z]
             });
             SensorSpec {

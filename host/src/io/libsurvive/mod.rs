@@ -1,5 +1,5 @@
-//! libsurvive recordings: reading them (`records`) and turning each device's raw light into
-//! this project's files (`lighthouse import libsurvive`).
+//! libsurvive: reading its recordings (`records`), turning each device's raw light into this
+//! project's files (`import`), and writing a frame as its device configuration (`export`).
 //!
 //! A libsurvive recording holds, per device, every raw light pulse it saw (`C` records, 48 MHz
 //! device ticks), libsurvive's own decoded angles (`A`), the device's configuration (sensor
@@ -8,6 +8,7 @@
 //! 48 MHz would have sent for them — so the decoder, the calibration and the tracker read real
 //! light exactly as they read the board's.
 
+pub mod export;
 pub mod import;
 pub mod records;
 
