@@ -22,7 +22,7 @@ cd "$(dirname "$0")"
 SECONDS_EACH=${1:-600}
 shift || true
 TARGETS=("$@")
-[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(stream_decoder frame_file scene lh1_decode libsurvive stations_file)
+[ ${#TARGETS[@]} -gt 0 ] || TARGETS=(stream_decoder frame_file scene lh1_decode libsurvive stations_file hits_csv)
 
 export RUSTC_BOOTSTRAP=1
 export CARGO_TERM_COLOR=never

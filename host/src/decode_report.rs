@@ -204,16 +204,14 @@ impl DecodeReport {
 
 /// `decode --csv`: one row per sweep hit, `time,channel,axis,angle,width,station`.
 pub fn hits_csv(d: &Decoded) -> String {
-    let mut s = String::with_capacity(d.hits.len() * 52 + 40);
-    s.push_str("time,channel,axis,angle,width,station\n");
-    for h in &d.hits {
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{},{}",
-            h.time, h.channel, h.axis, h.angle, h.width, h.slot
-        );
-    }
-    s
+    crate::io::hits_csv::to_csv(d.hits.iter().map(|h| crate::io::hits_csv::HitRow {
+        time: h.time,
+        channel: h.channel,
+        axis: h.axis,
+        angle: h.angle,
+        width: h.width,
+        station: h.slot,
+    }))
 }
 
 /// `decode --pulses`: every pulse in stream order, `channel,rise,width`, rise in ticks from

@@ -25,6 +25,7 @@
 
 use super::{Device, Pose7, Recording, DEVICE_CLOCK_HZ};
 use crate::io::atomic;
+use crate::io::track_csv::{self, TrackRow};
 use anyhow::{bail, Context, Result};
 use lighthouse_decode::{decode_recording, Decoded};
 use lighthouse_geometry::rig::{FrameSpec, SensorSpec};
@@ -32,7 +33,6 @@ use lighthouse_geometry::stations::{StationSpec, StationsSpec};
 use lighthouse_lh1::Slot;
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 use std::collections::{BTreeMap, HashMap};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// What one imported device gave.
@@ -313,9 +313,8 @@ fn rotation_of(q: &[f64; 4]) -> UnitQuaternion<f64> {
 /// libsurvive's poses of the device as track rows (`time,x,y,z,qw,qx,qy,qz,stations,sensors,rms`)
 /// of frame B in W; `stations`, `sensors` and `rms` are empty (libsurvive does not say).
 fn poses_csv(dev: &Device, decoded: &Decoded) -> Result<String> {
-    let mut s = String::from("time,x,y,z,qw,qx,qy,qz,stations,sensors,rms\n");
     if dev.poses.is_empty() {
-        return Ok(s);
+        return Ok(track_csv::to_csv(&[]));
     }
     let Some((r_bh, t_bh)) = head_in_b(dev) else {
         bail!("the device has POSE records but its CONFIG has no head block to place them in frame B");
@@ -323,18 +322,24 @@ fn poses_csv(dev: &Device, decoded: &Decoded) -> Result<String> {
     let clock = wall_to_tick(dev)
         .context("too few raw pulses to put libsurvive's poses on the recording's time base")?;
     let r_hb = UnitQuaternion::from_rotation_matrix(&r_bh).inverse();
-    for p in &dev.poses {
-        let (r_wb, t_wb) = b_in_w(p, &r_hb, &t_bh);
-        let tick = clock.0 + clock.1 * p.time;
-        let time = (tick - decoded.origin as f64) / DEVICE_CLOCK_HZ as f64;
-        let q = r_wb.quaternion();
-        let _ = writeln!(
-            s,
-            "{time},{},{},{},{},{},{},{},,,",
-            t_wb.x, t_wb.y, t_wb.z, q.w, q.i, q.j, q.k
-        );
-    }
-    Ok(s)
+    let rows: Vec<TrackRow> = dev
+        .poses
+        .iter()
+        .map(|p| {
+            let (r_wb, t_wb) = b_in_w(p, &r_hb, &t_bh);
+            let tick = clock.0 + clock.1 * p.time;
+            let q = r_wb.quaternion();
+            TrackRow {
+                time: (tick - decoded.origin as f64) / DEVICE_CLOCK_HZ as f64,
+                position: [t_wb.x, t_wb.y, t_wb.z],
+                quaternion: [q.w, q.i, q.j, q.k],
+                stations: String::new(),
+                sensors: None,
+                rms: None,
+            }
+        })
+        .collect();
+    Ok(track_csv::to_csv(&rows))
 }
 
 /// The pose of frame B in W from libsurvive's pose of the head frame.
