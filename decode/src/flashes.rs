@@ -22,6 +22,9 @@ use lighthouse_lh1::{Slot, SyncCode, SYNC_MAX_S, SYNC_MIN_S};
 
 /// Sync pulses per channel over which the stretch is tracked.
 const STRETCH_HISTORY: usize = 32;
+/// The falls of one flash's pulses agree within ~80 ticks at 48 MHz on real sensors (1.7 µs);
+/// a pulse ending farther from the flash's median fall than this was damaged on the link.
+pub const FALL_TOLERANCE_S: f64 = 4e-6;
 
 /// One sync flash.
 #[derive(Debug, Clone, PartialEq)]
@@ -83,12 +86,25 @@ pub fn sync_range(hz: f64) -> (u64, u64) {
 }
 
 /// Decides one flash from its pulses (sorted by rise) and updates the stretch estimates.
-fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch) -> Flash {
-    // The longest pulse; the first of equals (the earliest rise).
+///
+/// The code and time come from the pulses whose fall agrees with the flash's (its median fall,
+/// within [`FALL_TOLERANCE_S`]): every real sensor's pulse ends with the flash, so a pulse that
+/// does not is one damaged on the link (a width or rise changed and not caught by the CRC), and
+/// the longest pulse or the earliest rise of a flash must not be taken from it.
+pub(crate) fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch) -> Flash {
+    let fall = |g: &(u64, u8, u16)| g.0 + g.2 as u64;
+    let mut falls: Vec<u64> = group.iter().map(fall).collect();
+    falls.sort_unstable();
+    let median_fall = falls[falls.len() / 2];
+    let tol = (FALL_TOLERANCE_S * hz) as u64;
+    let agrees = |g: &&(u64, u8, u16)| fall(g).abs_diff(median_fall) <= tol;
+    // The longest agreeing pulse; the first of equals (the earliest rise).
     let &(_, ch, w) = group
         .iter()
+        .filter(agrees)
         .reduce(|a, b| if b.2 > a.2 { b } else { a })
-        .expect("a flash has at least one pulse");
+        .expect("the median pulse agrees with itself");
+    let rise = group.iter().find(agrees).map_or(group[0].0, |g| g.0);
     let length = w as f64 / hz;
     let (code, _) = SyncCode::nearest(length - stretch.of(ch));
     let mut agreeing = 0u8;
@@ -103,7 +119,7 @@ fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch) -> Flash {
         }
     }
     Flash {
-        rise: group[0].0 as f64,
+        rise: rise as f64,
         t0: 0.0,
         end: 0,
         length,
@@ -143,7 +159,7 @@ pub(crate) fn median_of_sorted(s: &[f64]) -> f64 {
 /// values sorted, updated by one removal and one insertion per pulse, so the median costs no
 /// sort.
 #[derive(Default)]
-struct Stretch {
+pub(crate) struct Stretch {
     history: Vec<std::collections::VecDeque<f64>>,
     sorted: Vec<Vec<f64>>,
     current: Vec<f64>,
@@ -222,6 +238,23 @@ mod tests {
         assert_eq!((f[0].sensors, f[0].agreeing), (4, 1));
         assert!((f[0].length - long as f64 / HZ).abs() < 1e-12);
         assert_eq!(f[1].code, SyncCode::from_index(2));
+    }
+
+    #[test]
+    fn a_pulse_damaged_on_the_link_decides_nothing() {
+        // Four sensors of a code-2 flash; one pulse's width was changed on the link (its fall
+        // no longer agrees with the flash's), making it the longest, of code 6.
+        let w = ticks(2, 0.0);
+        let p = pulses_of(&[
+            (0, 1000, w),
+            (1, 1010, w - 10),
+            (2, 1005, ticks(6, 0.0)),
+            (3, 1020, w - 20),
+        ]);
+        let f = group(&p);
+        assert_eq!(f.len(), 1);
+        assert_eq!(f[0].code, SyncCode::from_index(2));
+        assert_eq!(f[0].rise, 1000.0);
     }
 
     #[test]

@@ -9,18 +9,23 @@
 //!   of its longest pulse and the time of its earliest rise;
 //! * [`slots`]: one base station or two, and which one each flash came from;
 //! * [`windows`]: the sweep windows — which station swept, about which axis, from when (lost
-//!   flashes inferred from the station's own previous flash) and over what measured period;
+//!   flashes inferred from the station's own previous flash) and over what period ([`period`]:
+//!   the slope of a line through the station's own flash times);
 //! * [`hits`]: sweep pulses turned into angles from their centre;
 //! * [`samples`]: θ and φ of each sensor paired into samples;
 //! * [`stations`]: OOTX frames of each base station into its info block;
 //! * [`station_samples`]: one station's samples with its factory calibration undone — what the
-//!   calibration, validation and tracking pipelines start from.
+//!   calibration, validation and tracking pipelines start from;
+//! * [`live`]: the same stages, causally, for a live link (each window's hits as soon as it is
+//!   over).
 //!
 //! Depends on `lighthouse-wire` (the byte format) and `lighthouse-lh1` (the signal's facts)
 //! only; files, ports and reports are the host's.
 
 pub mod flashes;
 pub mod hits;
+pub mod live;
+pub mod period;
 pub mod pulses;
 pub mod samples;
 pub mod slots;
@@ -30,6 +35,7 @@ pub mod windows;
 
 pub use flashes::Flash;
 pub use hits::Hit;
+pub use live::{LiveDecoder, LiveEvent};
 pub use pulses::Pulses;
 pub use samples::{samples, Pairing, Sample, SensorSample};
 pub use slots::Mode;

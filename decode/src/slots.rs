@@ -12,14 +12,14 @@ use crate::flashes::{median_in_place, Flash};
 use lighthouse_lh1::{Slot, WINDOW_S};
 
 /// The two flashes of a window are at least this far apart …
-const PAIR_MIN_S: f64 = 200e-6;
+pub(crate) const PAIR_MIN_S: f64 = 200e-6;
 /// … and at most this far.
-const PAIR_MAX_S: f64 = 1.5e-3;
+pub(crate) const PAIR_MAX_S: f64 = 1.5e-3;
 /// A session is a two-station one when at least this share of its flashes are pairs (a
 /// one-station session has none; a reflection now and then makes a few).
 const TWO_STATION_SHARE: f64 = 0.05;
 /// A lone flash must be this close to a slot's phase (seconds; the flash time jitters by µs).
-const PHASE_TOLERANCE_S: f64 = 50e-6;
+pub(crate) const PHASE_TOLERANCE_S: f64 = 50e-6;
 
 /// How many base stations a session has.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
@@ -78,19 +78,39 @@ pub fn assign(flashes: &mut Vec<Flash>, hz: f64) -> Layout {
         }
     }
     let pairs = gaps.len();
+    let window = WINDOW_S * hz;
+    let tol = PHASE_TOLERANCE_S * hz;
+    let phase = |d: f64| (d - (d / window).round() * window).abs();
     if (pairs as f64) < TWO_STATION_SHARE * flashes.len() as f64 || pairs < 2 {
+        // One station: a flash that fits the phase of neither neighbour is not a flash of it
+        // (a pulse damaged on the link that passed for a sync pulse, a reflection).
+        let keep: Vec<bool> = (0..flashes.len())
+            .map(|k| {
+                let near = [k.checked_sub(1), (k + 1 < flashes.len()).then_some(k + 1)];
+                let mut any = false;
+                let fits = near.into_iter().flatten().any(|j| {
+                    any = true;
+                    phase(flashes[k].rise - flashes[j].rise) <= tol
+                });
+                fits || !any
+            })
+            .collect();
+        let stray = keep.iter().filter(|&&k| !k).count();
+        let mut k = 0;
+        flashes.retain(|_| {
+            k += 1;
+            keep[k - 1]
+        });
         for f in flashes.iter_mut() {
             f.slot = Slot::First;
         }
         return Layout {
             mode: Mode::OneStation,
             offset: 0.0,
-            stray: 0,
+            stray,
         };
     }
     let offset = median_in_place(&mut gaps);
-    let window = WINDOW_S * hz;
-    let tol = PHASE_TOLERANCE_S * hz;
     // Rise of each flash as if it were slot 0's (slot 1's shifted back by the offset); a lone
     // flash takes the slot whose phase fits it against its nearest paired neighbour.
     let anchors: Vec<(usize, f64)> = (0..flashes.len())
@@ -118,11 +138,10 @@ pub fn assign(flashes: &mut Vec<Flash>, hz: f64) -> Layout {
             keep[k] = false;
             continue;
         };
-        let phase = |t: f64| {
-            let d = t - anchor;
-            (d - (d / window).round() * window).abs()
-        };
-        let (p0, p1) = (phase(flashes[k].rise), phase(flashes[k].rise - offset));
+        let (p0, p1) = (
+            phase(flashes[k].rise - anchor),
+            phase(flashes[k].rise - offset - anchor),
+        );
         if p0.min(p1) > tol {
             keep[k] = false;
         } else {
@@ -163,12 +182,15 @@ mod tests {
     }
 
     #[test]
-    fn one_station_has_every_flash_in_slot_zero() {
+    fn one_station_has_every_flash_in_slot_zero_and_drops_strays() {
         let mut f: Vec<Flash> = (0..100).map(|k| flash(k as f64 * 400_000.0)).collect();
+        // A damaged pulse that passed for a sync pulse, mid-window.
+        f.insert(51, flash(50.5 * 400_000.0));
         let l = assign(&mut f, HZ);
-        assert_eq!(l.mode, Mode::OneStation);
+        assert_eq!((l.mode, l.stray), (Mode::OneStation, 1));
         assert!(f.iter().all(|x| x.slot == Slot::First));
         assert_eq!(f.len(), 100);
+        assert!(f.iter().all(|x| (x.rise / 400_000.0).fract() == 0.0));
     }
 
     #[test]

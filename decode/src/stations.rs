@@ -32,14 +32,14 @@ pub struct BaseStation {
 }
 
 /// One slot's bit stream, with the hypotheses about its lost bits.
-struct Stream {
-    station: BaseStation,
+pub(crate) struct Stream {
+    pub(crate) station: BaseStation,
     hypotheses: Vec<OotxDecoder>,
     last_window: Option<u64>,
 }
 
 impl Stream {
-    fn new(slot: Slot) -> Stream {
+    pub(crate) fn new(slot: Slot) -> Stream {
         Stream {
             station: BaseStation {
                 slot,
@@ -54,7 +54,7 @@ impl Stream {
     /// taken and the others dropped; a hypothesis whose frame breaks dies unless it is the last
     /// one. (A wrong guess can make a run of 17 zeros out of zero fields and fake a preamble; the
     /// empty frame that may follow has a valid CRC, so only a whole info block counts.)
-    fn push(&mut self, bit: bool) {
+    pub(crate) fn push(&mut self, bit: bool) {
         let mut good: Option<(usize, BaseStationInfo)> = None;
         let mut alive = Vec::with_capacity(self.hypotheses.len());
         let mut broken = false;
@@ -90,7 +90,7 @@ impl Stream {
     }
 
     /// `n` flashes were lost before the next one.
-    fn lost(&mut self, n: u64) {
+    pub(crate) fn lost(&mut self, n: u64) {
         self.station.lost_flashes += n;
         if n > MAX_GUESSED_BITS || self.hypotheses.len() << n > MAX_HYPOTHESES {
             let in_frame = self.hypotheses.iter().any(|h| h.in_frame());

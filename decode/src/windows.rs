@@ -1,12 +1,8 @@
 //! Flashes → sweep windows: which station swept in each window, about which axis, from when,
 //! and over what period.
 //!
-//! **Period.** The capture board's crystal is not the base station's: 50 ppm of mismatch is
-//! 80 µrad at the edge of the field of view. A station's rotors are locked to its own crystal,
-//! so its window period in board ticks is constant up to slow drift; it is measured per slot as
-//! a running robust mean (median, then the mean of the spacings close to it) of the spacings of
-//! that slot's own flashes over ~1 s around each window. Averaging, rather than a plain median,
-//! takes the tick quantisation out of the estimate.
+//! **Period.** Each station's, from its own flash times ([`crate::period`]): the slope of a
+//! line through ~2 s of them, which averages their jitter away.
 //!
 //! **Sweeper.** In each window the flash whose `skip` bit is 0 belongs to the station that
 //! sweeps. When that flash is missing but the other station's is there (its `skip` set), the
@@ -18,17 +14,10 @@
 //! the same way. Flash times are never smoothed: a window's sweep moves with its own flash.
 
 use crate::flashes::{median_of_sorted, Flash};
+use crate::period;
 use crate::slots::{Layout, Mode};
 use lighthouse_lh1::{Axis, Slot, WINDOW_S};
 
-/// Half-width, in spacings, of the running period estimate (±60 spacings ≈ 1 s).
-const HALF_SPAN: usize = 60;
-/// Spacings farther than this from the nominal period (relative) are not a window apart.
-const MAX_OFFSET: f64 = 0.01;
-/// Spacings farther than this from the running median are outliers (seconds).
-const INLIER_S: f64 = 0.5e-6;
-/// Flash spacings up to this many windows give a period sample (missed flashes leave gaps).
-const MAX_SPAN_WINDOWS: f64 = 3.0;
 /// Windows without any flash are filled in only inside gaps up to this long (windows, ~1 s).
 const MAX_FILLED_GAP: u64 = 120;
 
@@ -208,80 +197,17 @@ pub fn build(flashes: &[Flash], layout: &Layout, hz: f64, seconds: impl Fn(f64) 
     }
 }
 
-/// The local window period (seconds) at every flash, from its slot's flash spacings.
+/// The local window period (seconds) at every flash, from its slot's flash times.
 fn local_periods(flashes: &[Flash], numbers: &[u64], hz: f64) -> Vec<f64> {
     let mut out = vec![WINDOW_S; flashes.len()];
     for slot in [Slot::First, Slot::Second] {
         let idx: Vec<usize> = (0..flashes.len()).filter(|&i| flashes[i].slot == slot).collect();
-        // (position in idx, spacing per window in seconds)
-        let mut spacings: Vec<(usize, f64)> = Vec::new();
-        for (k, w) in idx.windows(2).enumerate() {
-            let d = (flashes[w[1]].rise - flashes[w[0]].rise) / hz;
-            let m = numbers[w[1]].saturating_sub(numbers[w[0]]) as f64;
-            if (1.0..=MAX_SPAN_WINDOWS).contains(&m) && ((d / m) / WINDOW_S - 1.0).abs() < MAX_OFFSET {
-                spacings.push((k + 1, d / m));
-            }
-        }
-        let mut cursor = 0;
-        let mut running = SortedWindow::default();
-        for (k, &i) in idx.iter().enumerate() {
-            while cursor < spacings.len() && spacings[cursor].0 < k {
-                cursor += 1;
-            }
-            let lo = cursor.saturating_sub(HALF_SPAN);
-            let hi = (cursor + HALF_SPAN).min(spacings.len());
-            running.slide(&spacings, lo, hi);
-            out[i] = running.robust_mean(&spacings[lo..hi]).unwrap_or(WINDOW_S);
+        let points: Vec<(u64, f64)> = idx.iter().map(|&i| (numbers[i], flashes[i].rise)).collect();
+        for (&i, p) in idx.iter().zip(period::centred(&points, hz)) {
+            out[i] = p;
         }
     }
     out
-}
-
-/// The spacings `[lo, hi)` of the running window, kept sorted as the window slides. Both
-/// bounds only grow, so each spacing is inserted and removed once: the median needs no sort per
-/// window.
-#[derive(Default)]
-struct SortedWindow {
-    sorted: Vec<f64>,
-    lo: usize,
-    hi: usize,
-}
-
-impl SortedWindow {
-    fn slide(&mut self, spacings: &[(usize, f64)], lo: usize, hi: usize) {
-        if lo >= self.hi {
-            self.sorted.clear();
-            self.lo = lo;
-            self.hi = lo;
-        }
-        for s in &spacings[self.lo..lo] {
-            // Present by construction; total_cmp equality is bit equality.
-            let k = self.sorted.partition_point(|x| x.total_cmp(&s.1).is_lt());
-            self.sorted.remove(k);
-        }
-        for s in &spacings[self.hi.max(lo)..hi] {
-            let k = self.sorted.partition_point(|x| x.total_cmp(&s.1).is_lt());
-            self.sorted.insert(k, s.1);
-        }
-        self.lo = lo;
-        self.hi = self.hi.max(hi);
-    }
-
-    /// Median of the window, then the mean of the spacings within [`INLIER_S`] of it, summed
-    /// in time order (`window` is the same spacings unsorted) so the result does not depend on
-    /// how the median was found.
-    fn robust_mean(&self, window: &[(usize, f64)]) -> Option<f64> {
-        if self.sorted.is_empty() {
-            return None;
-        }
-        let m = median_of_sorted(&self.sorted);
-        let (sum, k) = window
-            .iter()
-            .map(|s| s.1)
-            .filter(|x| (x - m).abs() <= INLIER_S)
-            .fold((0.0, 0usize), |(s, k), x| (s + x, k + 1));
-        Some(if k > 0 { sum / k as f64 } else { m })
-    }
 }
 
 /// Median of the windows' local periods (the figure reported for a recording).
@@ -297,7 +223,6 @@ pub fn overall(windows: &[Window]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::flashes::median;
     use crate::slots;
     use lighthouse_lh1::SyncCode;
 
@@ -417,49 +342,5 @@ mod tests {
         }
         let p1 = built.periods[1].unwrap();
         assert!((p1 * HZ - w1).abs() < 0.01, "{}", p1 * HZ - w1);
-    }
-
-    #[test]
-    fn sliding_window_matches_the_sort_per_window() {
-        // Spacings with repeats (tick quantisation), outliers and a jump in both bounds.
-        let mut seed = 12345u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 33) as f64 / (1u64 << 31) as f64
-        };
-        let spacings: Vec<(usize, f64)> = (0..500)
-            .map(|i| {
-                let x = WINDOW_S + ((next() * 5.0).floor() - 2.0) * 20e-9;
-                (i, if i % 37 == 0 { x + 3e-6 } else { x })
-            })
-            .collect();
-        let mut w = SortedWindow::default();
-        for (lo, hi) in [
-            (0, 10),
-            (0, 60),
-            (3, 70),
-            (50, 130),
-            (200, 320),
-            (210, 320),
-            (400, 500),
-            (500, 500),
-        ] {
-            w.slide(&spacings, lo, hi);
-            let v: Vec<f64> = spacings[lo..hi].iter().map(|s| s.1).collect();
-            let naive = if v.is_empty() {
-                None
-            } else {
-                let m = median(&v);
-                let inl: Vec<f64> = v.iter().copied().filter(|x| (x - m).abs() <= INLIER_S).collect();
-                Some(if inl.is_empty() {
-                    m
-                } else {
-                    inl.iter().sum::<f64>() / inl.len() as f64
-                })
-            };
-            assert_eq!(w.robust_mean(&spacings[lo..hi]), naive, "window {lo}..{hi}");
-        }
     }
 }

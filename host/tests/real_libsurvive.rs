@@ -400,3 +400,60 @@ fn export_then_import_gives_the_same_frame() {
         }
     }
 }
+
+#[test]
+fn the_live_decoder_agrees_with_the_batch_decoder_on_real_light() {
+    for (name, dev) in devices() {
+        let bytes = dev.lhs_bytes();
+        let batch = decode_recording(&bytes);
+        let mut live = lighthouse_decode::LiveDecoder::new();
+        let mut hits = Vec::new();
+        let mut sink = |e: lighthouse_decode::LiveEvent| {
+            if let lighthouse_decode::LiveEvent::Window { hits: h, .. } = e {
+                hits.extend(h);
+            }
+        };
+        for chunk in bytes.chunks(97) {
+            live.push(chunk, &mut sink);
+        }
+        live.finish(&mut sink);
+        assert_eq!(live.mode(), lighthouse_decode::Mode::TwoStations, "{name}");
+        // The first windows come before two stations are known: compare after the first 0.1 s.
+        let late = |h: &&lighthouse_decode::Hit| h.time > 0.1;
+        let (a, b): (Vec<_>, Vec<_>) = (
+            hits.iter().filter(late).collect(),
+            batch.hits.iter().filter(late).collect(),
+        );
+        assert_eq!(a.len(), b.len(), "{name}");
+        // Both periods are fits through ~4 s of jittery flash times, the live one trailing, the
+        // batch one centred: they differ by a fraction of a ppm.
+        let (mut worst, mut sum, mut n) = (0.0f64, 0.0, 0);
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(
+                (x.window, x.channel, x.axis, x.slot),
+                (y.window, y.channel, y.axis, y.slot),
+                "{name}"
+            );
+            if x.time > 2.0 {
+                let e = (x.angle - y.angle).abs();
+                worst = worst.max(e);
+                sum += e * e;
+                n += 1;
+            }
+        }
+        let rms = (sum / n as f64).sqrt();
+        eprintln!(
+            "{name}: live and batch hits agree; angles after 2 s differ by {:.2} µrad RMS, {:.2} µrad at most",
+            rms * 1e6,
+            worst * 1e6
+        );
+        assert!(rms < 1e-6 && worst < 3e-6, "{name}: {rms:e} RMS, {worst:e} worst");
+        for slot in 0..2 {
+            assert_eq!(
+                live.stations()[slot].frames,
+                batch.base_stations[slot].frames,
+                "{name}: slot {slot}"
+            );
+        }
+    }
+}
