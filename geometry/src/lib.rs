@@ -18,6 +18,7 @@
 //!     step against the full solve, recovery of the true frame.
 //! * [`image`]: measured angles → the image point `(tan θ, tan φ)` every solver uses.
 //! * [`so3`], [`pose`]: rotations on SO(3); the pose of frame B in frame C from image points.
+//! * [`consistency`]: sensors whose angles stay far from the others' pose (a damaged sensor).
 //! * [`kappa`]: relative condition number of the sensor positions (section 4, appendix A).
 //! * [`validation`]: the swivel point's reconstructed path and its spread (section 7).
 //! * [`bench_inputs`]: the deterministic inputs (and truth) of the pose and conic benches.
@@ -26,6 +27,7 @@ pub mod rig;
 // calib: conic fit, circle from its image, leg positions, sensor solve.
 pub mod circle;
 pub mod conic;
+pub mod consistency;
 pub mod image;
 pub mod kappa;
 pub mod legs;

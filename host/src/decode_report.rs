@@ -33,6 +33,23 @@ pub struct DecodeReport {
     pub stray_flashes: usize,
     pub hits: usize,
     pub rejected_pulses: lighthouse_decode::hits::Rejected,
+    /// With `--frame`: each station's sensors against the others' pose.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensor_agreement: Vec<AgreementReport>,
+}
+
+/// One sensor of one station in `decode --frame`: how far its angles stay from the pose of the
+/// others (`lighthouse_geometry::consistency`).
+#[derive(Debug, Clone, Serialize)]
+pub struct AgreementReport {
+    pub slot: Slot,
+    pub channel: u8,
+    pub samples: usize,
+    /// Median image residual per coordinate, ≈ rad.
+    pub median_offset: [f64; 2],
+    pub rms: f64,
+    pub left_out: usize,
+    pub flagged: bool,
 }
 
 /// One base station of a recording: its OOTX identity and what it contributed.
@@ -121,6 +138,39 @@ impl DecodeReport {
             stray_flashes: d.stray_flashes,
             hits: d.hits.len(),
             rejected_pulses: d.rejected,
+            sensor_agreement: Vec::new(),
+        }
+    }
+
+    /// Checks every station's sensors against the others' pose (factory calibration undone).
+    #[allow(clippy::useless_conversion)] // the schema's point type converts to an array
+    pub fn add_sensor_agreement(&mut self, d: &Decoded, frame: &lighthouse_geometry::rig::FrameSpec) {
+        let object: Vec<(u8, nalgebra::Vector3<f64>)> = frame
+            .sensors
+            .iter()
+            .map(|s| {
+                let p: [f64; 3] = s.position.into();
+                (s.channel, nalgebra::Vector3::from(p))
+            })
+            .collect();
+        for b in &d.base_stations {
+            let opts = lighthouse_decode::SampleOptions {
+                slot: Some(b.slot),
+                ..Default::default()
+            };
+            let st = d.station_samples(&opts, &[]);
+            let images = crate::validate::image_samples(&st.samples);
+            for a in lighthouse_geometry::consistency::sensor_agreement(&object, &images) {
+                self.sensor_agreement.push(AgreementReport {
+                    slot: b.slot,
+                    channel: a.channel,
+                    samples: a.samples,
+                    median_offset: a.median_offset,
+                    rms: a.rms,
+                    left_out: a.left_out,
+                    flagged: a.flagged,
+                });
+            }
         }
     }
 
@@ -197,6 +247,29 @@ impl DecodeReport {
                  {} hits, {} samples",
                 b.slot, b.ootx_frames, b.ootx_bad_frames, b.flashes, b.lost_flashes, b.windows, b.hits, b.samples
             );
+        }
+        if !self.sensor_agreement.is_empty() {
+            let flagged: Vec<&AgreementReport> = self.sensor_agreement.iter().filter(|a| a.flagged).collect();
+            let checked = self.sensor_agreement.len();
+            if flagged.is_empty() {
+                let _ = writeln!(
+                    t,
+                    "sensors        all {checked} (sensor, station) pairs agree with the others' pose"
+                );
+            }
+            for a in flagged {
+                let _ = writeln!(
+                    t,
+                    "sensor OFF     channel {} seen from slot {}: its angles stay ({:.0}, {:.0}) µrad from the \
+                     others' pose (left out of {} of {} poses): damaged, shadowed or misplaced",
+                    a.channel,
+                    a.slot,
+                    a.median_offset[0] * 1e6,
+                    a.median_offset[1] * 1e6,
+                    a.left_out,
+                    a.samples
+                );
+            }
         }
         t
     }

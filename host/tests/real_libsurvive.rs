@@ -457,3 +457,54 @@ fn the_live_decoder_agrees_with_the_batch_decoder_on_real_light() {
         }
     }
 }
+
+#[test]
+fn the_sensor_that_stays_off_is_flagged_without_being_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("imported");
+    assert!(
+        lighthouse(&["import", "libsurvive", REC, "--out", out.to_str().unwrap()])
+            .status
+            .success()
+    );
+    for (name, _) in devices() {
+        let frame = lighthouse::io::frame_file::read_object(&out.join(format!("{name}.frame.toml"))).unwrap();
+        let object: Vec<(u8, nalgebra::Vector3<f64>)> = frame
+            .sensors
+            .iter()
+            .map(|s| {
+                let p: [f64; 3] = s.position.into();
+                (s.channel, nalgebra::Vector3::from(p))
+            })
+            .collect();
+        let d = decode_recording(&std::fs::read(out.join(format!("{name}.lhs"))).unwrap());
+        let mut flagged = Vec::new();
+        for slot in lighthouse_lh1::Slot::BOTH {
+            let st = d.station_samples(
+                &lighthouse_decode::SampleOptions {
+                    slot: Some(slot),
+                    ..Default::default()
+                },
+                &[],
+            );
+            let a = lighthouse_geometry::consistency::sensor_agreement(
+                &object,
+                &lighthouse::validate::image_samples(&st.samples),
+            );
+            for s in a.iter().filter(|s| s.flagged) {
+                eprintln!(
+                    "{name}: station 0x{:08X}: sensor on channel {} off by ({:.0}, {:.0}) µrad, left out of {} of {} poses",
+                    d.station_info(slot).unwrap().id,
+                    s.channel,
+                    s.median_offset[0] * 1e6,
+                    s.median_offset[1] * 1e6,
+                    s.left_out,
+                    s.samples
+                );
+                flagged.push((slot, s.channel));
+            }
+        }
+        // The recording's README: one sensor, seen from one station, ~1 mrad off.
+        assert_eq!(flagged.len(), 1, "{name}: {flagged:?}");
+    }
+}

@@ -1,4 +1,4 @@
-//! `lighthouse decode FILE.lhs [--json OUT] [--csv OUT] [--pulses OUT]`.
+//! `lighthouse decode FILE.lhs [--json OUT] [--csv OUT] [--pulses OUT] [--frame FRAME.toml]`.
 
 use crate::decode_report as summary;
 use crate::io::atomic;
@@ -20,6 +20,10 @@ pub struct Args {
     /// Write every pulse as CSV: channel,rise,width (rise in ticks from the first intact frame).
     #[arg(long, value_name = "OUT")]
     pub pulses: Option<PathBuf>,
+    /// The object's frame file: check, per base station, that every sensor agrees with the
+    /// others' pose, and name those that stay far off (a damaged or shadowed sensor).
+    #[arg(long, value_name = "FRAME.toml")]
+    pub frame: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<i32> {
@@ -28,7 +32,11 @@ pub fn run(args: Args) -> Result<i32> {
     if let Some(why) = crate::io::recording::unusable(&decoded) {
         anyhow::bail!("{}: {why}", args.file.display());
     }
-    let s = summary::DecodeReport::of(&decoded);
+    let mut s = summary::DecodeReport::of(&decoded);
+    if let Some(f) = &args.frame {
+        let frame = crate::io::frame_file::read_object(f)?;
+        s.add_sensor_agreement(&decoded, &frame);
+    }
     print!("{}", s.text());
     // All outputs or none: a second one that cannot be written takes the first one with it.
     let mut files: Vec<(&PathBuf, String)> = Vec::new();
