@@ -1,3 +1,4 @@
+#![allow(clippy::useless_conversion)] // the schemas' typed points convert to arrays
 //! Real light: the libsurvive recording of a Vive tracker in front of two base stations
 //! (`data/real/libsurvive-lh1`, MIT), imported and decoded, against what libsurvive itself
 //! decoded from the same pulses (its `A` records) and the configuration it wrote at the end.
@@ -172,7 +173,7 @@ fn lighthouse(args: &[&str]) -> std::process::Output {
 
 /// The mean position of frame B in W over a static recording, from one station's poses
 /// (factory calibration applied), and the number of poses.
-#[allow(clippy::useless_conversion)] // the schema's types convert to arrays
+
 fn static_position_in_w(
     frame: &lighthouse_geometry::rig::FrameSpec,
     stations: &lighthouse_geometry::stations::StationsSpec,
