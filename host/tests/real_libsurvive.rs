@@ -173,7 +173,6 @@ fn lighthouse(args: &[&str]) -> std::process::Output {
 
 /// The mean position of frame B in W over a static recording, from one station's poses
 /// (factory calibration applied), and the number of poses.
-
 fn static_position_in_w(
     frame: &lighthouse_geometry::rig::FrameSpec,
     stations: &lighthouse_geometry::stations::StationsSpec,
