@@ -93,9 +93,20 @@ pub fn sync_range(hz: f64) -> (u64, u64) {
 /// the longest pulse or the earliest rise of a flash must not be taken from it.
 pub(crate) fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch) -> Flash {
     let fall = |g: &(u64, u8, u16)| g.0 + g.2 as u64;
-    let mut falls: Vec<u64> = group.iter().map(fall).collect();
-    falls.sort_unstable();
-    let median_fall = falls[falls.len() / 2];
+    // The median fall, on the stack for the usual flash of up to 32 sensors.
+    let median_fall = if group.len() <= 32 {
+        let mut buf = [0u64; 32];
+        for (b, g) in buf.iter_mut().zip(group) {
+            *b = fall(g);
+        }
+        let v = &mut buf[..group.len()];
+        let k = v.len() / 2;
+        *v.select_nth_unstable(k).1
+    } else {
+        let mut v: Vec<u64> = group.iter().map(fall).collect();
+        let k = v.len() / 2;
+        *v.select_nth_unstable(k).1
+    };
     let tol = (FALL_TOLERANCE_S * hz) as u64;
     let agrees = |g: &&(u64, u8, u16)| fall(g).abs_diff(median_fall) <= tol;
     // The longest agreeing pulse; the first of equals (the earliest rise).

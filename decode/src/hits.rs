@@ -59,11 +59,19 @@ impl Rejected {
 }
 
 /// Classifies the pulses of a recording that are not sync pulses into hits, in time order.
+///
+/// Pulses come in stream order, close to time order, so the flash and the window of each are
+/// found by moving a cursor rather than by a search, and a sensor's second pulse in a window is
+/// recognised by remembering each channel's last hit.
 pub fn classify(p: &Pulses, flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>, Rejected) {
     let hz = p.clock_hz;
     let (min, max) = sync_range(hz);
     let mut rejected = Rejected::default();
-    let mut hits: Vec<(Hit, u16)> = Vec::with_capacity(p.pulses.len() / 2);
+    let mut hits: Vec<Hit> = Vec::with_capacity(p.pulses.len() / 2);
+    // Per channel: the window of its last hit and where that hit is, with its width in ticks.
+    let mut last: Vec<Option<(u64, usize, u16)>> = vec![None; 256];
+    // `fc`: number of flashes that started at or before the pulse; `wc` the same for windows.
+    let (mut fc, mut wc) = (0usize, 0usize);
     for q in &p.pulses {
         let w = q.width as u64;
         if w > max {
@@ -71,9 +79,8 @@ pub fn classify(p: &Pulses, flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>,
             continue;
         }
         let rise = q.rise as f64;
-        // The latest flash that started at or before this rise: inside it, the pulse is its.
-        let f = flashes.partition_point(|f| f.rise <= rise);
-        if f > 0 && q.rise <= flashes[f - 1].end {
+        fc = seek(fc, flashes.len(), |i| flashes[i].rise <= rise);
+        if fc > 0 && q.rise <= flashes[fc - 1].end {
             if w < min {
                 rejected.in_flash += 1;
             }
@@ -83,12 +90,12 @@ pub fn classify(p: &Pulses, flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>,
             rejected.stray_sync += 1;
             continue;
         }
-        let k = windows.partition_point(|win| win.rise <= rise);
-        if k == 0 {
+        wc = seek(wc, windows.len(), |i| windows[i].rise <= rise);
+        if wc == 0 {
             rejected.outside_window += 1;
             continue;
         }
-        let win = &windows[k - 1];
+        let win = &windows[wc - 1];
         let centre = rise + q.width as f64 / 2.0;
         let dt = (centre - win.rise) / hz;
         if dt > win.period {
@@ -109,20 +116,38 @@ pub fn classify(p: &Pulses, flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>,
             time: p.seconds(centre),
             width: q.width as f64 / hz,
         };
-        hits.push((hit, q.width));
+        let slot = &mut last[q.channel as usize];
+        match slot {
+            Some((n, at, width)) if *n == win.number => {
+                // The same sensor again in this window: keep the longest (the first of equals).
+                rejected.duplicate += 1;
+                if q.width > *width {
+                    hits[*at] = hit;
+                    *width = q.width;
+                }
+            }
+            _ => {
+                *slot = Some((win.number, hits.len(), q.width));
+                hits.push(hit);
+            }
+        }
     }
-    // One hit per sensor and window: the longest (the first of equals, in stream order).
-    hits.sort_by(|a, b| {
-        (a.0.window, a.0.channel)
-            .cmp(&(b.0.window, b.0.channel))
-            .then(b.1.cmp(&a.1))
-    });
-    let before = hits.len();
-    hits.dedup_by(|b, a| (a.0.window, a.0.channel) == (b.0.window, b.0.channel));
-    rejected.duplicate = (before - hits.len()) as u64;
-    let mut hits: Vec<Hit> = hits.into_iter().map(|h| h.0).collect();
-    hits.sort_by(|a, b| a.time.total_cmp(&b.time).then(a.channel.cmp(&b.channel)));
+    if !hits.is_sorted_by(|a, b| (a.time, a.channel) <= (b.time, b.channel)) {
+        hits.sort_by(|a, b| a.time.total_cmp(&b.time).then(a.channel.cmp(&b.channel)));
+    }
     (hits, rejected)
+}
+
+/// The number of leading items of a sorted list for which `before(i)` holds, starting the
+/// search at `from` (the answer for the previous, nearby query).
+fn seek(mut from: usize, len: usize, before: impl Fn(usize) -> bool) -> usize {
+    while from > 0 && !before(from - 1) {
+        from -= 1;
+    }
+    while from < len && before(from) {
+        from += 1;
+    }
+    from
 }
 
 #[cfg(test)]
