@@ -118,17 +118,15 @@ pub(crate) fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch) -
     let rise = group.iter().find(agrees).map_or(group[0].0, |g| g.0);
     let length = w as f64 / hz;
     let (code, _) = SyncCode::nearest(length - stretch.of(ch));
-    let mut agreeing = 0u8;
-    for &(_, c, w) in group {
-        let len = w as f64 / hz;
-        let (own, _) = SyncCode::nearest(len - stretch.of(c));
-        if own == code {
-            agreeing = agreeing.saturating_add(1);
-            // Only pulses that agree say how much this channel stretches: a late, truncated
-            // pulse would drag the estimate down.
-            stretch.record(c, len - code.nominal_length_s());
-        }
-    }
+    // Only the deciding pulse says how much its channel stretches: a sensor that is usually
+    // late makes pulses short by less than half a code step often enough to pull its estimate
+    // down, and then misreads the flash the one time it is the best lit.
+    stretch.record(ch, length - code.nominal_length_s());
+    let agreeing = group
+        .iter()
+        .filter(|&&(_, c, w)| SyncCode::nearest(w as f64 / hz - stretch.of(c)).0 == code)
+        .count()
+        .min(255) as u8;
     Flash {
         rise: rise as f64,
         t0: 0.0,
