@@ -2,11 +2,19 @@
 //!
 //! Each station's flashes carry one bit each, in window order. A lost flash is a lost bit, which
 //! would break the frame it falls in (and an info block takes ~3.5 s of flashes, so on a lossy
-//! recording few frames would survive). Instead, for a gap of up to [`MAX_GUESSED_BITS`] lost
-//! flashes the decoder follows every value the lost bits could have had, and keeps the
-//! hypothesis whose frame passes the CRC-32 (a wrong guess passing it has odds of 2^-32).
+//! recording few frames would survive). Two ways around it:
+//!
+//! * for a gap of up to [`MAX_GUESSED_BITS`] lost flashes the decoder follows every value the
+//!   lost bits could have had, and keeps the hypothesis whose frame passes the CRC-32 (a wrong
+//!   guess passing it has odds of 2^-32);
+//! * a station sends the same info block again and again, so while no frame has come whole, the
+//!   copies seen so far (each from its preamble, lost bits marked) are stacked: every bit seen by
+//!   some copy, the majority where they differ, the CRC-32 the judge
+//!   (`lighthouse_lh1::ootx::decode_stacked`). That block counts as the station's info, not as a
+//!   received frame.
 
 use crate::Flash;
+use lighthouse_lh1::ootx::{decode_stacked, frame_bits_after_preamble, PREAMBLE_ZEROS};
 use lighthouse_lh1::{BaseStationInfo, OotxDecoder, Slot};
 
 /// Gaps of up to this many lost flashes are bridged by guessing their bits.
@@ -29,13 +37,25 @@ pub struct BaseStation {
     pub flashes: u64,
     /// Flashes of this slot that were lost (gaps in its window numbers).
     pub lost_flashes: u64,
+    /// When `info` came from stacking partial copies rather than from one whole frame: how
+    /// many copies.
+    pub stacked_from: Option<usize>,
 }
+
+/// Bits of a station's stream kept for stacking (a few copies of an LH1 frame).
+const HISTORY_BITS: usize = 4096;
+/// Preamble zeros that must have been seen (the others may be lost) to take a 1 as a frame start.
+const MIN_PREAMBLE_SEEN: usize = 12;
 
 /// One slot's bit stream, with the hypotheses about its lost bits.
 pub(crate) struct Stream {
     pub(crate) station: BaseStation,
     hypotheses: Vec<OotxDecoder>,
     last_window: Option<u64>,
+    /// The latest bits (`None`: lost), the absolute index of the first, and frame starts seen.
+    history: std::collections::VecDeque<Option<bool>>,
+    first: u64,
+    starts: Vec<u64>,
 }
 
 impl Stream {
@@ -47,6 +67,58 @@ impl Stream {
             },
             hypotheses: vec![OotxDecoder::new()],
             last_window: None,
+            history: std::collections::VecDeque::new(),
+            first: 0,
+            starts: Vec::new(),
+        }
+    }
+
+    /// Keeps `bit` for stacking, and tries the copies seen so far while no info block came.
+    fn remember(&mut self, bit: Option<bool>) {
+        if self.history.len() == HISTORY_BITS {
+            self.history.pop_front();
+            self.first += 1;
+            let first = self.first;
+            self.starts.retain(|&s| s >= first);
+        }
+        self.history.push_back(bit);
+        let end = self.first + self.history.len() as u64; // one past the newest bit
+        let zeros = PREAMBLE_ZEROS as usize;
+        if bit == Some(true) && self.history.len() > zeros {
+            let before = self
+                .history
+                .range(self.history.len() - 1 - zeros..self.history.len() - 1);
+            let (mut seen, mut ones) = (0, 0);
+            for b in before {
+                match b {
+                    Some(false) => seen += 1,
+                    Some(true) => ones += 1,
+                    None => {}
+                }
+            }
+            if ones == 0 && seen >= MIN_PREAMBLE_SEEN {
+                self.starts.push(end);
+            }
+        }
+        if self.station.info.is_some() || self.starts.len() < 2 {
+            return;
+        }
+        let span = frame_bits_after_preamble(lighthouse_lh1::info::PAYLOAD_LEN) as u64;
+        let copies: Vec<Vec<Option<bool>>> = self
+            .starts
+            .iter()
+            .filter(|&&s| s + span <= end)
+            .map(|&s| {
+                let from = (s - self.first) as usize;
+                self.history.range(from..from + span as usize).copied().collect()
+            })
+            .collect();
+        // Try when a copy has just been completed.
+        if copies.len() >= 2 && self.starts.iter().any(|&s| s + span == end) {
+            if let Some(info) = decode_stacked(&copies).and_then(|p| BaseStationInfo::from_payload(&p).ok()) {
+                self.station.info = Some(info);
+                self.station.stacked_from = Some(copies.len());
+            }
         }
     }
 
@@ -55,6 +127,7 @@ impl Stream {
     /// one. (A wrong guess can make a run of 17 zeros out of zero fields and fake a preamble; the
     /// empty frame that may follow has a valid CRC, so only a whole info block counts.)
     pub(crate) fn push(&mut self, bit: bool) {
+        self.remember(Some(bit));
         let mut good: Option<(usize, BaseStationInfo)> = None;
         let mut alive = Vec::with_capacity(self.hypotheses.len());
         let mut broken = false;
@@ -73,7 +146,13 @@ impl Stream {
             let keep = self.hypotheses.swap_remove(k);
             self.hypotheses = vec![keep];
             self.station.frames += 1;
-            self.station.info.get_or_insert(info);
+            if self.station.stacked_from.is_some() {
+                // A whole frame beats a stacked one.
+                self.station.info = Some(info);
+                self.station.stacked_from = None;
+            } else {
+                self.station.info.get_or_insert(info);
+            }
         } else if alive.is_empty() {
             // Every hypothesis broke: keep one (it has restarted its preamble search).
             self.hypotheses.truncate(1);
@@ -92,6 +171,9 @@ impl Stream {
     /// `n` flashes were lost before the next one.
     pub(crate) fn lost(&mut self, n: u64) {
         self.station.lost_flashes += n;
+        for _ in 0..n.min(HISTORY_BITS as u64) {
+            self.remember(None);
+        }
         if n > MAX_GUESSED_BITS || self.hypotheses.len() << n > MAX_HYPOTHESES {
             let in_frame = self.hypotheses.iter().any(|h| h.in_frame());
             self.hypotheses = vec![OotxDecoder::new()];
@@ -211,5 +293,26 @@ mod tests {
         let (f, n) = stream(&bits, &[len + 100, len + 101, len + 102, len + 103]);
         let d = decode(&f, &n);
         assert_eq!((d[0].frames, d[0].bad_frames), (2, 1));
+    }
+
+    #[test]
+    fn copies_too_gappy_to_decode_alone_are_stacked() {
+        // Six copies of one info block, each losing a long run of flashes somewhere else: no
+        // frame comes whole, but together they hold every bit.
+        let one = {
+            let mut b = encode_frame(&info(0xABCD).to_payload());
+            b.extend([false; 3]);
+            b
+        };
+        let bits: Vec<bool> = std::iter::repeat(one.clone()).take(6).flatten().collect();
+        let l = one.len();
+        let lost: Vec<usize> = (0..6)
+            .flat_map(|c| (0..12).map(move |k| c * l + 30 + c * 50 + k))
+            .collect();
+        let (f, n) = stream(&bits, &lost);
+        let d = decode(&f, &n);
+        assert_eq!(d[0].frames, 0);
+        assert_eq!(d[0].info.as_ref().map(|i| i.id), Some(0xABCD));
+        assert!(d[0].stacked_from.is_some_and(|k| k >= 2));
     }
 }

@@ -64,6 +64,9 @@ pub struct StationReport {
     pub fcal: Option<Fcal>,
     pub ootx_frames: u32,
     pub ootx_bad_frames: u32,
+    /// When no OOTX frame came whole and the info block was stacked from partial copies.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub info_stacked_from: Option<usize>,
     pub flashes: u64,
     pub lost_flashes: u64,
     /// Windows this station swept, and of those how many had their flash time inferred.
@@ -116,6 +119,7 @@ impl DecodeReport {
                         fcal: b.info.as_ref().map(|i| i.fcal),
                         ootx_frames: b.frames,
                         ootx_bad_frames: b.bad_frames,
+                        info_stacked_from: b.stacked_from,
                         flashes: b.flashes,
                         lost_flashes: b.lost_flashes,
                         windows: swept().count(),
@@ -237,9 +241,13 @@ impl DecodeReport {
         };
         let _ = writeln!(t, "base stations  {mode}");
         for b in &self.base_stations {
-            let who = match b.id {
-                Some(id) => format!("id {id} (0x{id:08X}), firmware {}", b.fw_version.unwrap_or(0)),
-                None => "no complete OOTX frame yet".to_string(),
+            let who = match (b.id, b.info_stacked_from) {
+                (Some(id), None) => format!("id {id} (0x{id:08X}), firmware {}", b.fw_version.unwrap_or(0)),
+                (Some(id), Some(k)) => format!(
+                    "id {id} (0x{id:08X}), firmware {}, its info block stacked from {k} partial OOTX frames",
+                    b.fw_version.unwrap_or(0)
+                ),
+                (None, _) => "no complete OOTX frame yet".to_string(),
             };
             let _ = writeln!(
                 t,

@@ -33,7 +33,8 @@ impl std::error::Error for OotxError {}
 
 /// The longest payload the decoder waits for; a larger length word is a bit error.
 pub const MAX_PAYLOAD: usize = 1024;
-const PREAMBLE_ZEROS: u32 = 17;
+/// Zeros before the 1 that ends a preamble.
+pub const PREAMBLE_ZEROS: u32 = 17;
 
 /// The bits of one OOTX frame carrying `payload`, in air order.
 pub fn encode_frame(payload: &[u8]) -> Vec<bool> {
@@ -55,6 +56,58 @@ pub fn encode_frame(payload: &[u8]) -> Vec<bool> {
         bits.push(true);
     }
     bits
+}
+
+/// The bits of a frame after its preamble (length word first, stuffing bits included) for a
+/// payload of `len` bytes.
+pub fn frame_bits_after_preamble(len: usize) -> usize {
+    let bytes = 2 + len + len % 2 + 4;
+    bytes / 2 * 17
+}
+
+/// The payload that several partial copies of the same frame agree on, or `None`.
+///
+/// A base station sends the same info block over and over; when lost flashes leave gaps in every
+/// copy, the copies together may still hold every bit. `copies` are the bits after a preamble
+/// (`None` where a flash was lost), each from the first bit of the length word; per position the
+/// majority of the copies that saw it wins (so a misread bit is outvoted too). The result counts
+/// only if every position was seen, every stuffing bit is 1 and the CRC-32 holds.
+pub fn decode_stacked(copies: &[Vec<Option<bool>>]) -> Option<Vec<u8>> {
+    let vote = |k: usize| -> Option<bool> {
+        let (mut ones, mut zeros) = (0, 0);
+        for c in copies {
+            match c.get(k).copied().flatten() {
+                Some(true) => ones += 1,
+                Some(false) => zeros += 1,
+                None => {}
+            }
+        }
+        (ones + zeros > 0 && ones != zeros).then_some(ones > zeros)
+    };
+    // Words of 16 data bits, each followed by a stuffing bit.
+    let word = |w: usize| -> Option<[u8; 2]> {
+        let base = w * 17;
+        let mut bytes = [0u8; 2];
+        for (i, byte) in bytes.iter_mut().enumerate() {
+            for k in 0..8 {
+                *byte = *byte << 1 | vote(base + i * 8 + k)? as u8;
+            }
+        }
+        vote(base + 16).filter(|&stuff| stuff)?;
+        Some(bytes)
+    };
+    let len = u16::from_le_bytes(word(0)?) as usize;
+    if len > MAX_PAYLOAD {
+        return None;
+    }
+    let total = 2 + len + len % 2 + 4;
+    let mut bytes = Vec::with_capacity(total);
+    for w in 0..total / 2 {
+        bytes.extend_from_slice(&word(w)?);
+    }
+    let payload = &bytes[2..2 + len];
+    let c = &bytes[total - 4..total];
+    (crc32fast::hash(payload) == u32::from_le_bytes([c[0], c[1], c[2], c[3]])).then(|| payload.to_vec())
 }
 
 /// Bit-by-bit OOTX decoder for one base station's data stream.
@@ -162,6 +215,38 @@ mod tests {
     fn decode(bits: &[bool]) -> Vec<Result<Vec<u8>, OotxError>> {
         let mut d = OotxDecoder::new();
         bits.iter().filter_map(|&b| d.push(b)).collect()
+    }
+
+    #[test]
+    fn stacked_copies_fill_each_others_gaps_and_outvote_a_misread_bit() {
+        let payload: Vec<u8> = (0..33).map(|i| (i * 37 + 5) as u8).collect();
+        let bits = encode_frame(&payload);
+        let after = &bits[PREAMBLE_ZEROS as usize + 1..];
+        assert_eq!(after.len(), frame_bits_after_preamble(33));
+        let copy = |lost: &dyn Fn(usize) -> bool, flip: Option<usize>| -> Vec<Option<bool>> {
+            after
+                .iter()
+                .enumerate()
+                .map(|(k, &b)| (!lost(k)).then_some(if flip == Some(k) { !b } else { b }))
+                .collect()
+        };
+        let a = copy(&|k| k % 3 == 0, None);
+        let b = copy(&|k| k % 3 == 1, None);
+        let c = copy(&|k| k % 3 == 2, None);
+        let whole_but_one = copy(&|_| false, Some(101));
+        // No copy alone (the whole one has a misread bit), any two of the gappy ones together.
+        for one in [&a, &b, &c, &whole_but_one] {
+            assert_eq!(decode_stacked(std::slice::from_ref(one)), None);
+        }
+        assert_eq!(
+            decode_stacked(&[a.clone(), c.clone()]).as_deref(),
+            Some(&payload[..])
+        );
+        // Bit 101 is seen right by a and b and wrong by the fourth copy: outvoted.
+        assert_eq!(
+            decode_stacked(&[a, b, c, whole_but_one]).as_deref(),
+            Some(&payload[..])
+        );
     }
 
     #[test]
