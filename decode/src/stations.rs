@@ -304,7 +304,7 @@ mod tests {
             b.extend([false; 3]);
             b
         };
-        let bits: Vec<bool> = std::iter::repeat(one.clone()).take(6).flatten().collect();
+        let bits: Vec<bool> = std::iter::repeat_n(one.clone(), 6).flatten().collect();
         let l = one.len();
         let lost: Vec<usize> = (0..6)
             .flat_map(|c| (0..12).map(move |k| c * l + 30 + c * 50 + k))
