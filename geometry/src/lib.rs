@@ -20,6 +20,7 @@
 //!     step against the full solve, recovery of the true frame.
 //! * [`image`]: measured angles → the [`image::ImagePoint`] `(tan θ, tan φ)` every solver uses.
 //! * [`so3`], [`pose`]: rotations on SO(3); the pose of frame B in frame C from image points.
+//! * [`consistency`]: sensors whose angles stay far from the others' pose (a damaged sensor).
 //! * [`kappa`]: relative condition number of the sensor positions (section 4, appendix A).
 //! * [`validation`]: the swivel point's reconstructed path and its spread (section 7).
 //! * [`bench_inputs`]: the deterministic inputs (and truth) of the pose and conic benches.
@@ -29,6 +30,7 @@ pub mod rig;
 pub mod bundle;
 pub mod circle;
 pub mod conic;
+pub mod consistency;
 pub mod frames;
 pub mod image;
 pub mod kappa;

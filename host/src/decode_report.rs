@@ -33,6 +33,23 @@ pub struct DecodeReport {
     pub stray_flashes: usize,
     pub hits: usize,
     pub rejected_pulses: lighthouse_decode::hits::Rejected,
+    /// With `--frame`: each station's sensors against the others' pose.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensor_agreement: Vec<AgreementReport>,
+}
+
+/// One sensor of one station in `decode --frame`: how far its angles stay from the pose of the
+/// others (`lighthouse_geometry::consistency`).
+#[derive(Debug, Clone, Serialize)]
+pub struct AgreementReport {
+    pub slot: Slot,
+    pub channel: u8,
+    pub samples: usize,
+    /// Median image residual per coordinate, ≈ rad.
+    pub median_offset: [f64; 2],
+    pub rms: f64,
+    pub left_out: usize,
+    pub flagged: bool,
 }
 
 /// One base station of a recording: its OOTX identity and what it contributed.
@@ -47,6 +64,9 @@ pub struct StationReport {
     pub fcal: Option<Fcal>,
     pub ootx_frames: u32,
     pub ootx_bad_frames: u32,
+    /// When no OOTX frame came whole and the info block was stacked from partial copies.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub info_stacked_from: Option<usize>,
     pub flashes: u64,
     pub lost_flashes: u64,
     /// Windows this station swept, and of those how many had their flash time inferred.
@@ -99,6 +119,7 @@ impl DecodeReport {
                         fcal: b.info.as_ref().map(|i| i.fcal),
                         ootx_frames: b.frames,
                         ootx_bad_frames: b.bad_frames,
+                        info_stacked_from: b.stacked_from,
                         flashes: b.flashes,
                         lost_flashes: b.lost_flashes,
                         windows: swept().count(),
@@ -121,6 +142,34 @@ impl DecodeReport {
             stray_flashes: d.stray_flashes,
             hits: d.hits.len(),
             rejected_pulses: d.rejected,
+            sensor_agreement: Vec::new(),
+        }
+    }
+
+    /// Checks every station's sensors against the others' pose (factory calibration undone).
+    pub fn add_sensor_agreement(&mut self, d: &Decoded, frame: &lighthouse_geometry::rig::FrameSpec) {
+        let object: Vec<(
+            u8,
+            lighthouse_geometry::frames::Point<lighthouse_geometry::frames::B>,
+        )> = frame.sensors.iter().map(|s| (s.channel, s.position)).collect();
+        for b in &d.base_stations {
+            let opts = lighthouse_decode::SampleOptions {
+                slot: Some(b.slot),
+                ..Default::default()
+            };
+            let st = d.station_samples(&opts, &[]);
+            let images = crate::validate::image_samples(&st.samples);
+            for a in lighthouse_geometry::consistency::sensor_agreement(&object, &images) {
+                self.sensor_agreement.push(AgreementReport {
+                    slot: b.slot,
+                    channel: a.channel,
+                    samples: a.samples,
+                    median_offset: a.median_offset,
+                    rms: a.rms,
+                    left_out: a.left_out,
+                    flagged: a.flagged,
+                });
+            }
         }
     }
 
@@ -187,9 +236,13 @@ impl DecodeReport {
         };
         let _ = writeln!(t, "base stations  {mode}");
         for b in &self.base_stations {
-            let who = match b.id {
-                Some(id) => format!("id {id} (0x{id:08X}), firmware {}", b.fw_version.unwrap_or(0)),
-                None => "no complete OOTX frame yet".to_string(),
+            let who = match (b.id, b.info_stacked_from) {
+                (Some(id), None) => format!("id {id} (0x{id:08X}), firmware {}", b.fw_version.unwrap_or(0)),
+                (Some(id), Some(k)) => format!(
+                    "id {id} (0x{id:08X}), firmware {}, its info block stacked from {k} partial OOTX frames",
+                    b.fw_version.unwrap_or(0)
+                ),
+                (None, _) => "no complete OOTX frame yet".to_string(),
             };
             let _ = writeln!(
                 t,
@@ -198,22 +251,43 @@ impl DecodeReport {
                 b.slot, b.ootx_frames, b.ootx_bad_frames, b.flashes, b.lost_flashes, b.windows, b.hits, b.samples
             );
         }
+        if !self.sensor_agreement.is_empty() {
+            let flagged: Vec<&AgreementReport> = self.sensor_agreement.iter().filter(|a| a.flagged).collect();
+            let checked = self.sensor_agreement.len();
+            if flagged.is_empty() {
+                let _ = writeln!(
+                    t,
+                    "sensors        all {checked} (sensor, station) pairs agree with the others' pose"
+                );
+            }
+            for a in flagged {
+                let _ = writeln!(
+                    t,
+                    "sensor OFF     channel {} seen from slot {}: its angles stay ({:.0}, {:.0}) µrad from the \
+                     others' pose (left out of {} of {} poses): damaged, shadowed or misplaced",
+                    a.channel,
+                    a.slot,
+                    a.median_offset[0] * 1e6,
+                    a.median_offset[1] * 1e6,
+                    a.left_out,
+                    a.samples
+                );
+            }
+        }
         t
     }
 }
 
 /// `decode --csv`: one row per sweep hit, `time,channel,axis,angle,width,station`.
 pub fn hits_csv(d: &Decoded) -> String {
-    let mut s = String::with_capacity(d.hits.len() * 52 + 40);
-    s.push_str("time,channel,axis,angle,width,station\n");
-    for h in &d.hits {
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{},{}",
-            h.time, h.channel, h.axis, h.angle, h.width, h.slot
-        );
-    }
-    s
+    crate::io::hits_csv::to_csv(d.hits.iter().map(|h| crate::io::hits_csv::HitRow {
+        time: h.time,
+        channel: h.channel,
+        axis: h.axis,
+        angle: h.angle,
+        width: h.width,
+        station: h.slot,
+    }))
 }
 
 /// `decode --pulses`: every pulse in stream order, `channel,rise,width`, rise in ticks from

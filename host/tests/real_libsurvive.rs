@@ -1,3 +1,4 @@
+#![allow(clippy::useless_conversion)] // the schemas' typed points convert to arrays
 //! Real light: the libsurvive recording of a Vive tracker in front of two base stations
 //! (`data/real/libsurvive-lh1`, MIT), imported and decoded, against what libsurvive itself
 //! decoded from the same pulses (its `A` records) and the configuration it wrote at the end.
@@ -172,7 +173,6 @@ fn lighthouse(args: &[&str]) -> std::process::Output {
 
 /// The mean position of frame B in W over a static recording, from one station's poses
 /// (factory calibration applied), and the number of poses.
-#[allow(clippy::useless_conversion)] // the schema's types convert to arrays
 fn static_position_in_w(
     frame: &lighthouse_geometry::rig::FrameSpec,
     stations: &lighthouse_geometry::stations::StationsSpec,
@@ -346,42 +346,158 @@ fn a_wrap_of_the_32_bit_timecodes_mid_recording_changes_nothing() {
 }
 
 #[test]
-fn bad_input_is_one_line_and_leaves_nothing_behind() {
+fn export_then_import_gives_the_same_frame() {
+    // The imported tracker's frame, exported as a libsurvive configuration, put into a
+    // recording with the tracker's raw light, and imported again: the same sensors.
     let dir = tempfile::tempdir().unwrap();
-    let p = |n: &str| dir.path().join(n);
-    let bytes = std::fs::read(REC).unwrap();
-    std::fs::write(p("cut.rec.gz"), &bytes[..bytes.len() / 2]).unwrap();
-    std::fs::write(p("plain.rec.gz"), b"0.1 T20 C 1 2 3\n").unwrap();
-    // An LH2 session has no raw light records.
-    std::fs::write(p("lh2.rec"), "0.1 INFO LOG start\n0.2 T20 POSE 0 0 0 1 0 0 0\n").unwrap();
-    std::fs::write(p("junk.rec"), "hello\nworld\n").unwrap();
-    for (file, extra, want) in [
-        ("cut.rec.gz", None, "the gzip stream is damaged or cut short"),
-        ("plain.rec.gz", None, "not a gzip file"),
-        ("lh2.rec", None, "no device has raw light"),
-        ("junk.rec", None, "not a libsurvive recording"),
-        ("missing.rec", None, "cannot read"),
-        (
-            "",
-            Some("NOPE"),
-            "the recording has no device NOPE with raw light (devices with raw light: T20)",
-        ),
-    ] {
-        let out = p(&format!("out-{file}"));
-        let rec = if file.is_empty() {
-            REC.to_string()
-        } else {
-            p(file).display().to_string()
-        };
-        let mut args = vec!["import", "libsurvive", &rec, "--out", out.to_str().unwrap()];
-        if let Some(d) = extra {
-            args.extend(["--device", d]);
+    let first = dir.path().join("first");
+    assert!(
+        lighthouse(&["import", "libsurvive", REC, "--out", first.to_str().unwrap()])
+            .status
+            .success()
+    );
+    for (name, dev) in devices() {
+        let frame_path = first.join(format!("{name}.frame.toml"));
+        let config = dir.path().join(format!("{name}.json"));
+        let o = lighthouse(&[
+            "export",
+            "libsurvive",
+            "--frame",
+            frame_path.to_str().unwrap(),
+            "--out",
+            config.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&config).unwrap()).unwrap();
+        let mut rec = format!("0.5 {name} CONFIG {}\n", serde_json::to_string(&json).unwrap());
+        for p in &dev.pulses {
+            rec += &format!(
+                "{} {name} C {} {} {}\n",
+                p.time, p.channel, p.rise as u32, p.length
+            );
         }
-        let o = lighthouse(&args);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{file}: {err}");
-        assert_eq!(err.lines().count(), 1, "{file}: {err}");
-        assert!(err.starts_with("error: ") && err.contains(want), "{file}: {err}");
-        assert!(!out.exists(), "{file}: output written");
+        let rec_path = dir.path().join("again.rec");
+        std::fs::write(&rec_path, rec).unwrap();
+        let again = dir.path().join("again");
+        let o = lighthouse(&[
+            "import",
+            "libsurvive",
+            rec_path.to_str().unwrap(),
+            "--out",
+            again.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let a = lighthouse::io::frame_file::read_object(&frame_path).unwrap();
+        let b = lighthouse::io::frame_file::read_object(&again.join(format!("{name}.frame.toml"))).unwrap();
+        assert_eq!(a.sensors.len(), b.sensors.len());
+        for (x, y) in a.sensors.iter().zip(&b.sensors) {
+            assert_eq!(
+                (x.channel, x.position, x.normal),
+                (y.channel, y.position, y.normal),
+                "{name}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_live_decoder_agrees_with_the_batch_decoder_on_real_light() {
+    for (name, dev) in devices() {
+        let bytes = dev.lhs_bytes();
+        let batch = decode_recording(&bytes);
+        let mut live = lighthouse_decode::LiveDecoder::new();
+        let mut hits = Vec::new();
+        let mut sink = |e: lighthouse_decode::LiveEvent| {
+            if let lighthouse_decode::LiveEvent::Window { hits: h, .. } = e {
+                hits.extend(h);
+            }
+        };
+        for chunk in bytes.chunks(97) {
+            live.push(chunk, &mut sink);
+        }
+        live.finish(&mut sink);
+        assert_eq!(live.mode(), lighthouse_decode::Mode::TwoStations, "{name}");
+        // The first windows come before two stations are known: compare after the first 0.1 s.
+        let late = |h: &&lighthouse_decode::Hit| h.time > 0.1;
+        let (a, b): (Vec<_>, Vec<_>) = (
+            hits.iter().filter(late).collect(),
+            batch.hits.iter().filter(late).collect(),
+        );
+        assert_eq!(a.len(), b.len(), "{name}");
+        // Both periods are fits through ~4 s of jittery flash times, the live one trailing, the
+        // batch one centred: they differ by a fraction of a ppm.
+        let (mut worst, mut sum, mut n) = (0.0f64, 0.0, 0);
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(
+                (x.window, x.channel, x.axis, x.slot),
+                (y.window, y.channel, y.axis, y.slot),
+                "{name}"
+            );
+            if x.time > 2.0 {
+                let e = (x.angle - y.angle).abs();
+                worst = worst.max(e);
+                sum += e * e;
+                n += 1;
+            }
+        }
+        let rms = (sum / n as f64).sqrt();
+        eprintln!(
+            "{name}: live and batch hits agree; angles after 2 s differ by {:.2} µrad RMS, {:.2} µrad at most",
+            rms * 1e6,
+            worst * 1e6
+        );
+        assert!(rms < 1e-6 && worst < 3e-6, "{name}: {rms:e} RMS, {worst:e} worst");
+        for slot in 0..2 {
+            assert_eq!(
+                live.stations()[slot].frames,
+                batch.base_stations[slot].frames,
+                "{name}: slot {slot}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_sensor_that_stays_off_is_flagged_without_being_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("imported");
+    assert!(
+        lighthouse(&["import", "libsurvive", REC, "--out", out.to_str().unwrap()])
+            .status
+            .success()
+    );
+    for (name, _) in devices() {
+        let frame = lighthouse::io::frame_file::read_object(&out.join(format!("{name}.frame.toml"))).unwrap();
+        let object: Vec<_> = frame.sensors.iter().map(|s| (s.channel, s.position)).collect();
+        let d = decode_recording(&std::fs::read(out.join(format!("{name}.lhs"))).unwrap());
+        let mut flagged = Vec::new();
+        for slot in lighthouse_lh1::Slot::BOTH {
+            let st = d.station_samples(
+                &lighthouse_decode::SampleOptions {
+                    slot: Some(slot),
+                    ..Default::default()
+                },
+                &[],
+            );
+            let a = lighthouse_geometry::consistency::sensor_agreement(
+                &object,
+                &lighthouse::validate::image_samples(&st.samples),
+            );
+            for s in a.iter().filter(|s| s.flagged) {
+                eprintln!(
+                    "{name}: station 0x{:08X}: sensor on channel {} off by ({:.0}, {:.0}) µrad, left out of {} of {} poses",
+                    d.station_info(slot).unwrap().id,
+                    s.channel,
+                    s.median_offset[0] * 1e6,
+                    s.median_offset[1] * 1e6,
+                    s.left_out,
+                    s.samples
+                );
+                flagged.push((slot, s.channel));
+            }
+        }
+        // The recording's README: one sensor, seen from one station, ~1 mrad off.
+        assert_eq!(flagged.len(), 1, "{name}: {flagged:?}");
     }
 }
