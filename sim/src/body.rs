@@ -17,6 +17,8 @@ pub struct TrueSensor {
     pub position: Vector3<f64>,
     /// Unit normal in frame B.
     pub normal: Vector3<f64>,
+    /// The normal as designed (normalised; the real one is the same).
+    pub design_normal: Vector3<f64>,
 }
 
 /// One leg tip (swivel point).
@@ -83,6 +85,7 @@ impl Body {
                     design,
                     position: design + err - n * m.optical_depth,
                     normal: n,
+                    design_normal: n,
                 }
             })
             .collect();
@@ -119,6 +122,8 @@ impl Body {
 
     /// The frame file the user writes: design positions and hand-measured distances between
     /// every pair of legs (true distance + Gaussian noise, rounded to the tape's resolution).
+    /// A free object's file also carries each sensor's design normal (a tracker skips sensors
+    /// facing away); a swivel frame's does not, as the user's frame files never did.
     pub fn frame_spec(&self, scene: &Scene, seed: u64) -> FrameSpec {
         let mut rng = stream(seed, Stream::Measurement, 0);
         let meas = &scene.measurement;
@@ -146,7 +151,7 @@ impl Body {
                     name: s.name.clone(),
                     position: s.design.into(),
                     design: None,
-                    normal: None,
+                    normal: scene.free.as_ref().map(|_| s.design_normal.into()),
                 })
                 .collect(),
             legs: self

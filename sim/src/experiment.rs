@@ -1,17 +1,22 @@
-//! A whole synthetic experiment: one recording per swivel leg, the user's frame file, and the
-//! truth to grade a calibration against.
+//! A whole synthetic experiment: one recording per swivel leg (or one of a free object), the
+//! user's frame file, and the truth to grade a calibration or a tracker against.
 
+use std::borrow::Cow;
 use std::path::Path;
 
 use lighthouse_geometry::rig::FrameSpec;
-use lighthouse_lh1::Fcal;
+use lighthouse_geometry::stations::{StationSpec as StationPose, StationsSpec};
+use lighthouse_lh1::{Fcal, Slot};
+use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 
 use crate::body::Body;
 use crate::bytes::{make_bytes, Backend};
 use crate::error::SimError;
-use crate::render::{Run, World};
-use crate::scene::Scene;
+use crate::motion::{FreePath, Motion, SwivelMotion, Turns};
+use crate::render::{Run, RunSpec, World};
+use crate::rng::{stream, Stream};
+use crate::scene::{BiasSpec, Scene};
 use crate::station::{build_stations, Station};
 
 /// How to run a scene.
@@ -32,14 +37,20 @@ pub struct SimOptions {
 /// What `simulate` produced.
 #[derive(Clone, Debug)]
 pub struct Experiment {
-    /// The user's view: design positions and hand-measured leg distances.
+    /// The user's view: design positions and hand-measured leg distances (a free object's
+    /// sensors with their normals, no legs).
     pub frame: FrameSpec,
-    /// (leg name, recording bytes), one per swivel leg in the scene's order.
+    /// (leg name, recording bytes), one per swivel leg in the scene's order; for a free scene
+    /// one, named by `free.name`. The file of each is `runs[i].file`.
     pub recordings: Vec<(String, Vec<u8>)>,
     /// What really was (written as `truth.json`).
     pub truth: Truth,
     /// The full per-run truth: pin pulses, every hit with its true angles, every window.
     pub runs: Vec<Run>,
+    /// The true station poses in W (written as `stations.toml`).
+    pub stations: StationsSpec,
+    /// Rows per second of a free object's `truth.csv`.
+    pub trajectory_rate: f64,
 }
 
 /// `truth.json`. Sensors and legs in frame B; `anchor` in the master station's frame C.
@@ -58,6 +69,9 @@ pub struct Truth {
     pub gateware: GatewareTruth,
     pub distances: Vec<DistanceTruth>,
     pub runs: Vec<RunTruth>,
+    /// Sensors whose angles from one station are off by a constant (`sensors.bias`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub bias: Vec<BiasSpec>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -111,13 +125,19 @@ pub struct DistanceTruth {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct RunTruth {
+    /// The leg swivelled about, or the free path's name.
     pub leg: String,
     pub file: String,
     /// True swivel point (the anchor; the centre of its circle if the cap has play) in the
-    /// master's frame C.
-    pub anchor: [f64; 3],
+    /// master's frame C; none for a free object.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub anchor: Option<[f64; 3]>,
     /// The anchor (centre of the swivel) in each station's frame C, index = station.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub anchor_by_station: Vec<[f64; 3]>,
+    /// A free object's true trajectory file (`truth.csv`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<String>,
     pub duration: f64,
     /// Full turns completed within the recording.
     pub turns: usize,
@@ -146,7 +166,30 @@ fn station_truth(s: &Station) -> StationTruth {
 /// The world part of [`simulate`] alone: every run's pin pulses and truth, no bytes.
 pub fn pin_pulses(scene: &Scene, opts: &SimOptions) -> Result<Vec<Run>, SimError> {
     let p = Prepared::new(scene, opts)?;
-    Ok(p.legs.iter().enumerate().map(|(i, leg)| p.run(i, leg)).collect())
+    Ok(p.labels
+        .iter()
+        .enumerate()
+        .map(|(i, leg)| p.run(i, leg))
+        .collect())
+}
+
+/// The stations as a stations file (`lighthouse_geometry::stations`): the true pose of each in
+/// the table (world) frame W, `R_WC` by rows with `p_W = R·p_C + origin`, its slot (the master
+/// flashes first), its OOTX id and factory calibration.
+pub fn stations_spec(stations: &[Station]) -> StationsSpec {
+    StationsSpec {
+        stations: stations
+            .iter()
+            .enumerate()
+            .map(|(i, s)| StationPose {
+                slot: if i == 0 { Slot::First } else { Slot::Second },
+                id: Some(s.info.id),
+                origin: s.position.into(),
+                rotation: rows(&s.rotation.transpose()),
+                fcal: Some(s.info.fcal),
+            })
+            .collect(),
+    }
 }
 
 /// What every run of one experiment shares.
@@ -157,7 +200,8 @@ struct Prepared<'a> {
     duration: Option<f64>,
     body: Body,
     stations: Vec<Station>,
-    legs: Vec<String>,
+    /// One per run: the swivel legs, or the free path's name.
+    labels: Vec<String>,
 }
 
 impl<'a> Prepared<'a> {
@@ -176,24 +220,83 @@ impl<'a> Prepared<'a> {
             duration: opts.duration,
             body: Body::build(scene, seed),
             stations: build_stations(scene, seed)?,
-            legs: scene.swivel_legs(),
+            labels: match &scene.free {
+                Some(f) => vec![f.name.clone()],
+                None => scene.swivel_legs(),
+            },
         })
     }
 
-    fn run(&self, index: usize, leg: &str) -> Run {
+    /// The motion of run `index` (about leg `label`, or the free path).
+    fn motion(&self, index: usize, label: &str) -> Motion {
+        let scene = self.scene;
+        let mut rng = stream(self.seed, Stream::Motion, index);
+        match &scene.free {
+            Some(f) => {
+                let face = f.face.map(Vector3::from).unwrap_or_else(|| {
+                    self.stations.iter().map(|s| s.position).sum::<Vector3<f64>>()
+                        / self.stations.len() as f64
+                });
+                let duration = self.duration.unwrap_or(f.duration);
+                Motion::Free(FreePath::draw(f, duration, &face, &mut rng))
+            }
+            None => Motion::Swivel(SwivelMotion {
+                turns: Turns::draw(&scene.swivel, self.turns, &mut rng),
+                anchor: Vector3::from(scene.swivel.anchor),
+                anchor_play: scene.swivel.anchor_play,
+                leg: self
+                    .body
+                    .leg(label)
+                    .expect("validated scene: swivel legs exist")
+                    .position,
+                tilt: self.body.tilt,
+            }),
+        }
+    }
+
+    fn run(&self, index: usize, label: &str) -> Run {
         let world = World {
             scene: self.scene,
             body: &self.body,
             stations: &self.stations,
         };
-        world.run(leg, index, self.turns, self.duration, self.seed)
+        let file = match &self.scene.free {
+            Some(_) => format!("{label}.lhs"),
+            None => recording_name(label),
+        };
+        world.run(RunSpec {
+            label: label.to_string(),
+            file,
+            index,
+            motion: self.motion(index, label),
+            duration: self.duration,
+            seed: self.seed,
+        })
     }
+}
+
+/// The stamp of the first intact frame of a recording (a decoder's time zero).
+fn first_stamp(bytes: &[u8]) -> Option<u64> {
+    let mut d = lighthouse_wire::EventDecoder::new();
+    let mut first = None;
+    for chunk in bytes.chunks(256) {
+        d.push(chunk, |e| {
+            first.get_or_insert(match e {
+                lighthouse_wire::Event::Pulse(p) => p.rise,
+                lighthouse_wire::Event::Status(s) => s.now,
+            });
+        });
+        if first.is_some() {
+            break;
+        }
+    }
+    first
 }
 
 /// Runs the scene: one swivel run per leg.
 pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError> {
     let prep = Prepared::new(scene, opts)?;
-    let (seed, turns, legs) = (prep.seed, prep.turns, &prep.legs);
+    let (seed, turns, legs) = (prep.seed, prep.turns, &prep.labels);
     let (body, stations) = (&prep.body, &prep.stations);
     let frame = body.frame_spec(scene, seed);
     let params = scene.gateware_params();
@@ -203,9 +306,10 @@ pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError
         Backend::Model
     };
     // A bar only when the work is likely to take more than a second.
-    let per_run = opts
-        .duration
-        .unwrap_or(turns as f64 * scene.swivel.seconds_per_turn + 2.0 * scene.swivel.rest);
+    let per_run = opts.duration.unwrap_or(match &scene.free {
+        Some(f) => f.duration,
+        None => turns as f64 * scene.swivel.seconds_per_turn + 2.0 * scene.swivel.rest,
+    });
     let slow = opts.gateware || per_run * legs.len() as f64 > 30.0;
     let bar = progress_bar(opts.progress && slow, legs.len() as u64 * 2);
     let mut runs = Vec::with_capacity(legs.len());
@@ -214,12 +318,13 @@ pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError
         if let Some(b) = &bar {
             b.set_message(format!("{leg}: light"));
         }
-        let run = prep.run(i, leg);
+        let mut run = prep.run(i, leg);
         if let Some(b) = &bar {
             b.inc(1);
             b.set_message(format!("{leg}: {} pulses → bytes", run.pulses.len()));
         }
         let bytes = make_bytes(&params, &run.pulses, run.until, backend)?;
+        run.time_base.origin = first_stamp(&bytes).unwrap_or(0);
         if let Some(b) = &bar {
             b.inc(1);
         }
@@ -279,12 +384,16 @@ pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError
             .zip(&recordings)
             .map(|(r, (_, bytes))| RunTruth {
                 leg: r.leg.clone(),
-                file: recording_name(&r.leg),
+                file: r.file.clone(),
                 anchor: r.anchor_c,
-                anchor_by_station: stations
-                    .iter()
-                    .map(|s| s.to_c(&nalgebra::Vector3::from(scene.swivel.anchor)).into())
-                    .collect(),
+                anchor_by_station: match r.motion {
+                    Motion::Swivel(_) => stations
+                        .iter()
+                        .map(|s| s.to_c(&nalgebra::Vector3::from(scene.swivel.anchor)).into())
+                        .collect(),
+                    Motion::Free(_) => Vec::new(),
+                },
+                trajectory: matches!(r.motion, Motion::Free(_)).then(|| TRAJECTORY_FILE.to_string()),
                 duration: r.duration,
                 turns: r.motion.turns_done_by(r.duration),
                 windows: r.windows.len(),
@@ -293,14 +402,22 @@ pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError
                 bytes: bytes.len(),
             })
             .collect(),
+        bias: scene.sensors.bias.clone(),
     };
     Ok(Experiment {
         frame,
         recordings,
         truth,
         runs,
+        stations: stations_spec(stations),
+        trajectory_rate: scene.free.as_ref().map_or(1000.0, |f| f.truth_rate),
     })
 }
+
+/// A free object's true trajectory, beside its recording.
+pub const TRAJECTORY_FILE: &str = "truth.csv";
+/// The true station poses.
+pub const STATIONS_FILE: &str = "stations.toml";
 
 /// File name of the recording of the run about `leg`.
 pub fn recording_name(leg: &str) -> String {
@@ -320,21 +437,69 @@ fn progress_bar(show: bool, len: u64) -> Option<indicatif::ProgressBar> {
     Some(b)
 }
 
+/// Name of the true-hits file of a recording: `swivel-l1.lhs` → `swivel-l1.hits.csv`.
+pub fn hits_name(recording: &str) -> String {
+    format!("{}.hits.csv", recording.strip_suffix(".lhs").unwrap_or(recording))
+}
+
+/// `truth.csv` of a free run: frame B's pose in W in the track CSV format
+/// (`time,x,y,z,qw,qx,qy,qz`; shared/spec/cli-and-files.md), `rate` rows per second of the
+/// recording's own time base (seconds from its first frame, in the gateware's clock, as the
+/// decoder's times), from time 0 to the end of the recording. The quaternion is `R_WB`, its
+/// sign kept continuous from row to row (qw ≥ 0 on the first).
+pub fn trajectory_csv(run: &Run, rate: f64) -> String {
+    use std::fmt::Write as _;
+    let tb = &run.time_base;
+    let scale = (1.0 + tb.clock_ppm * 1e-6) * tb.clock_hz;
+    let end = tb.seconds(run.duration);
+    let rows = (end * rate).floor() as usize + 1;
+    let mut text = String::with_capacity(rows * 100 + 32);
+    text.push_str("time,x,y,z,qw,qx,qy,qz\n");
+    let mut prev: Option<UnitQuaternion<f64>> = None;
+    for k in 0..rows {
+        let t = k as f64 / rate;
+        // The world time at which the recording's clock reads t.
+        let world = (t * tb.clock_hz + tb.origin as f64) / scale;
+        let pose = run.motion.pose(world);
+        let p = pose.origin();
+        let mut q = UnitQuaternion::from_rotation_matrix(pose.rotation());
+        let flip = match prev {
+            Some(pq) => pq.coords.dot(&q.coords) < 0.0,
+            None => q.w < 0.0,
+        };
+        if flip {
+            q = UnitQuaternion::new_unchecked(-q.into_inner());
+        }
+        prev = Some(q);
+        let _ = writeln!(
+            text,
+            "{t:.6},{:.9},{:.9},{:.9},{:.12},{:.12},{:.12},{:.12}",
+            p.x, p.y, p.z, q.w, q.i, q.j, q.k
+        );
+    }
+    text
+}
+
 impl Experiment {
-    /// Writes the true sweep hits of every run as `DIR/swivel-<leg>.hits.csv`, one row per hit:
-    /// `window,station,axis,channel,angle,ideal_theta,ideal_phi,time,sync_time` (`angle` is the
-    /// swept angle a perfect decoder reads, `ideal_*` the geometric angles, times in world
+    /// Writes the true sweep hits of every run as `DIR/<recording>.hits.csv`
+    /// (`swivel-<leg>.hits.csv`, `wand.hits.csv`), one row per hit:
+    /// `window,station,axis,channel,angle,ideal_theta,ideal_phi,time,sync_time,distorted,bias,jitter`
+    /// (`angle` is what a perfect decoder reads, `station` the sweeping station's index = its
+    /// slot, `ideal_*` the geometric angles before the factory calibration, `distorted` this
+    /// axis after it, `bias` the sensor's constant error from this station, `jitter` the
+    /// window's common-mode sweep jitter; `angle = distorted + bias + jitter`; times in world
     /// seconds from gateware reset).
     pub fn write_hits(&self, dir: &Path) -> Result<(), SimError> {
         use std::fmt::Write as _;
         std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
         for run in &self.runs {
-            let mut text =
-                String::from("window,station,axis,channel,angle,ideal_theta,ideal_phi,time,sync_time\n");
+            let mut text = String::from(
+                "window,station,axis,channel,angle,ideal_theta,ideal_phi,time,sync_time,distorted,bias,jitter\n",
+            );
             for h in &run.hits {
                 let _ = writeln!(
                     text,
-                    "{},{},{},{},{:.12},{:.12},{:.12},{:.12},{:.12}",
+                    "{},{},{},{},{:.12},{:.12},{:.12},{:.12},{:.12},{:.12},{:.12},{:.12}",
                     h.window,
                     h.station,
                     h.axis,
@@ -343,10 +508,13 @@ impl Experiment {
                     h.ideal[0],
                     h.ideal[1],
                     h.time,
-                    h.sync_time
+                    h.sync_time,
+                    h.distorted,
+                    h.bias,
+                    h.jitter
                 );
             }
-            let name = format!("swivel-{}.hits.csv", run.leg);
+            let name = hits_name(&run.file);
             let tmp = dir.join(format!(".{name}.tmp"));
             std::fs::write(&tmp, text).map_err(|e| SimError::io(&tmp, e))?;
             std::fs::rename(&tmp, dir.join(&name)).map_err(|e| SimError::io(&dir.join(&name), e))?;
@@ -354,19 +522,47 @@ impl Experiment {
         Ok(())
     }
 
-    /// Writes `frame.toml`, one `swivel-<leg>.lhs` per run and `truth.json` into `dir`
-    /// (created if missing). Each file goes to a temporary name first and is renamed at the
-    /// end, so a reader never sees half a file.
+    /// The files [`Experiment::write`] writes, in order.
+    pub fn file_names(&self) -> Vec<String> {
+        let mut names = vec![
+            "frame.toml".to_string(),
+            "truth.json".into(),
+            STATIONS_FILE.into(),
+        ];
+        names.extend(self.runs.iter().map(|r| r.file.clone()));
+        if self.runs.iter().any(|r| matches!(r.motion, Motion::Free(_))) {
+            names.push(TRAJECTORY_FILE.into());
+        }
+        names
+    }
+
+    /// Writes `frame.toml`, one recording per run (`swivel-<leg>.lhs`, or `<name>.lhs` of a
+    /// free object), `truth.json`, `stations.toml` (the true station poses) and, for a free
+    /// object, its true trajectory `truth.csv` into `dir` (created if missing). Each file goes
+    /// to a temporary name first and is renamed at the end, so a reader never sees half a file.
     pub fn write(&self, dir: &Path) -> Result<(), SimError> {
         std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
         let frame = toml::to_string(&self.frame).map_err(|e| SimError::Output(e.to_string()))?;
         let truth = serde_json::to_string_pretty(&self.truth).map_err(|e| SimError::Output(e.to_string()))?;
-        let mut files: Vec<(String, &[u8])> = vec![
-            ("frame.toml".into(), frame.as_bytes()),
-            ("truth.json".into(), truth.as_bytes()),
+        let stations = format!(
+            "# The true base-station poses of scene \"{}\" (seed {}) in the table frame W.\n{}",
+            self.truth.scene,
+            self.truth.seed,
+            toml::to_string(&self.stations).map_err(|e| SimError::Output(e.to_string()))?
+        );
+        let mut files: Vec<(String, Cow<[u8]>)> = vec![
+            ("frame.toml".into(), Cow::Owned(frame.into_bytes())),
+            ("truth.json".into(), Cow::Owned(truth.into_bytes())),
+            (STATIONS_FILE.into(), Cow::Owned(stations.into_bytes())),
         ];
-        for (leg, bytes) in &self.recordings {
-            files.push((recording_name(leg), bytes));
+        for (run, (_, bytes)) in self.runs.iter().zip(&self.recordings) {
+            files.push((run.file.clone(), Cow::Borrowed(bytes)));
+        }
+        for run in &self.runs {
+            if matches!(run.motion, Motion::Free(_)) {
+                let csv = trajectory_csv(run, self.trajectory_rate);
+                files.push((TRAJECTORY_FILE.into(), Cow::Owned(csv.into_bytes())));
+            }
         }
         let mut staged: Vec<(std::path::PathBuf, std::path::PathBuf)> = Vec::with_capacity(files.len());
         // A failure (a full disk) takes every temporary file with it.

@@ -7,7 +7,10 @@
 //! the gateware's input pins ([`PinPulse`]); the gateware crate turns those into wire bytes.
 //!
 //! * [`scene`]: the scene file (TOML; schema in the module docs) and the shipped scenes.
-//! * [`body`], [`station`], [`motion`]: the frame as built, the base stations, the hand.
+//! * [`body`], [`station`], [`motion`]: the frame as built, the base stations, how the frame
+//!   moves (a hand swivelling it about a leg, or a free object on a random path).
+//! * [`light`], [`rotor`]: the light as a real recording shows it — weakly lit sensors rising
+//!   late or missing flashes, stations whose flash trains wander and whose sweeps jitter.
 //! * [`render`]: one run → pin pulses plus the truth of every flash and hit.
 //! * [`bytes`]: the seam to the gateware (software model or rust-hdl simulation).
 //! * [`experiment`]: [`simulate`] a scene and [`Experiment::write`] its files.
@@ -15,23 +18,29 @@
 //!
 //! Conventions (`shared/spec/lighthouse-v1.md`): table frame W with the table top at z = 0 and
 //! z up; frame C of a station with +z out of its front face and +y up when it stands upright;
-//! frame B of the mobile frame with the leg tips at z = 0. World time is the master station's
-//! clock; the gateware's tick is `t·(1 + ppm·1e-6)·clock_hz`, counted from its reset at t = 0.
+//! frame B of the mobile frame with the leg tips at z = 0 (a free object's frame B is its own).
+//! World time is the master station's clock; the gateware's tick is `t·(1 + ppm·1e-6)·clock_hz`,
+//! counted from its reset at t = 0.
 
 pub mod body;
 pub mod bytes;
 mod error;
 pub mod experiment;
+pub mod light;
 pub mod link;
 pub mod motion;
 pub mod render;
 mod rng;
+pub mod rotor;
 pub mod scene;
 pub mod station;
 
 pub use bytes::{Backend, PinPulse};
 pub use error::SimError;
-pub use experiment::{pin_pulses, recording_name, simulate, Experiment, SimOptions, Truth};
+pub use experiment::{
+    hits_name, pin_pulses, recording_name, simulate, stations_spec, trajectory_csv, Experiment, SimOptions,
+    Truth, STATIONS_FILE, TRAJECTORY_FILE,
+};
 pub use link::{damage, Damaged, LinkFaults};
-pub use render::{Hit, Run, WindowTruth};
+pub use render::{Hit, Run, TimeBase, WindowTruth};
 pub use scene::Scene;

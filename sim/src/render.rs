@@ -1,16 +1,24 @@
-//! One swivel run: the world in motion → light on the gateware's pins, with the truth of
-//! every sync flash and sweep hit.
+//! One run: the world in motion → light on the gateware's pins, with the truth of every sync
+//! flash and sweep hit.
+//!
+//! Per window of the master's clock: every station flashes (its code carries the axis bit, an
+//! OOTX data bit and the skip bit of the station that does not sweep), each sensor that
+//! catches a flash sees a sync pulse (`crate::light`: weakly lit sensors rise late or miss it),
+//! and the sweeping station's rotor crosses each sensor it faces. Windows follow the real
+//! sequence A-axis0, A-axis1, B-axis0, B-axis1 (A-axis0, A-axis1 with one station). A
+//! station's flashes and its sweeps move together (`crate::rotor`).
 
-use lighthouse_lh1::{sweep_time, Axis, SyncCode, FIELD_OF_VIEW};
-use nalgebra::{Rotation3, Vector3};
+use lighthouse_lh1::{sweep_time, Axis, Slot, SyncCode, FIELD_OF_VIEW};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::body::Body;
 use crate::bytes::PinPulse;
+use crate::light;
 use crate::motion::Motion;
 use crate::rng::{normal, stream, Stream};
+use crate::rotor::Wander;
 use crate::scene::Scene;
 use crate::station::Station;
 
@@ -26,6 +34,7 @@ const LEAD_IN: f64 = 1e-3;
 pub struct Hit {
     /// Window index of the run (0 = the first window with a flash).
     pub window: usize,
+    /// Index of the station that swept (0, the master, flashes first: slot 0).
     pub station: usize,
     pub axis: Axis,
     pub channel: u8,
@@ -34,13 +43,30 @@ pub struct Hit {
     pub time: f64,
     /// World time of the sweeping station's flash that opened the window.
     pub sync_time: f64,
-    /// Ideal angles [θ, φ] of the optical centre in frame C at `time`.
+    /// Ideal angles [θ, φ] of the optical centre in frame C at `time`: the truth before the
+    /// factory calibration.
     pub ideal: [f64; 2],
-    /// The angle the rotor really swept to (`Fcal::distort` of `ideal`, this axis): what a
-    /// perfect decoder reads before factory-calibration correction.
+    /// `Fcal::distort(ideal)` on this axis: the truth after the factory calibration.
+    pub distorted: f64,
+    /// The sensor's constant bias from this station on this axis (`sensors.bias`).
+    pub bias: f64,
+    /// This window's common-mode sweep jitter against its flash (`sweep_jitter`), radians.
+    pub jitter: f64,
+    /// The angle a perfect decoder reads: `distorted + bias + jitter`.
     pub angle: f64,
     /// Optical centre in frame C at `time`.
     pub position_c: [f64; 3],
+}
+
+impl Hit {
+    /// The slot of the station that swept.
+    pub fn slot(&self) -> Slot {
+        if self.station == 0 {
+            Slot::First
+        } else {
+            Slot::Second
+        }
+    }
 }
 
 /// The state of the world in one window.
@@ -54,16 +80,48 @@ pub struct WindowTruth {
     pub axis: Axis,
     /// The code each station flashed (index = station).
     pub codes: Vec<SyncCode>,
-    /// Heading of the frame at mid-window (radians).
+    /// World time at which each station flashed (index = station; wander included).
+    pub flash_times: Vec<f64>,
+    /// How many sensors caught each station's flash (0: the flash is lost to the recording).
+    pub caught: Vec<usize>,
+    /// The sweep's common-mode angle against its own flash, radians.
+    pub sweep_jitter: f64,
+    /// Heading of the frame at mid-window (radians; 0 for a free object).
     pub heading: f64,
-    /// The true swivel point (leg tip) in the master station's frame C at mid-window.
+    /// At mid-window, in the master station's frame C: the true swivel point (leg tip), or a
+    /// free object's origin.
     pub swivel_c: [f64; 3],
+}
+
+/// World time → the recording's time, as a decoder reads it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TimeBase {
+    pub clock_hz: f64,
+    /// Gateware tick = world time × (1 + clock_ppm·1e-6) × clock_hz.
+    pub clock_ppm: f64,
+    /// Tick of the recording's first frame (a decoder's time zero), once the bytes are made.
+    pub origin: u64,
+}
+
+impl TimeBase {
+    /// The gateware tick (real-valued) at world time `t`.
+    pub fn tick(&self, t: f64) -> f64 {
+        t * (1.0 + self.clock_ppm * 1e-6) * self.clock_hz
+    }
+
+    /// Seconds from the recording's first frame, in the gateware's clock (the decoder's times).
+    pub fn seconds(&self, t: f64) -> f64 {
+        (self.tick(t) - self.origin as f64) / self.clock_hz
+    }
 }
 
 /// Everything one run produced before the gateware.
 #[derive(Clone, Debug)]
 pub struct Run {
+    /// The leg swivelled about, or a free path's name.
     pub leg: String,
+    /// File name of the recording.
+    pub file: String,
     /// Sorted by (start, channel); the pulses of one channel never overlap.
     pub pulses: Vec<PinPulse>,
     pub hits: Vec<Hit>,
@@ -73,9 +131,10 @@ pub struct Run {
     /// Gateware tick at which the recording ends.
     pub until: u64,
     /// The anchor (centre of the swivel; the swivel point itself unless the cap has play) in
-    /// the master station's frame C.
-    pub anchor_c: [f64; 3],
+    /// the master station's frame C; `None` for a free object.
+    pub anchor_c: Option<[f64; 3]>,
     pub motion: Motion,
+    pub time_base: TimeBase,
 }
 
 /// Moves the end of a recording out of the STATUS frame that leaves after each rollover of the
@@ -99,52 +158,53 @@ pub struct World<'a> {
     pub stations: &'a [Station],
 }
 
-/// Pose of the frame in the table frame at one instant: `p_W = anchor + R (p_B − leg)`.
-struct Pose {
-    rotation: Rotation3<f64>,
-    anchor: Vector3<f64>,
-    leg: Vector3<f64>,
+/// One run to make.
+pub struct RunSpec {
+    /// The leg or the free path's name.
+    pub label: String,
+    pub file: String,
+    /// Index of the run in the experiment (selects its random streams).
+    pub index: usize,
+    pub motion: Motion,
+    /// The recording's length; `None` for the motion's natural length.
+    pub duration: Option<f64>,
+    pub seed: u64,
 }
 
-impl Pose {
-    fn point(&self, p_b: &Vector3<f64>) -> Vector3<f64> {
-        self.anchor + self.rotation * (p_b - self.leg)
-    }
+/// A sensor's view of one station's flash.
+struct Lit {
+    sensor: usize,
+    arrive: f64,
+    length: f64,
+    light: f64,
 }
 
 impl World<'_> {
-    fn pose(&self, motion: &Motion, leg: &Vector3<f64>, t: f64) -> Pose {
-        let psi = motion.heading(t);
-        let sw = &self.scene.swivel;
-        let (s, c) = psi.sin_cos();
-        let anchor = Vector3::from(sw.anchor) + Vector3::new(c, s, 0.0) * sw.anchor_play;
-        Pose {
-            rotation: Rotation3::from_axis_angle(&Vector3::z_axis(), psi) * self.body.tilt,
-            anchor,
-            leg: *leg,
+    fn time_base(&self) -> TimeBase {
+        let g = &self.scene.gateware;
+        TimeBase {
+            clock_hz: g.clock_hz as f64,
+            clock_ppm: g.clock_ppm,
+            origin: 0,
         }
     }
 
-    /// World time → gateware tick (real-valued).
-    fn tick(&self, t: f64) -> f64 {
-        let g = &self.scene.gateware;
-        t * (1.0 + g.clock_ppm * 1e-6) * g.clock_hz as f64
-    }
-
-    /// Simulates the run about leg `leg_name` (the `run`-th run of the experiment).
-    ///
-    /// `duration`: the recording length; `None` for the motion's natural length.
-    pub fn run(&self, leg_name: &str, run: usize, turns: u32, duration: Option<f64>, seed: u64) -> Run {
+    /// Simulates one run.
+    pub fn run(&self, spec: RunSpec) -> Run {
         let scene = self.scene;
-        let leg = self
-            .body
-            .leg(leg_name)
-            .expect("validated scene: swivel legs exist")
-            .position;
-        let motion = Motion::draw(&scene.swivel, turns, &mut stream(seed, Stream::Motion, run));
-        let duration = duration.unwrap_or(motion.natural_duration);
+        let RunSpec {
+            label,
+            file,
+            index: run,
+            motion,
+            duration,
+            seed,
+        } = spec;
+        let duration = duration.unwrap_or(motion.natural_duration());
         let mut timing = stream(seed, Stream::Timing, run);
         let mut jitter = stream(seed, Stream::Jitter, run);
+        let mut lights = stream(seed, Stream::Light, run);
+        let mut rotor = stream(seed, Stream::Rotor, run);
         let n_st = self.stations.len();
         let master = &self.stations[0];
         let w = master.window;
@@ -155,12 +215,18 @@ impl World<'_> {
             .iter()
             .map(|s| timing.gen_range(0..s.ootx_bits.len()))
             .collect();
+        let wander: Vec<Wander> = scene
+            .stations
+            .iter()
+            .map(|s| Wander::draw(s.phase_wander, s.phase_wander_period, &mut rotor))
+            .collect();
         // The last window must end, and its pulses leave the link, before the recording ends:
         // 5 ms, or twice the time to send one window's frames at the scene's baud rate.
         let frames = self.body.sensors.len() * (n_st + 1) + 1;
         let tail = (2.0 * (frames * lighthouse_wire::STATUS_WIRE_LEN * 10) as f64
             / scene.gateware.baud as f64)
             .max(5e-3);
+        let tail = tail + wander.iter().map(Wander::bound).fold(0.0, f64::max);
         let n_windows = if duration > first_flash + w + tail {
             ((duration - tail - first_flash) / w).floor() as usize
         } else {
@@ -170,15 +236,22 @@ impl World<'_> {
         let mut hits = Vec::with_capacity(n_windows * self.body.sensors.len());
         let mut windows = Vec::with_capacity(n_windows);
         let optics = &scene.sensors;
+        let flash_light = light::Flash { optics };
         let cone = optics.cone_half_angle_deg.to_radians().cos();
         let sigma = optics.edge_jitter;
         let edge = |rng: &mut ChaCha8Rng| if sigma > 0.0 { sigma * normal(rng) } else { 0.0 };
+        let chance = |p: f64, rng: &mut ChaCha8Rng| p > 0.0 && rng.gen::<f64>() < p;
+        let mut lit: Vec<Lit> = Vec::with_capacity(self.body.sensors.len());
         for k in 0..n_windows {
             let t_master = first_flash + k as f64 * w;
             let seq = sequence0 + k;
-            let sweeping = seq % n_st;
-            let axis = Axis::from_bit((seq / n_st) % 2 == 1);
+            // A-axis0, A-axis1, B-axis0, B-axis1: each station sweeps both axes in turn.
+            let sweeping = (seq / 2) % n_st;
+            let axis = Axis::from_bit(seq % 2 == 1);
+            let window_lost = chance(optics.window_loss, &mut lights);
             let mut codes = Vec::with_capacity(n_st);
+            let mut flash_times = Vec::with_capacity(n_st);
+            let mut caught = Vec::with_capacity(n_st);
             for (si, st) in self.stations.iter().enumerate() {
                 let bits = &st.ootx_bits;
                 let code = SyncCode {
@@ -187,52 +260,93 @@ impl World<'_> {
                     skip: si != sweeping,
                 };
                 codes.push(code);
-                let t_flash = t_master + st.delay;
-                let pose = self.pose(&motion, &leg, t_flash);
-                for s in &self.body.sensors {
+                let t_flash = t_master + st.delay + wander[si].at(t_master);
+                flash_times.push(t_flash);
+                let lost = chance(scene.stations[si].flash_loss, &mut lights) || window_lost;
+                let pose = motion.pose(t_flash);
+                lit.clear();
+                for (i, s) in self.body.sensors.iter().enumerate() {
                     let p_c = st.to_c(&pose.point(&s.position));
-                    let n_c = st.dir_to_c(&(pose.rotation * s.normal));
+                    let n_c = st.dir_to_c(&(pose.rotation() * s.normal));
                     let d = p_c.norm();
-                    let facing = -n_c.dot(&p_c) / d >= cone;
+                    let cos_incidence = -n_c.dot(&p_c) / d;
+                    let facing = cos_incidence >= cone;
                     let in_field = p_c.z > 0.0
                         && p_c.x.atan2(p_c.z).abs() <= FLASH_FIELD
                         && p_c.y.atan2(p_c.z).abs() <= FLASH_FIELD;
-                    if !(facing && in_field) {
+                    if !(facing && in_field) || lost {
                         continue;
                     }
-                    let arrive = t_flash + d / LIGHT_SPEED;
-                    let length = code.nominal_length_s()
-                        + (optics.sync_stretch_1m / (d * d)).min(optics.sync_stretch_max);
-                    let rise = arrive + edge(&mut jitter);
-                    let fall = arrive + length + edge(&mut jitter);
-                    per_channel[s.channel as usize].push((rise, fall));
+                    let received = flash_light.received(light::level(cos_incidence, d), &mut lights);
+                    if !flash_light.triggers(received) {
+                        continue;
+                    }
+                    lit.push(Lit {
+                        sensor: i,
+                        arrive: t_flash + d / LIGHT_SPEED,
+                        length: code.nominal_length_s()
+                            + (optics.sync_stretch_1m / (d * d)).min(optics.sync_stretch_max),
+                        light: received,
+                    });
                 }
+                // The best-lit sensor that caught the flash rises at its start.
+                let best = lit.iter().map(|l| l.light).fold(0.0, f64::max);
+                let mut n_caught = 0;
+                for l in &lit {
+                    let Some(delay) = flash_light.rise_delay(l.light, best, l.length) else {
+                        continue;
+                    };
+                    let rise = l.arrive + delay + edge(&mut jitter);
+                    let fall = l.arrive + l.length + edge(&mut jitter);
+                    per_channel[self.body.sensors[l.sensor].channel as usize].push((rise, fall));
+                    n_caught += 1;
+                }
+                caught.push(n_caught);
             }
-            // The sweep of the station whose skip bit is clear.
+            // The sweep of the station whose skip bit is clear, timed from its own flash.
             let st = &self.stations[sweeping];
-            let t_sync = t_master + st.delay;
+            let st_spec = &scene.stations[sweeping];
+            let t_sync = flash_times[sweeping];
+            // The rotor runs slow by the rate of its wander: the flashes' spacing says so.
+            let period = if wander[sweeping].is_none() {
+                st.window
+            } else {
+                st.window * (1.0 + wander[sweeping].rate(t_sync))
+            };
+            let common = if st_spec.sweep_jitter > 0.0 {
+                st_spec.sweep_jitter * normal(&mut rotor)
+            } else {
+                0.0
+            };
             let fcal = st.info.fcal;
             for s in &self.body.sensors {
-                // The plane crosses the sensor when the rotor angle equals the sensor's
-                // (distorted) angle at that very instant: a fixed point, contracting by the
-                // ratio of the sensor's angular speed to the rotor's (~1e-3).
+                let bias = optics
+                    .bias
+                    .iter()
+                    .find(|b| b.channel == s.channel && b.station == sweeping)
+                    .map_or(0.0, |b| b.angle[axis.index()]);
+                // The plane crosses the sensor when the rotor angle equals the angle the
+                // sensor reads (distorted, biased, jittered) at that very instant: a fixed
+                // point, contracting by the ratio of the sensor's angular speed to the rotor's
+                // (~1e-3).
                 let mut t = t_sync + w / 2.0;
                 let mut geo = None;
                 for _ in 0..6 {
-                    let pose = self.pose(&motion, &leg, t);
+                    let pose = motion.pose(t);
                     let p_c = st.to_c(&pose.point(&s.position));
                     let ideal = [p_c.x.atan2(p_c.z), p_c.y.atan2(p_c.z)];
-                    let swept = fcal.distort(ideal)[axis.index()];
-                    let t_new = t_sync + sweep_time(swept, st.window);
+                    let distorted = fcal.distort(ideal)[axis.index()];
+                    let read = distorted + bias + common;
+                    let t_new = t_sync + sweep_time(read, period);
                     let done = (t_new - t).abs() < 1e-13;
                     t = t_new;
-                    geo = Some((pose, p_c, ideal, swept));
+                    geo = Some((pose, p_c, ideal, distorted, read));
                     if done {
                         break;
                     }
                 }
-                let (pose, p_c, ideal, swept) = geo.expect("at least one iteration");
-                let n_c = st.dir_to_c(&(pose.rotation * s.normal));
+                let (pose, p_c, ideal, distorted, read) = geo.expect("at least one iteration");
+                let n_c = st.dir_to_c(&(pose.rotation() * s.normal));
                 let d = p_c.norm();
                 let facing = -n_c.dot(&p_c) / d >= cone;
                 let in_field =
@@ -254,34 +368,46 @@ impl World<'_> {
                     time: t,
                     sync_time: t_sync,
                     ideal,
-                    angle: swept,
+                    distorted,
+                    bias,
+                    jitter: common,
+                    angle: read,
                     position_c: p_c.into(),
                 });
             }
             let t_mid = t_master + w / 2.0;
             let heading = motion.heading(t_mid);
-            let swivel_c = master.to_c(&self.pose(&motion, &leg, t_mid).anchor);
+            let swivel_c = master.to_c(&motion.pose(t_mid).centre());
             windows.push(WindowTruth {
                 index: k,
-                time: t_master,
+                time: flash_times[0],
                 station: sweeping,
                 axis,
                 codes,
+                flash_times,
+                caught,
+                sweep_jitter: common,
                 heading,
                 swivel_c: swivel_c.into(),
             });
         }
-        let anchor_c = master.to_c(&Vector3::from(scene.swivel.anchor));
-        let pulses = self.to_pins(per_channel);
+        let anchor_c = match &motion {
+            Motion::Swivel(m) => Some(master.to_c(&m.anchor).into()),
+            Motion::Free(_) => None,
+        };
+        let time_base = self.time_base();
+        let pulses = self.to_pins(&time_base, per_channel);
         Run {
-            leg: leg_name.to_string(),
+            leg: label,
+            file,
             pulses,
             hits,
             windows,
             duration,
-            until: clear_of_status(self.tick(duration).floor() as u64),
-            anchor_c: anchor_c.into(),
+            until: clear_of_status(time_base.tick(duration).floor() as u64),
+            anchor_c,
             motion,
+            time_base,
         }
     }
 
@@ -289,14 +415,14 @@ impl World<'_> {
     /// every clock edge `k` (time `k / f`), so light from `rise` to `fall` is seen on edges
     /// `ceil(f·rise) … ceil(f·fall) − 1`. Overlapping light on one input merges, as it would on
     /// the pin.
-    fn to_pins(&self, per_channel: Vec<Vec<(f64, f64)>>) -> Vec<PinPulse> {
+    fn to_pins(&self, tb: &TimeBase, per_channel: Vec<Vec<(f64, f64)>>) -> Vec<PinPulse> {
         let mut out = Vec::new();
         for (ch, mut v) in per_channel.into_iter().enumerate() {
             v.sort_by(|a, b| a.0.total_cmp(&b.0));
             let mut cur: Option<PinPulse> = None;
             for (rise, fall) in v {
-                let start = self.tick(rise).ceil().max(0.0) as u64;
-                let end = self.tick(fall).ceil().max(0.0) as u64;
+                let start = tb.tick(rise).ceil().max(0.0) as u64;
+                let end = tb.tick(fall).ceil().max(0.0) as u64;
                 if end <= start {
                     continue;
                 }

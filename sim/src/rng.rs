@@ -17,6 +17,10 @@ pub(crate) enum Stream {
     Motion = 0x100,
     Timing = 0x200,
     Jitter = 0x300,
+    /// What each sensor catches of each flash: light flicker, catches, lost flashes.
+    Light = 0x400,
+    /// The stations' rotors: phase wander and per-window sweep jitter.
+    Rotor = 0x500,
 }
 
 pub(crate) fn stream(seed: u64, which: Stream, run: usize) -> ChaCha8Rng {

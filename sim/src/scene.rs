@@ -39,6 +39,16 @@
 //! sync_stretch_1m = 1e-6              # sync pulses end this much late at 1 m, scaled by (1 m / d)^2 …
 //! sync_stretch_max = 4e-6             # … up to this (half a code step is 5.2 µs)
 //! edge_jitter = 0.0                   # RMS Gaussian jitter of every edge
+//! # Real light (see "Real light" below; every default leaves it out):
+//! light_noise = 0.0                   # flicker of each sensor's light in each flash, decades RMS
+//! sync_threshold = 0.0                # light L below which a sensor misses a flash (1: facing a station at 1 m)
+//! sync_rise_time = 0.0                # τ: a sensor lit at L triggers −τ·ln(1 − threshold/L) into the flash
+//! sync_rise_max = 62.5e-6             # a sensor that would rise later than this after the best-lit one misses it
+//! window_loss = 0.0                   # probability that no sensor sees any flash of a window
+//! [[sensors.bias]]                    # a sensor whose angles are off, seen from one station (optional)
+//! channel = 2
+//! station = 1                         # index into [[station]]
+//! angle = [0.8e-3, -0.6e-3]           # added to the swept angle [θ, φ], radians
 //!
 //! [[station]]                         # one or two base stations; the first is the master
 //! id = 0x12345678                     # OOTX id (optional: drawn from the seed)
@@ -50,11 +60,15 @@
 //! look_at = [0.0, 0.0, 0.0]           # table point the front face aims at (default: anchor)
 //! roll_deg = 0.0                      # rotation about the viewing axis
 //! clock_ppm = 0.0                     # rotor clock error (master only; a slave follows the master)
-//! sync_delay = 400e-6                 # flash delay after the master's (slaves only)
+//! sync_delay = 416.7e-6               # flash delay after the master's (slaves only; default 20,000 ticks at 48 MHz)
+//! flash_loss = 0.0                    # probability that no sensor sees this station's flash in a window
+//! phase_wander = 0.0                  # RMS slow wander of the flash train (and its sweeps), seconds …
+//! phase_wander_period = 10.0          # … over periods of about this long, seconds
+//! sweep_jitter = 0.0                  # RMS common-mode angle of each window's sweep against its flash, radians
 //! [station.fcal]                      # lighthouse_lh1::Fcal, radians; optional
 //! phase = [0.0, 0.0]
 //!
-//! [swivel]
+//! [swivel]                            # a swivel experiment (the default); not with [free]
 //! legs = ["l1", "l2"]                 # legs to swivel about, one recording each (default: all)
 //! anchor = [0.0, 0.0, 0.0]            # the washer in the table frame (table top z = 0)
 //! turns = 10                          # full turns per leg, alternately forth and back
@@ -66,12 +80,24 @@
 //! initial_heading_deg = 0.0           # optional: drawn from the seed per run
 //! anchor_play = 0.0                   # eccentricity of the cap in the washer
 //!
+//! [free]                              # instead of [swivel]: a free object on a smooth random path
+//! name = "wand"                       # the recording is DIR/<name>.lhs
+//! duration = 30.0                     # seconds
+//! center = [0.0, 0.0, 1.0]            # mean position of frame B's origin in W
+//! face = [2.0, 0.0, 2.0]              # W point B's +z faces on average (default: the stations' mean)
+//! speed = 0.5                         # RMS speed of B's origin over the recording, m/s
+//! angular_rate_deg = 90.0             # RMS angular rate of B, degrees/s
+//! periods = [2.0, 8.0]                # periods of the position harmonics, drawn in this range, s
+//! turn_periods = [1.0, 4.0]           # periods of the attitude harmonics, s
+//! harmonics = 4                       # sinusoids per coordinate
+//! truth_rate = 1000.0                 # rows per second of truth.csv
+//!
 //! [measurement]                       # the user's hand measurements of leg distances
 //! distance_sigma = 0.0002
 //! distance_resolution = 1e-5
 //!
 //! [gateware]
-//! clock_hz = 50000000
+//! clock_hz = 50000000                 # the DE0-Nano's; real trackers count at 48000000
 //! clock_ppm = 30.0                    # gateware crystal error (tick = t·(1 + ppm·1e-6)·clock_hz)
 //! sensors = 4                         # inputs of the build (default: highest channel + 1)
 //! baud = 1000000
@@ -79,6 +105,27 @@
 //! glitch_ticks = 3
 //! fifo_depth_log2 = 8
 //! ```
+//!
+//! With `[free]`, the frame needs no legs (`[[frame.leg]]` may be left out) and the stations
+//! are placed about `free.center` instead of the swivel anchor: `height` above it, `distance`
+//! horizontally from it, aiming at it unless `look_at` says otherwise.
+//!
+//! **Real light.** A real recording (`data/real/libsurvive-lh1`, `shared/spec/lighthouse-v1.md`)
+//! differs from the ideal signal in ways a decoder must survive; the keys marked above make
+//! them, and every default leaves them out, so the scenes written before them give the same
+//! bytes. A sensor's light in a flash is `L = cos(incidence)·(1 m / d)²·10^(light_noise·N(0,1))`
+//! (1 facing a station at 1 m). The flash's light rises as `1 − exp(−t/τ)` and a sensor
+//! triggers when it reaches `sync_threshold`, at `−τ·ln(1 − sync_threshold/L)`; one lit below
+//! the threshold misses the flash (weak light: more often far from the station). The best-lit
+//! sensor's rise is the flash start; the others rise later, up to `sync_rise_max` (real: up to
+//! ~3,000 ticks at 48 MHz, 62 µs), while every fall stays where it was (real: within ~80
+//! ticks), so late pulses are short and round to wrong codes. A sensor that would rise later
+//! than `sync_rise_max`, or leave less than 1 µs of pulse, misses the flash; a flash nobody
+//! catches is lost. Whole windows (`window_loss`) and single
+//! stations' flashes (`flash_loss`) are lost besides. Each station's flash train wanders slowly
+//! (`phase_wander`, a sum of sinusoids) and its sweeps move with it; each window's sweep also
+//! jitters against its own flash by `sweep_jitter` (the common-mode noise of a window).
+//! `[[sensors.bias]]` makes one sensor's angles from one station off by a constant.
 
 use serde::{Deserialize, Serialize};
 
@@ -91,8 +138,10 @@ pub const PAPER_TOML: &str = include_str!("../scenes/paper.toml");
 pub const WIDE_TOML: &str = include_str!("../scenes/wide.toml");
 /// Six sensors, not all at one height.
 pub const SIX_TOML: &str = include_str!("../scenes/six.toml");
-/// Two base stations (windows A-axis0, B-axis0, A-axis1, B-axis1).
+/// Two base stations in A/B mode with real light (windows A-axis0, A-axis1, B-axis0, B-axis1).
 pub const TWO_STATIONS_TOML: &str = include_str!("../scenes/two-stations.toml");
+/// A hand-held object with eight sensors waved in front of two stations.
+pub const WAND_TOML: &str = include_str!("../scenes/wand.toml");
 
 /// A whole scene file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -111,6 +160,9 @@ pub struct Scene {
     pub stations: Vec<StationSpec>,
     #[serde(default)]
     pub swivel: Swivel,
+    /// A free object on a random path instead of a swivel experiment.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub free: Option<FreeSpec>,
     #[serde(default)]
     pub measurement: Measurement,
     #[serde(default)]
@@ -129,7 +181,8 @@ pub struct FrameDesign {
     pub name: Option<String>,
     #[serde(rename = "sensor")]
     pub sensors: Vec<SensorDesign>,
-    #[serde(rename = "leg")]
+    /// Needed by swivel scenes only.
+    #[serde(rename = "leg", default)]
     pub legs: Vec<LegDesign>,
 }
 
@@ -188,6 +241,32 @@ pub struct SensorOptics {
     pub sync_stretch_1m: f64,
     pub sync_stretch_max: f64,
     pub edge_jitter: f64,
+    /// Flicker of each sensor's light in each flash, decades RMS.
+    pub light_noise: f64,
+    /// Light below which a sensor misses a flash (0: every sensor in view catches it).
+    pub sync_threshold: f64,
+    /// Rise time τ of a flash's light, seconds: a sensor lit at L triggers at
+    /// `−τ·ln(1 − sync_threshold/L)` (0: every sensor at once).
+    pub sync_rise_time: f64,
+    /// A sensor that would rise later than this after the flash start misses the flash.
+    pub sync_rise_max: f64,
+    /// Probability that no sensor sees any flash of a window.
+    pub window_loss: f64,
+    /// Sensors whose angles from one station are off by a constant.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub bias: Vec<BiasSpec>,
+}
+
+/// A constant angle error of one sensor seen from one station (a damaged or shadowed sensor;
+/// the real tracker's channel 9 is ~1 mrad off from one of its two stations).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BiasSpec {
+    pub channel: u8,
+    /// Index into the scene's `[[station]]` list.
+    pub station: usize,
+    /// Added to the swept angle, [θ, φ], radians.
+    pub angle: [f64; 2],
 }
 
 impl Default for SensorOptics {
@@ -201,6 +280,12 @@ impl Default for SensorOptics {
             sync_stretch_1m: 1e-6,
             sync_stretch_max: 4e-6,
             edge_jitter: 0.0,
+            light_noise: 0.0,
+            sync_threshold: 0.0,
+            sync_rise_time: 0.0,
+            sync_rise_max: 3000.0 / lighthouse_lh1::SYNC_CLOCK_HZ,
+            window_loss: 0.0,
+            bias: Vec::new(),
         }
     }
 }
@@ -226,8 +311,24 @@ pub struct StationSpec {
     pub clock_ppm: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sync_delay: Option<f64>,
+    /// Probability that no sensor sees this station's flash in a window.
+    #[serde(default)]
+    pub flash_loss: f64,
+    /// RMS slow wander of the flash train and its sweeps, seconds.
+    #[serde(default)]
+    pub phase_wander: f64,
+    /// Typical period of the wander, seconds.
+    #[serde(default = "default_wander_period")]
+    pub phase_wander_period: f64,
+    /// RMS common-mode angle of each window's sweep against its own flash, radians.
+    #[serde(default)]
+    pub sweep_jitter: f64,
     #[serde(default)]
     pub fcal: FcalSpec,
+}
+
+fn default_wander_period() -> f64 {
+    10.0
 }
 
 fn default_fw() -> u16 {
@@ -290,6 +391,49 @@ impl Default for Swivel {
             rest: 0.5,
             initial_heading_deg: None,
             anchor_play: 0.0,
+        }
+    }
+}
+
+/// A free object's path (`[free]`): see [`crate::motion::free`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FreeSpec {
+    /// File stem of the recording.
+    pub name: String,
+    pub duration: f64,
+    /// Mean position of frame B's origin in W.
+    pub center: [f64; 3],
+    /// The W point B's +z faces on average (default: the stations' mean position).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub face: Option<[f64; 3]>,
+    /// RMS speed of B's origin, m/s.
+    pub speed: f64,
+    /// RMS angular rate of B, degrees per second.
+    pub angular_rate_deg: f64,
+    /// Range of the periods of the position harmonics, seconds.
+    pub periods: [f64; 2],
+    /// Range of the periods of the attitude harmonics, seconds.
+    pub turn_periods: [f64; 2],
+    /// Sinusoids per coordinate.
+    pub harmonics: usize,
+    /// Rows per second of `truth.csv`.
+    pub truth_rate: f64,
+}
+
+impl Default for FreeSpec {
+    fn default() -> Self {
+        FreeSpec {
+            name: "free".into(),
+            duration: 30.0,
+            center: [0.0, 0.0, 1.0],
+            face: None,
+            speed: 0.5,
+            angular_rate_deg: 90.0,
+            periods: [2.0, 8.0],
+            turn_periods: [1.0, 4.0],
+            harmonics: 4,
+            truth_rate: 1000.0,
         }
     }
 }
@@ -358,11 +502,52 @@ impl Scene {
             ("wide", WIDE_TOML),
             ("six", SIX_TOML),
             ("two-stations", TWO_STATIONS_TOML),
+            ("wand", WAND_TOML),
         ]
     }
 
-    /// The legs swivelled about, in order.
+    /// The shipped scene called `name`, if any.
+    pub fn shipped_named(name: &str) -> Option<Scene> {
+        Scene::shipped()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, text)| Scene::from_toml_str(text).expect("shipped scenes are valid"))
+    }
+
+    /// This scene with the real light of the recording switched off (every "Real light" key
+    /// at its default, edge jitter kept): the ideal signal the older scenes had, for tests that
+    /// read it with a plain decoder.
+    pub fn ideal_light(&self) -> Scene {
+        let mut s = self.clone();
+        let d = SensorOptics::default();
+        let o = &mut s.sensors;
+        o.light_noise = d.light_noise;
+        o.sync_threshold = d.sync_threshold;
+        o.sync_rise_time = d.sync_rise_time;
+        o.sync_rise_max = d.sync_rise_max;
+        o.window_loss = d.window_loss;
+        o.bias.clear();
+        for st in &mut s.stations {
+            st.flash_loss = 0.0;
+            st.phase_wander = 0.0;
+            st.sweep_jitter = 0.0;
+        }
+        s
+    }
+
+    /// The point the stations are placed about: the swivel anchor, or a free path's centre.
+    pub fn reference_point(&self) -> [f64; 3] {
+        match &self.free {
+            Some(f) => f.center,
+            None => self.swivel.anchor,
+        }
+    }
+
+    /// The legs swivelled about, in order (none in a free scene).
     pub fn swivel_legs(&self) -> Vec<String> {
+        if self.free.is_some() {
+            return Vec::new();
+        }
         match &self.swivel.legs {
             Some(l) => l.clone(),
             None => self.frame.legs.iter().map(|l| l.name.clone()).collect(),
@@ -405,7 +590,7 @@ impl Scene {
                 f.sensors.len()
             ));
         }
-        if f.legs.len() < 3 {
+        if f.legs.len() < 3 && self.free.is_none() {
             return bad(format!(
                 "the frame has {} legs; at least 3 are needed",
                 f.legs.len()
@@ -480,6 +665,46 @@ impl Scene {
                 o.edge_jitter
             ));
         }
+        within("sensors.light_noise", o.light_noise, 0.0, 1.0, "decades")?;
+        within("sensors.sync_threshold", o.sync_threshold, 0.0, 10.0, "")?;
+        within("sensors.sync_rise_time", o.sync_rise_time, 0.0, 100e-6, "s")?;
+        if !(o.sync_rise_max.is_finite() && o.sync_rise_max > 0.0 && o.sync_rise_max <= 150e-6) {
+            return bad(format!(
+                "sensors.sync_rise_max {} is outside (0, 150 µs]",
+                o.sync_rise_max
+            ));
+        }
+        within("sensors.window_loss", o.window_loss, 0.0, 0.5, "")?;
+        for (k, b) in o.bias.iter().enumerate() {
+            if !f.sensors.iter().any(|s| s.channel == b.channel) {
+                return bad(format!(
+                    "sensors.bias[{k}]: channel {} is not a sensor of the frame",
+                    b.channel
+                ));
+            }
+            if b.station >= self.stations.len() {
+                return bad(format!(
+                    "sensors.bias[{k}]: station {} does not exist (the scene has {})",
+                    b.station,
+                    self.stations.len()
+                ));
+            }
+            if !b.angle.iter().all(|a| a.is_finite() && a.abs() <= 0.05) {
+                return bad(format!(
+                    "sensors.bias[{k}]: angle {:?} must be finite and within ±0.05 rad",
+                    b.angle
+                ));
+            }
+            if o.bias[..k]
+                .iter()
+                .any(|c| (c.channel, c.station) == (b.channel, b.station))
+            {
+                return bad(format!(
+                    "sensors.bias[{k}]: channel {} from station {} is biased twice",
+                    b.channel, b.station
+                ));
+            }
+        }
         if self.stations.is_empty() || self.stations.len() > 2 {
             return bad(format!(
                 "{} stations; the simulator handles one or two",
@@ -502,6 +727,27 @@ impl Scene {
                     return bad(format!("station {i} sync_delay {d} is outside 50 µs … 2 ms"));
                 }
             }
+            within(&format!("station {i} flash_loss"), s.flash_loss, 0.0, 0.5, "")?;
+            within(
+                &format!("station {i} phase_wander"),
+                s.phase_wander,
+                0.0,
+                100e-6,
+                "s",
+            )?;
+            if !(s.phase_wander_period.is_finite() && (0.1..=1000.0).contains(&s.phase_wander_period)) {
+                return bad(format!(
+                    "station {i} phase_wander_period {} is outside 0.1 … 1000 s",
+                    s.phase_wander_period
+                ));
+            }
+            within(
+                &format!("station {i} sweep_jitter"),
+                s.sweep_jitter,
+                0.0,
+                1e-3,
+                "rad",
+            )?;
             let fc = &s.fcal;
             for v in fc.phase.iter().chain(&fc.tilt).chain(&fc.curve).chain(&fc.gibmag) {
                 if !(v.is_finite() && v.abs() < 0.5) {
@@ -514,6 +760,12 @@ impl Scene {
                     fc.gibphase
                 ));
             }
+        }
+        if let Some(fr) = &self.free {
+            if self.swivel != Swivel::default() {
+                return bad("a scene with [free] takes no [swivel] section".into());
+            }
+            fr.validate()?;
         }
         let w = &self.swivel;
         finite3("swivel.anchor", &w.anchor)?;
@@ -556,6 +808,76 @@ impl Scene {
     }
 }
 
+impl FreeSpec {
+    fn validate(&self) -> Result<(), SimError> {
+        let bad = |m: String| Err(SimError::Scene(m));
+        let stem_ok = !self.name.is_empty()
+            && !self.name.starts_with('.')
+            && self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+        if !stem_ok {
+            return bad(format!(
+                "free.name \"{}\" must be a file stem (letters, digits, - _ .; not starting with .)",
+                self.name
+            ));
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 3600.0) {
+            return bad(format!("free.duration {} s must be in (0, 3600]", self.duration));
+        }
+        finite3("free.center", &self.center)?;
+        if let Some(p) = &self.face {
+            finite3("free.face", p)?;
+            let d: f64 = (0..3).map(|k| (p[k] - self.center[k]).powi(2)).sum();
+            if d < 1e-6 {
+                return bad("free.face must be away from free.center".into());
+            }
+        }
+        within("free.speed", self.speed, 0.0, 10.0, "m/s")?;
+        within("free.angular_rate_deg", self.angular_rate_deg, 0.0, 2000.0, "°/s")?;
+        for (key, [lo, hi]) in [
+            ("free.periods", self.periods),
+            ("free.turn_periods", self.turn_periods),
+        ] {
+            if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi && hi <= 1000.0) {
+                return bad(format!(
+                    "{key} [{lo}, {hi}] must be a range of periods 0 < from ≤ to ≤ 1000 s"
+                ));
+            }
+        }
+        if !(1..=16).contains(&self.harmonics) {
+            return bad(format!("free.harmonics {} is outside 1 … 16", self.harmonics));
+        }
+        if !(self.truth_rate.is_finite() && (1.0..=100_000.0).contains(&self.truth_rate)) {
+            return bad(format!(
+                "free.truth_rate {} is outside 1 … 100,000 rows per second",
+                self.truth_rate
+            ));
+        }
+        if self.duration * self.truth_rate > 1e7 {
+            return bad("free.truth_rate × free.duration is more than 10 million rows".into());
+        }
+        Ok(())
+    }
+}
+
+/// `lo ≤ v ≤ hi`, finite.
+fn within(what: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), SimError> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        let unit = if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        };
+        Err(SimError::Scene(format!(
+            "{what} = {v} is outside {lo} … {hi}{unit}"
+        )))
+    }
+}
+
 fn finite(what: &str, v: f64) -> Result<(), SimError> {
     if v.is_finite() {
         Ok(())
@@ -594,7 +916,7 @@ mod tests {
     fn every_shipped_scene_parses_and_validates() {
         for (name, text) in Scene::shipped() {
             let s = Scene::from_toml_str(text).unwrap_or_else(|e| panic!("{name}: {e}"));
-            assert!(!s.swivel_legs().is_empty(), "{name}");
+            assert_eq!(s.swivel_legs().is_empty(), s.free.is_some(), "{name}");
         }
         assert_eq!(Scene::paper().stations.len(), 1);
         assert_eq!(Scene::from_toml_str(TWO_STATIONS_TOML).unwrap().stations.len(), 2);
@@ -647,6 +969,52 @@ mod tests {
         assert!(bad("[swivel]\n", "[swivel]\nlegs = [\"l9\"]\n").contains("l9"));
         assert!(bad("distance = 0.85", "distance = 0.0").contains("distance"));
         assert!(bad("turns = 10", "turns = 0").contains("swivel.turns must be at least 1"));
+    }
+
+    #[test]
+    fn real_light_and_free_motion_keys_are_checked() {
+        let bad = |base: &str, from: &str, to: &str| {
+            let text = base.replacen(from, to, 1);
+            assert_ne!(text, base, "{from} not in the scene");
+            let e = Scene::from_toml_str(&text).unwrap_err().to_string();
+            assert!(!e.contains('\n'), "{e}");
+            e
+        };
+        let two = TWO_STATIONS_TOML;
+        assert!(bad(two, "light_noise = 0.15", "light_noise = -1").contains("sensors.light_noise"));
+        assert!(bad(two, "sync_rise_time = 10e-6", "sync_rise_time = 1.0").contains("sensors.sync_rise_time"));
+        assert!(bad(two, "window_loss = 0.005", "window_loss = 0.9").contains("sensors.window_loss"));
+        assert!(bad(two, "flash_loss = 0.02", "flash_loss = 2").contains("station 0 flash_loss"));
+        assert!(bad(two, "phase_wander = 1.3e-6", "phase_wander = 1e-3").contains("station 0 phase_wander"));
+        assert!(bad(two, "sweep_jitter = 30e-6", "sweep_jitter = nan").contains("station 0 sweep_jitter"));
+        assert!(bad(two, "channel = 2\nstation = 1", "channel = 9\nstation = 1")
+            .contains("channel 9 is not a sensor"));
+        assert!(bad(two, "channel = 2\nstation = 1", "channel = 2\nstation = 2")
+            .contains("station 2 does not exist"));
+        assert!(bad(two, "angle = [0.8e-3, 0.6e-3]", "angle = [0.8, 0.6]").contains("within ±0.05 rad"));
+        assert!(bad(two, "[[sensors.bias]]\n", "[[sensors.bias]]\nchannnel = 1\n").contains("unknown field"));
+        let wand = WAND_TOML;
+        assert!(bad(wand, "name = \"wand\"\nduration", "name = \"../x\"\nduration").contains("free.name"));
+        assert!(bad(wand, "duration = 30.0", "duration = 0.0").contains("free.duration"));
+        assert!(bad(wand, "speed = 0.5", "speed = -0.5").contains("free.speed"));
+        assert!(bad(wand, "periods = [2.0, 8.0]", "periods = [8.0, 2.0]").contains("free.periods"));
+        assert!(bad(wand, "harmonics = 4", "harmonics = 0").contains("free.harmonics"));
+        assert!(bad(wand, "truth_rate = 1000.0", "truth_rate = 0.0").contains("free.truth_rate"));
+        assert!(bad(wand, "[free]\n", "[swivel]\nturns = 3\n[free]\n").contains("no [swivel] section"));
+        assert!(bad(wand, "[free]\n", "[free]\nspeeed = 1\n").contains("unknown field"));
+        // A free object needs no legs; a swivel frame does.
+        let w = Scene::from_toml_str(wand).unwrap();
+        assert!(w.frame.legs.is_empty() && w.swivel_legs().is_empty());
+        let legless = wand.replacen("[free]\n", "[freee]\n", 1);
+        assert!(Scene::from_toml_str(&legless).is_err());
+        let mut s = w.clone();
+        s.free = None;
+        assert!(s
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("legs; at least 3 are needed"));
+        assert_eq!(w.reference_point(), [0.0, 0.0, 1.0]);
     }
 
     #[test]

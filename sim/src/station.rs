@@ -8,9 +8,10 @@ use crate::error::SimError;
 use crate::rng::{stream, Stream};
 use crate::scene::Scene;
 
-/// Flash delay of a slave station after the master when the scene does not say (the
-/// Crazyflie's measurement of two stations on a sync cable).
-pub const DEFAULT_SYNC_DELAY: f64 = 400e-6;
+/// Flash delay of a slave station after the master when the scene does not say: 20,000 ticks
+/// at 48 MHz (417 µs), the median of a real A/B recording (p1–p99 19,600–20,430 ticks;
+/// `shared/spec/lighthouse-v1.md`, "Two base stations").
+pub const DEFAULT_SYNC_DELAY: f64 = 20_000.0 / lighthouse_lh1::SYNC_CLOCK_HZ;
 
 /// One base station in the table (world) frame.
 #[derive(Clone, Debug)]
@@ -47,7 +48,8 @@ impl Station {
 /// The stations of a scene, built deterministically from the seed.
 pub fn build_stations(scene: &Scene, seed: u64) -> Result<Vec<Station>, SimError> {
     let mut rng = stream(seed, Stream::Stations, 0);
-    let anchor = Vector3::from(scene.swivel.anchor);
+    // The swivel anchor, or a free path's centre.
+    let anchor = Vector3::from(scene.reference_point());
     let master_window = WINDOW_S / (1.0 + scene.stations[0].clock_ppm * 1e-6);
     let mut out = Vec::with_capacity(scene.stations.len());
     for (i, s) in scene.stations.iter().enumerate() {

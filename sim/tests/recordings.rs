@@ -139,12 +139,18 @@ fn same_scene_and_seed_give_identical_files() {
         names,
         [
             "frame.toml",
+            "stations.toml",
             "swivel-l1.lhs",
             "swivel-l2.lhs",
             "swivel-l3.lhs",
             "swivel-l4.lhs",
             "truth.json"
         ]
+    );
+    assert_eq!(
+        a.file_names().len(),
+        names.len(),
+        "file_names lists what write writes"
     );
     for n in &names {
         assert_eq!(
@@ -165,6 +171,15 @@ fn same_scene_and_seed_give_identical_files() {
     assert_eq!(truth["runs"][1]["file"], "swivel-l2.lhs");
     assert_eq!(truth["runs"][1]["anchor"].as_array().unwrap().len(), 3);
     assert_eq!(truth["lighthouse"]["rotation"].as_array().unwrap().len(), 3);
+    // The stations file holds the true pose, R_WC by rows: p_W = R·p_C + origin.
+    let text = std::fs::read_to_string(da.path().join("stations.toml")).unwrap();
+    let st: lighthouse_geometry::stations::StationsSpec = toml::from_str(&text).unwrap();
+    st.validate().unwrap();
+    assert_eq!(st.stations.len(), 1);
+    assert_eq!(st.stations[0].id, Some(a.truth.base_station_id));
+    let r_cw = nalgebra::Matrix3::from_fn(|i, j| a.truth.lighthouse.rotation[i][j]);
+    let r_wc = nalgebra::Matrix3::from_fn(|i, j| st.stations[0].rotation[i][j]);
+    assert!((r_wc - r_cw.transpose()).norm() < 1e-15);
 }
 
 #[test]
@@ -206,7 +221,7 @@ fn sensors_circle_the_swivel_axis_at_their_true_radius() {
     let up_c = r * nalgebra::Vector3::z();
     for (run, rt) in ex.runs.iter().zip(&t.runs) {
         let leg = t.legs.iter().find(|l| l.name == run.leg).unwrap();
-        let anchor = nalgebra::Vector3::from(rt.anchor);
+        let anchor = nalgebra::Vector3::from(rt.anchor.unwrap());
         for h in &run.hits {
             let s = t.sensors.iter().find(|s| s.channel == h.channel).unwrap();
             let rel_b = nalgebra::Vector3::from(s.position) - nalgebra::Vector3::from(leg.position);
@@ -237,7 +252,11 @@ fn a_sensor_facing_away_is_never_seen() {
 
 #[test]
 fn two_stations_interleave_and_both_ids_arrive() {
-    let mut scene = Scene::from_toml_str(lighthouse_sim::scene::TWO_STATIONS_TOML).unwrap();
+    // The ideal light of the two-stations scene (its real light is the host decoder's test,
+    // tests/tests/decode_sim.rs); the reference decoder here reads it.
+    let mut scene = Scene::from_toml_str(lighthouse_sim::scene::TWO_STATIONS_TOML)
+        .unwrap()
+        .ideal_light();
     scene.sensors.edge_jitter = 0.0;
     let ex = run(&scene, 8.0, 2);
     let (_, bytes) = &ex.recordings[0];
@@ -248,21 +267,20 @@ fn two_stations_interleave_and_both_ids_arrive() {
     for (k, w) in truth.windows.iter().enumerate() {
         assert_eq!(d.flashes[2 * k].code, w.codes[0]);
         assert_eq!(d.flashes[2 * k + 1].code, w.codes[1]);
-        // Exactly one of the two sweeps, in the order A0, B0, A1, B1.
+        // Exactly one of the two sweeps, in the real order A0, A1, B0, B1; both flashes of a
+        // window carry its axis bit.
         assert_eq!(w.codes[0].skip, w.station == 1);
         assert_eq!(w.codes[1].skip, w.station == 0);
+        assert_eq!((w.codes[0].axis, w.codes[1].axis), (w.axis, w.axis));
         if k > 0 {
             let prev = &truth.windows[k - 1];
-            assert_eq!(w.station, 1 - prev.station);
-            assert_eq!(
-                w.axis,
-                if w.station == 0 {
-                    prev.axis.other()
-                } else {
-                    prev.axis
-                }
-            );
+            assert_eq!(w.axis, prev.axis.other());
+            // A station sweeps θ then φ, then the other station does.
+            let same = prev.axis == lighthouse_lh1::Axis::Theta;
+            assert_eq!(w.station == prev.station, same, "window {k}");
         }
+        // Slot 1 flashes 20,000 ticks at 48 MHz (417 µs) after slot 0.
+        assert!((w.flash_times[1] - w.flash_times[0] - 20_000.0 / 48e6).abs() < 1e-12);
     }
     let hits = sorted(d.hits(d.window_ticks(2)));
     assert_eq!(hits.len(), truth.hits.len());
@@ -339,9 +357,12 @@ fn software_model_and_gateware_simulation_give_identical_bytes() {
 }
 
 #[test]
-fn every_shipped_scene_decodes_cleanly() {
+fn every_shipped_swivel_scene_decodes_cleanly_in_ideal_light() {
     for (name, text) in Scene::shipped() {
-        let mut scene = Scene::from_toml_str(text).unwrap();
+        let mut scene = Scene::from_toml_str(text).unwrap().ideal_light();
+        if scene.free.is_some() {
+            continue; // a free object turns sensors away: the host decoder's test covers it
+        }
         scene.sensors.edge_jitter = 0.0;
         let stations = scene.stations.len();
         let ex = run(&scene, 1.0, 9);
@@ -366,12 +387,12 @@ fn the_swivel_point_stays_put_unless_the_cap_has_play() {
     for (run, rt) in ex.runs.iter().zip(&ex.truth.runs) {
         for w in &run.windows {
             let d: f64 = (0..3)
-                .map(|i| (w.swivel_c[i] - rt.anchor[i]).powi(2))
+                .map(|i| (w.swivel_c[i] - rt.anchor.unwrap()[i]).powi(2))
                 .sum::<f64>()
                 .sqrt();
             assert!(d < 1e-12);
         }
-        assert_eq!(rt.anchor, rt.anchor_by_station[0]);
+        assert_eq!(rt.anchor, Some(rt.anchor_by_station[0]));
     }
     scene.swivel.anchor_play = 0.0005;
     scene.swivel.rest = 0.0;
@@ -399,8 +420,9 @@ fn hits_csv_has_one_row_per_hit() {
         let text = std::fs::read_to_string(dir.path().join(format!("swivel-{}.hits.csv", run.leg))).unwrap();
         assert_eq!(text.lines().count(), run.hits.len() + 1);
         let second: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
-        assert_eq!(second.len(), 9);
+        assert_eq!(second.len(), 12);
         assert!((second[4].parse::<f64>().unwrap() - run.hits[0].angle).abs() < 1e-11);
+        assert!((second[9].parse::<f64>().unwrap() - run.hits[0].distorted).abs() < 1e-11);
     }
 }
 

@@ -1,10 +1,12 @@
 //! The hand that swivels the frame: full turns about the anchor, alternately forth and back
 //! (so the sensor cable does not wind up), each turn speeding up, wavering and slowing down.
 
+use nalgebra::{Rotation3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::TAU;
 
+use super::Pose;
 use crate::scene::Swivel;
 
 /// Segments of the tabulated turn profile: ψ is piecewise linear between them, 4 ms apart
@@ -24,7 +26,7 @@ struct Turn {
 
 /// Heading ψ(t) of the frame about the swivel axis, for one run.
 #[derive(Clone, Debug)]
-pub struct Motion {
+pub struct Turns {
     /// Heading at rest before the first turn (radians, about the table's up axis).
     pub heading0: f64,
     turns: Vec<Turn>,
@@ -34,9 +36,9 @@ pub struct Motion {
     pub natural_duration: f64,
 }
 
-impl Motion {
-    /// Draws a run's motion from `rng`.
-    pub fn draw(sw: &Swivel, turns: u32, rng: &mut ChaCha8Rng) -> Motion {
+impl Turns {
+    /// Draws a run's turns from `rng`.
+    pub fn draw(sw: &Swivel, turns: u32, rng: &mut ChaCha8Rng) -> Turns {
         let heading0 = match sw.initial_heading_deg {
             Some(h) => h.to_radians(),
             None => rng.gen_range(0.0..TAU),
@@ -88,7 +90,7 @@ impl Motion {
             });
             t += duration;
         }
-        Motion {
+        Turns {
             heading0,
             turns: out,
             end_of_turns: t,
@@ -127,6 +129,36 @@ impl Motion {
     }
 }
 
+/// A frame swivelled about one leg: its turns, and where it stands.
+#[derive(Clone, Debug)]
+pub struct SwivelMotion {
+    pub turns: Turns,
+    /// The washer in the table frame.
+    pub anchor: Vector3<f64>,
+    /// Eccentricity of the cap in the washer.
+    pub anchor_play: f64,
+    /// The leg tip it turns on, frame B.
+    pub leg: Vector3<f64>,
+    /// Attitude of frame B relative to level when it stands on the table.
+    pub tilt: Rotation3<f64>,
+}
+
+impl SwivelMotion {
+    /// The pose at world time `t`: `p_W = anchor + R (p_B − leg)`, R the heading about the
+    /// table's vertical times the frame's tilt; with play, the cap runs on a circle about the
+    /// anchor in step with the heading.
+    pub fn pose(&self, t: f64) -> Pose {
+        let psi = self.turns.heading(t);
+        let (s, c) = psi.sin_cos();
+        let anchor = self.anchor + Vector3::new(c, s, 0.0) * self.anchor_play;
+        Pose::Swivel {
+            rotation: Rotation3::from_axis_angle(&Vector3::z_axis(), psi) * self.tilt,
+            anchor,
+            leg: self.leg,
+        }
+    }
+}
+
 /// Speed envelope: smooth start and stop over `r` of the turn (a hand speeding up from rest).
 fn ramp(u: f64, r: f64) -> f64 {
     if r <= 0.0 {
@@ -150,7 +182,7 @@ mod tests {
             speed_variation: 0.5,
             ..Swivel::default()
         };
-        let m = Motion::draw(&sw, 4, &mut stream(7, Stream::Motion, 0));
+        let m = Turns::draw(&sw, 4, &mut stream(7, Stream::Motion, 0));
         let h0 = m.heading0;
         assert_eq!(m.heading(0.0), h0);
         assert!((m.natural_duration - m.end_of_turns - sw.rest).abs() < 1e-12);
