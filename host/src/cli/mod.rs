@@ -26,7 +26,7 @@ pub enum Command {
     Demo(demo::Args),
     /// Emit the capture gateware as Verilog and a complete Quartus project for the DE0-Nano.
     Gateware(gateware::Args),
-    /// Generate a synthetic swivel experiment: frame file, one recording per leg, and the truth.
+    /// Generate a synthetic experiment (a swivel, or a free object): frame file, recordings, and the truth.
     Simulate(simulate::Args),
     /// Record the raw byte stream of the capture board from a serial port.
     Record(record::Args),

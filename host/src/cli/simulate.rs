@@ -1,12 +1,12 @@
 //! `lighthouse simulate`: a thin layer over `lighthouse_sim`.
 
 use anyhow::Context;
-use lighthouse_sim::{damage, recording_name, simulate, LinkFaults, Scene, SimOptions};
+use lighthouse_sim::{damage, simulate, LinkFaults, Scene, SimOptions};
 use std::io::IsTerminal;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Scene file (TOML), or the name of a shipped scene (paper, wide, six, two-stations).
+    /// Scene file (TOML), or the name of a shipped scene (paper, wide, six, two-stations, wand).
     #[arg(long)]
     pub scene: std::path::PathBuf,
     /// Output directory.
@@ -25,7 +25,8 @@ pub struct Args {
     /// (every clock cycle is stepped: seconds per 50 ms of recording), so use it with --duration.
     #[arg(long)]
     pub gateware: bool,
-    /// Also write the true angle of every sweep hit as DIR/swivel-<leg>.hits.csv.
+    /// Also write the true angle of every sweep hit as DIR/<recording>.hits.csv (swivel-<leg>.hits.csv,
+    /// wand.hits.csv).
     #[arg(long)]
     pub hits: bool,
     /// Pass the recordings through a lossy serial link that changes each byte with this
@@ -74,14 +75,15 @@ fn apply_link(
     };
     base.validate().context("--corrupt / --drop-runs")?;
     let mut recordings = Vec::with_capacity(ex.recordings.len());
-    for (i, (leg, bytes)) in ex.recordings.iter_mut().enumerate() {
+    let files: Vec<String> = ex.runs.iter().map(|r| r.file.clone()).collect();
+    for (i, ((_, bytes), file)) in ex.recordings.iter_mut().zip(files).enumerate() {
         let f = LinkFaults {
             seed: ex.truth.seed.wrapping_mul(1000).wrapping_add(i as u64),
             ..base.clone()
         };
         let d = damage(bytes, &f)?;
         recordings.push(LinkRun {
-            file: recording_name(leg),
+            file,
             sent: bytes.len(),
             received: d.bytes.len(),
             corrupted_bytes: d.corrupted.len(),
@@ -139,14 +141,19 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
             "gateware software model"
         }
     );
+    if t.stations.len() > 1 {
+        let ids: Vec<String> = t.stations.iter().map(|s| format!("0x{:08X}", s.id)).collect();
+        println!("  base stations by slot: {}", ids.join(", "));
+    }
     for r in &t.runs {
+        let turns = if r.anchor.is_some() {
+            format!("{:>2} turns", r.turns)
+        } else {
+            "free path".to_string()
+        };
         println!(
-            "  {:<16} {:>8.1} s  {:>2} turns  {:>7} pulses  {:>9} bytes",
-            recording_name(&r.leg),
-            r.duration,
-            r.turns,
-            r.pulses,
-            r.bytes
+            "  {:<16} {:>8.1} s  {turns}  {:>7} pulses  {:>9} bytes",
+            r.file, r.duration, r.pulses, r.bytes
         );
     }
     if let Some(link) = &link {
@@ -157,11 +164,11 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
             );
         }
     }
-    println!(
-        "wrote {}/{{frame.toml, truth.json, swivel-*.lhs{}}}",
-        args.out.display(),
-        if link.is_some() { ", link.json" } else { "" }
-    );
+    let mut names = ex.file_names();
+    if link.is_some() {
+        names.push("link.json".into());
+    }
+    println!("wrote {}/{{{}}}", args.out.display(), names.join(", "));
     Ok(0)
 }
 
