@@ -145,11 +145,12 @@ fn real_light_looks_like_the_recording() {
         assert!(s.max_fall_spread <= 80, "{name}: {s:?}");
         // 7–23 % of single pulses round to a wrong code.
         assert!((0.05..=0.3).contains(&s.wrong_code), "{name}: {s:?}");
-        // Some flashes only a few sensors catch; some are lost (2 % per station, 0.5 % of the
-        // windows, and the flashes every sensor missed).
+        // Some flashes only a few sensors catch; a few are lost (0.5 % per station, 0.2 % of
+        // the windows, and the flashes every sensor missed; the real recording lost none of its
+        // 3,780, but other recordings do).
         assert!(s.few as f64 > 0.01 * s.flashes as f64, "{name}: {s:?}");
         let lost = s.lost as f64 / s.flashes as f64;
-        assert!((0.015..0.05).contains(&lost), "{name}: lost {lost}");
+        assert!((0.003..0.015).contains(&lost), "{name}: lost {lost}");
         // Slot 1 flashes 19,600–20,430 ticks after slot 0 on the real recording (p1–p99).
         assert!(s.offset_p1 > 19_300.0 && s.offset_p99 < 20_700.0, "{name}: {s:?}");
         assert!(s.offset_p99 - s.offset_p1 > 400.0, "{name}: {s:?}");
