@@ -5,7 +5,9 @@ use clap::{Parser, Subcommand};
 pub mod calibrate;
 pub mod decode;
 pub mod demo;
+pub mod export;
 pub mod gateware;
+pub mod import;
 pub mod kappa;
 pub mod legs;
 pub mod record;
@@ -40,6 +42,10 @@ pub enum Command {
     Validate(validate::Args),
     /// Relative condition number map (the seed paper, section 4 and appendix A).
     Kappa(kappa::Args),
+    /// Convert another tool's recording (libsurvive) into recordings, frame and stations files.
+    Import(import::Args),
+    /// Write a frame's sensors in another tool's format (a libsurvive device configuration).
+    Export(export::Args),
 }
 
 /// Runs one subcommand; returns the process exit code on success.
@@ -54,5 +60,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Calibrate(a) => calibrate::run(a),
         Command::Validate(a) => validate::run(a),
         Command::Kappa(a) => kappa::run(a),
+        Command::Import(a) => import::run(a),
+        Command::Export(a) => export::run(a),
     }
 }
