@@ -414,6 +414,9 @@ pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError
     })
 }
 
+/// The header of a track CSV (the host's `io::track_csv` reads it).
+pub const TRACK_CSV_HEADER: &str = "time,x,y,z,qw,qx,qy,qz,stations,sensors,rms";
+
 /// A free object's true trajectory, beside its recording.
 pub const TRAJECTORY_FILE: &str = "truth.csv";
 /// The true station poses.
@@ -443,8 +446,8 @@ pub fn hits_name(recording: &str) -> String {
 }
 
 /// `truth.csv` of a free run: frame B's pose in W in the track CSV format
-/// (`time,x,y,z,qw,qx,qy,qz`; shared/spec/cli-and-files.md), `rate` rows per second of the
-/// recording's own time base (seconds from its first frame, in the gateware's clock, as the
+/// (`time,x,y,z,qw,qx,qy,qz,stations,sensors,rms`, shared/spec/cli-and-files.md, with the three
+/// columns of a fit empty), `rate` rows per second of the recording's own time base (seconds from its first frame, in the gateware's clock, as the
 /// decoder's times), from time 0 to the end of the recording. The quaternion is `R_WB`, its
 /// sign kept continuous from row to row (qw ≥ 0 on the first).
 pub fn trajectory_csv(run: &Run, rate: f64) -> String {
@@ -454,7 +457,8 @@ pub fn trajectory_csv(run: &Run, rate: f64) -> String {
     let end = tb.seconds(run.duration);
     let rows = (end * rate).floor() as usize + 1;
     let mut text = String::with_capacity(rows * 100 + 32);
-    text.push_str("time,x,y,z,qw,qx,qy,qz\n");
+    text.push_str(TRACK_CSV_HEADER);
+    text.push('\n');
     let mut prev: Option<UnitQuaternion<f64>> = None;
     for k in 0..rows {
         let t = k as f64 / rate;
@@ -473,7 +477,7 @@ pub fn trajectory_csv(run: &Run, rate: f64) -> String {
         prev = Some(q);
         let _ = writeln!(
             text,
-            "{t:.6},{:.9},{:.9},{:.9},{:.12},{:.12},{:.12},{:.12}",
+            "{t:.6},{:.9},{:.9},{:.9},{:.12},{:.12},{:.12},{:.12},,,",
             p.x, p.y, p.z, q.w, q.i, q.j, q.k
         );
     }

@@ -39,7 +39,7 @@ pub use bytes::{Backend, PinPulse};
 pub use error::SimError;
 pub use experiment::{
     hits_name, pin_pulses, recording_name, simulate, stations_spec, trajectory_csv, Experiment, SimOptions,
-    Truth, STATIONS_FILE, TRAJECTORY_FILE,
+    Truth, STATIONS_FILE, TRACK_CSV_HEADER, TRAJECTORY_FILE,
 };
 pub use link::{damage, Damaged, LinkFaults};
 pub use render::{Hit, Run, TimeBase, WindowTruth};

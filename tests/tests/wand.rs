@@ -4,7 +4,7 @@
 //! at the hand speed the scene asks for; and the recording decodes to two stations with both
 //! ids and to angles that the true poses explain within tens of µrad.
 
-use lighthouse::io::{frame_file, stations_file};
+use lighthouse::io::{frame_file, stations_file, track_csv};
 use lighthouse_decode::{decode_recording, Mode};
 use lighthouse_lh1::Slot;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
@@ -34,17 +34,19 @@ struct Row {
     q: UnitQuaternion<f64>,
 }
 
+/// `truth.csv` through the host's track CSV reader.
 fn read_track(text: &str) -> Vec<Row> {
-    let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("time,x,y,z,qw,qx,qy,qz"));
-    lines
-        .map(|l| {
-            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
-            assert_eq!(v.len(), 8, "{l}");
+    track_csv::parse(text, "truth.csv")
+        .unwrap()
+        .into_iter()
+        .map(|r| {
+            assert!(r.stations.is_empty() && r.sensors.is_none() && r.rms.is_none());
+            let [w, x, y, z] = r.quaternion;
+            assert!(((w * w + x * x + y * y + z * z).sqrt() - 1.0).abs() < 1e-9);
             Row {
-                time: v[0],
-                p: Vector3::new(v[1], v[2], v[3]),
-                q: UnitQuaternion::from_quaternion(Quaternion::new(v[4], v[5], v[6], v[7])),
+                time: r.time,
+                p: Vector3::from(r.position),
+                q: UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
             }
         })
         .collect()
