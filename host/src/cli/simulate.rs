@@ -15,10 +15,10 @@ pub struct Args {
     /// Random seed (default: the scene's).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Turns per leg (overrides the scene).
+    /// Turns per leg (overrides the scene; a free scene has none and ignores it).
     #[arg(long)]
     pub turns: Option<u32>,
-    /// Duration of each recording in seconds (overrides turns).
+    /// Duration of each recording in seconds (overrides turns, or a free path's duration).
     #[arg(long)]
     pub duration: Option<f64>,
     /// Make the bytes by simulating the gateware itself instead of its software model. Slow
