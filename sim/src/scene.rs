@@ -983,8 +983,8 @@ mod tests {
         let two = TWO_STATIONS_TOML;
         assert!(bad(two, "light_noise = 0.15", "light_noise = -1").contains("sensors.light_noise"));
         assert!(bad(two, "sync_rise_time = 10e-6", "sync_rise_time = 1.0").contains("sensors.sync_rise_time"));
-        assert!(bad(two, "window_loss = 0.005", "window_loss = 0.9").contains("sensors.window_loss"));
-        assert!(bad(two, "flash_loss = 0.02", "flash_loss = 2").contains("station 0 flash_loss"));
+        assert!(bad(two, "window_loss = 0.002", "window_loss = 0.9").contains("sensors.window_loss"));
+        assert!(bad(two, "flash_loss = 0.005", "flash_loss = 2").contains("station 0 flash_loss"));
         assert!(bad(two, "phase_wander = 1.3e-6", "phase_wander = 1e-3").contains("station 0 phase_wander"));
         assert!(bad(two, "sweep_jitter = 30e-6", "sweep_jitter = nan").contains("station 0 sweep_jitter"));
         assert!(bad(two, "channel = 2\nstation = 1", "channel = 9\nstation = 1")
