@@ -1,3 +1,4 @@
+#![allow(clippy::useless_conversion)] // the schemas' typed points convert to arrays
 //! Real light: the libsurvive recording of a Vive tracker in front of two base stations
 //! (`data/real/libsurvive-lh1`, MIT), imported and decoded, against what libsurvive itself
 //! decoded from the same pulses (its `A` records) and the configuration it wrote at the end.
@@ -172,7 +173,6 @@ fn lighthouse(args: &[&str]) -> std::process::Output {
 
 /// The mean position of frame B in W over a static recording, from one station's poses
 /// (factory calibration applied), and the number of poses.
-#[allow(clippy::useless_conversion)] // the schema's types convert to arrays
 fn static_position_in_w(
     frame: &lighthouse_geometry::rig::FrameSpec,
     stations: &lighthouse_geometry::stations::StationsSpec,
@@ -398,5 +398,113 @@ fn export_then_import_gives_the_same_frame() {
                 "{name}"
             );
         }
+    }
+}
+
+#[test]
+fn the_live_decoder_agrees_with_the_batch_decoder_on_real_light() {
+    for (name, dev) in devices() {
+        let bytes = dev.lhs_bytes();
+        let batch = decode_recording(&bytes);
+        let mut live = lighthouse_decode::LiveDecoder::new();
+        let mut hits = Vec::new();
+        let mut sink = |e: lighthouse_decode::LiveEvent| {
+            if let lighthouse_decode::LiveEvent::Window { hits: h, .. } = e {
+                hits.extend(h);
+            }
+        };
+        for chunk in bytes.chunks(97) {
+            live.push(chunk, &mut sink);
+        }
+        live.finish(&mut sink);
+        assert_eq!(live.mode(), lighthouse_decode::Mode::TwoStations, "{name}");
+        // The first windows come before two stations are known: compare after the first 0.1 s.
+        let late = |h: &&lighthouse_decode::Hit| h.time > 0.1;
+        let (a, b): (Vec<_>, Vec<_>) = (
+            hits.iter().filter(late).collect(),
+            batch.hits.iter().filter(late).collect(),
+        );
+        assert_eq!(a.len(), b.len(), "{name}");
+        // Both periods are fits through ~4 s of jittery flash times, the live one trailing, the
+        // batch one centred: they differ by a fraction of a ppm.
+        let (mut worst, mut sum, mut n) = (0.0f64, 0.0, 0);
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(
+                (x.window, x.channel, x.axis, x.slot),
+                (y.window, y.channel, y.axis, y.slot),
+                "{name}"
+            );
+            if x.time > 2.0 {
+                let e = (x.angle - y.angle).abs();
+                worst = worst.max(e);
+                sum += e * e;
+                n += 1;
+            }
+        }
+        let rms = (sum / n as f64).sqrt();
+        eprintln!(
+            "{name}: live and batch hits agree; angles after 2 s differ by {:.2} µrad RMS, {:.2} µrad at most",
+            rms * 1e6,
+            worst * 1e6
+        );
+        assert!(rms < 1e-6 && worst < 3e-6, "{name}: {rms:e} RMS, {worst:e} worst");
+        for slot in 0..2 {
+            assert_eq!(
+                live.stations()[slot].frames,
+                batch.base_stations[slot].frames,
+                "{name}: slot {slot}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_sensor_that_stays_off_is_flagged_without_being_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("imported");
+    assert!(
+        lighthouse(&["import", "libsurvive", REC, "--out", out.to_str().unwrap()])
+            .status
+            .success()
+    );
+    for (name, _) in devices() {
+        let frame = lighthouse::io::frame_file::read_object(&out.join(format!("{name}.frame.toml"))).unwrap();
+        let object: Vec<(u8, nalgebra::Vector3<f64>)> = frame
+            .sensors
+            .iter()
+            .map(|s| {
+                let p: [f64; 3] = s.position.into();
+                (s.channel, nalgebra::Vector3::from(p))
+            })
+            .collect();
+        let d = decode_recording(&std::fs::read(out.join(format!("{name}.lhs"))).unwrap());
+        let mut flagged = Vec::new();
+        for slot in lighthouse_lh1::Slot::BOTH {
+            let st = d.station_samples(
+                &lighthouse_decode::SampleOptions {
+                    slot: Some(slot),
+                    ..Default::default()
+                },
+                &[],
+            );
+            let a = lighthouse_geometry::consistency::sensor_agreement(
+                &object,
+                &lighthouse::validate::image_samples(&st.samples),
+            );
+            for s in a.iter().filter(|s| s.flagged) {
+                eprintln!(
+                    "{name}: station 0x{:08X}: sensor on channel {} off by ({:.0}, {:.0}) µrad, left out of {} of {} poses",
+                    d.station_info(slot).unwrap().id,
+                    s.channel,
+                    s.median_offset[0] * 1e6,
+                    s.median_offset[1] * 1e6,
+                    s.left_out,
+                    s.samples
+                );
+                flagged.push((slot, s.channel));
+            }
+        }
+        // The recording's README: one sensor, seen from one station, ~1 mrad off.
+        assert_eq!(flagged.len(), 1, "{name}: {flagged:?}");
     }
 }
