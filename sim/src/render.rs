@@ -18,7 +18,7 @@ use crate::bytes::PinPulse;
 use crate::light;
 use crate::motion::Motion;
 use crate::rng::{normal, stream, Stream};
-use crate::rotor::Wander;
+use crate::rotor::Timing;
 use crate::scene::Scene;
 use crate::station::Station;
 
@@ -215,10 +215,12 @@ impl World<'_> {
             .iter()
             .map(|s| timing.gen_range(0..s.ootx_bits.len()))
             .collect();
-        let wander: Vec<Wander> = scene
+        // Each station's two rotors wander, together and each on its own; a window's flash is
+        // timed by the rotor that sweeps next (the axis it announces).
+        let timing_of: Vec<Timing> = scene
             .stations
             .iter()
-            .map(|s| Wander::draw(s.phase_wander, s.phase_wander_period, &mut rotor))
+            .map(|s| Timing::draw(s, &mut rotor))
             .collect();
         // The last window must end, and its pulses leave the link, before the recording ends:
         // 5 ms, or twice the time to send one window's frames at the scene's baud rate.
@@ -226,7 +228,7 @@ impl World<'_> {
         let tail = (2.0 * (frames * lighthouse_wire::STATUS_WIRE_LEN * 10) as f64
             / scene.gateware.baud as f64)
             .max(5e-3);
-        let tail = tail + wander.iter().map(Wander::bound).fold(0.0, f64::max);
+        let tail = tail + timing_of.iter().map(Timing::bound).fold(0.0, f64::max);
         let n_windows = if duration > first_flash + w + tail {
             ((duration - tail - first_flash) / w).floor() as usize
         } else {
@@ -260,7 +262,7 @@ impl World<'_> {
                     skip: si != sweeping,
                 };
                 codes.push(code);
-                let t_flash = t_master + st.delay + wander[si].at(t_master);
+                let t_flash = t_master + st.delay + timing_of[si].offset(axis.index(), t_master);
                 flash_times.push(t_flash);
                 let lost = chance(scene.stations[si].flash_loss, &mut lights) || window_lost;
                 let pose = motion.pose(t_flash);
@@ -307,11 +309,12 @@ impl World<'_> {
             let st = &self.stations[sweeping];
             let st_spec = &scene.stations[sweeping];
             let t_sync = flash_times[sweeping];
-            // The rotor runs slow by the rate of its wander: the flashes' spacing says so.
-            let period = if wander[sweeping].is_none() {
+            // The rotor runs slow by the rate of its wander: its flashes' spacing says so.
+            let rotor_timing = &timing_of[sweeping];
+            let period = if rotor_timing.is_none(axis.index()) {
                 st.window
             } else {
-                st.window * (1.0 + wander[sweeping].rate(t_sync))
+                st.window * (1.0 + rotor_timing.rate(axis.index(), t_sync))
             };
             let common = if st_spec.sweep_jitter > 0.0 {
                 st_spec.sweep_jitter * normal(&mut rotor)

@@ -3,13 +3,18 @@
 //!
 //! Why: on the real A/B recording (`data/real/libsurvive-lh1`, `shared/spec/lighthouse-v1.md`,
 //! "Two base stations") a window's sweep moves with its own flash — the per-window common-mode
-//! angle noise is 25–45 µrad when each window is timed from its own flash, but 400–570 µrad
-//! (1.1–1.5 µs) when the flash times are replaced by a straight-line clock fit — while a lost
-//! flash inferred from the same station's previous one is ≤ 0.5 µrad off. So the flash times
-//! of one station wander smoothly (over seconds, not from window to window), and the two
-//! stations wander independently: slot 1's flash comes 19,600–20,430 ticks at 48 MHz after
-//! slot 0's (p1–p99). [`Wander`] is that smooth wander; the per-window jitter of the sweep is
-//! drawn by the renderer.
+//! angle noise is 25–45 µrad when each window is timed from its own flash, but hundreds of µrad
+//! when the flash times are replaced by a straight-line clock fit — and slot 1's flash comes
+//! 19,600–20,430 ticks at 48 MHz after slot 0's (p1–p99): the stations wander independently.
+//! Measured here on that recording's flash times (48 MHz ticks, slot 0 / slot 1, 16 s): off a
+//! straight line by 91 / 71 ticks RMS, but consecutive flashes jump by 272 / 199 ticks (second
+//! difference) while flashes two windows apart differ by only 10 / 8, twenty apart by 76 / 57
+//! and sixty apart by 132 / 99. So each of a station's two rotors — a window's flash is timed
+//! by the rotor that sweeps next, the axis it announces — wanders on its own, smoothly, over
+//! about a second, by ~2 µs; a phase that moves is a speed that changes (~10 ppm), so each
+//! sweep runs at its rotor's own momentary rate. [`Wander`] is one such smooth wander,
+//! [`Timing`] a station's (a common part and one per rotor); the per-window jitter of the
+//! sweep against its flash is drawn by the renderer.
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -71,6 +76,48 @@ impl Wander {
     /// The largest offset it can reach, seconds.
     pub fn bound(&self) -> f64 {
         self.terms.iter().map(|t| t.0.abs()).sum()
+    }
+}
+
+/// A station's flash timing: a wander common to both rotors (`phase_wander`) and one of each
+/// rotor on its own (`rotor_wander`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Timing {
+    pub common: Wander,
+    pub rotor: [Wander; 2],
+}
+
+impl Timing {
+    /// Draws a station's timing (nothing for zero RMS): the common wander, then rotor 0's,
+    /// then rotor 1's.
+    pub fn draw(spec: &crate::scene::StationSpec, rng: &mut ChaCha8Rng) -> Timing {
+        let common = Wander::draw(spec.phase_wander, spec.phase_wander_period, rng);
+        let r0 = Wander::draw(spec.rotor_wander, spec.rotor_wander_period, rng);
+        let r1 = Wander::draw(spec.rotor_wander, spec.rotor_wander_period, rng);
+        Timing {
+            common,
+            rotor: [r0, r1],
+        }
+    }
+
+    /// The offset of a flash timed by rotor `axis` at world time `t`, seconds.
+    pub fn offset(&self, axis: usize, t: f64) -> f64 {
+        self.common.at(t) + self.rotor[axis].at(t)
+    }
+
+    /// How much slow rotor `axis` runs at `t` (s/s).
+    pub fn rate(&self, axis: usize, t: f64) -> f64 {
+        self.common.rate(t) + self.rotor[axis].rate(t)
+    }
+
+    /// Whether rotor `axis` keeps perfect time.
+    pub fn is_none(&self, axis: usize) -> bool {
+        self.common.is_none() && self.rotor[axis].is_none()
+    }
+
+    /// The largest offset, seconds.
+    pub fn bound(&self) -> f64 {
+        self.common.bound() + self.rotor[0].bound().max(self.rotor[1].bound())
     }
 }
 

@@ -62,8 +62,10 @@
 //! clock_ppm = 0.0                     # rotor clock error (master only; a slave follows the master)
 //! sync_delay = 416.7e-6               # flash delay after the master's (slaves only; default 20,000 ticks at 48 MHz)
 //! flash_loss = 0.0                    # probability that no sensor sees this station's flash in a window
-//! phase_wander = 0.0                  # RMS slow wander of the flash train (and its sweeps), seconds …
+//! phase_wander = 0.0                  # RMS slow wander of the flash train (and its sweeps), both rotors together, s …
 //! phase_wander_period = 10.0          # … over periods of about this long, seconds
+//! rotor_wander = 0.0                  # RMS wander of each rotor on its own (the flashes it times, its sweeps), s …
+//! rotor_wander_period = 1.5           # … over periods of about this long, seconds
 //! sweep_jitter = 0.0                  # RMS common-mode angle of each window's sweep against its flash, radians
 //! [station.fcal]                      # lighthouse_lh1::Fcal, radians; optional
 //! phase = [0.0, 0.0]
@@ -122,9 +124,11 @@
 //! ticks), so late pulses are short and round to wrong codes. A sensor that would rise later
 //! than `sync_rise_max`, or leave less than 1 µs of pulse, misses the flash; a flash nobody
 //! catches is lost. Whole windows (`window_loss`) and single
-//! stations' flashes (`flash_loss`) are lost besides. Each station's flash train wanders slowly
-//! (`phase_wander`, a sum of sinusoids) and its sweeps move with it; each window's sweep also
-//! jitters against its own flash by `sweep_jitter` (the common-mode noise of a window).
+//! stations' flashes (`flash_loss`) are lost besides. A window's flash is timed by the rotor
+//! that sweeps next; each rotor's phase wanders smoothly (`rotor_wander`, each rotor on its
+//! own, and `phase_wander`, both together; sums of sinusoids), its flashes and sweeps move with
+//! it and its speed with the wander's rate; each window's sweep also jitters against its own
+//! flash by `sweep_jitter` (the common-mode noise of a window).
 //! `[[sensors.bias]]` makes one sensor's angles from one station off by a constant.
 
 use serde::{Deserialize, Serialize};
@@ -320,6 +324,12 @@ pub struct StationSpec {
     /// Typical period of the wander, seconds.
     #[serde(default = "default_wander_period")]
     pub phase_wander_period: f64,
+    /// RMS slow wander of each rotor on its own (and of the flashes it times), seconds.
+    #[serde(default)]
+    pub rotor_wander: f64,
+    /// Typical period of a rotor's own wander, seconds.
+    #[serde(default = "default_rotor_wander_period")]
+    pub rotor_wander_period: f64,
     /// RMS common-mode angle of each window's sweep against its own flash, radians.
     #[serde(default)]
     pub sweep_jitter: f64,
@@ -329,6 +339,10 @@ pub struct StationSpec {
 
 fn default_wander_period() -> f64 {
     10.0
+}
+
+fn default_rotor_wander_period() -> f64 {
+    1.5
 }
 
 fn default_fw() -> u16 {
@@ -530,6 +544,7 @@ impl Scene {
         for st in &mut s.stations {
             st.flash_loss = 0.0;
             st.phase_wander = 0.0;
+            st.rotor_wander = 0.0;
             st.sweep_jitter = 0.0;
         }
         s
@@ -739,6 +754,19 @@ impl Scene {
                 return bad(format!(
                     "station {i} phase_wander_period {} is outside 0.1 … 1000 s",
                     s.phase_wander_period
+                ));
+            }
+            within(
+                &format!("station {i} rotor_wander"),
+                s.rotor_wander,
+                0.0,
+                100e-6,
+                "s",
+            )?;
+            if !(s.rotor_wander_period.is_finite() && (0.1..=1000.0).contains(&s.rotor_wander_period)) {
+                return bad(format!(
+                    "station {i} rotor_wander_period {} is outside 0.1 … 1000 s",
+                    s.rotor_wander_period
                 ));
             }
             within(
@@ -985,7 +1013,11 @@ mod tests {
         assert!(bad(two, "sync_rise_time = 10e-6", "sync_rise_time = 1.0").contains("sensors.sync_rise_time"));
         assert!(bad(two, "window_loss = 0.002", "window_loss = 0.9").contains("sensors.window_loss"));
         assert!(bad(two, "flash_loss = 0.005", "flash_loss = 2").contains("station 0 flash_loss"));
-        assert!(bad(two, "phase_wander = 1.3e-6", "phase_wander = 1e-3").contains("station 0 phase_wander"));
+        assert!(bad(two, "rotor_wander = 1.9e-6", "rotor_wander = 1e-3").contains("station 0 rotor_wander"));
+        assert!(
+            bad(two, "[[station]]\n", "[[station]]\nphase_wander_period = 0.0\n")
+                .contains("phase_wander_period")
+        );
         assert!(bad(two, "sweep_jitter = 30e-6", "sweep_jitter = nan").contains("station 0 sweep_jitter"));
         assert!(bad(two, "channel = 2\nstation = 1", "channel = 9\nstation = 1")
             .contains("channel 9 is not a sensor"));

@@ -215,41 +215,55 @@ fn hit_truth_is_ideal_then_fcal_then_bias_and_jitter() {
     assert!((ex.truth.stations[1].fcal.phase[0] - 0.058624).abs() < 1e-4);
 }
 
-/// Each station's flash train wanders by microseconds over seconds (a straight-line fit misses
-/// it by 400–570 µrad on the real recording), yet is smooth from window to window (a lost
-/// flash inferred from the previous one is ≤ 0.5 µrad off).
+/// Each station's two rotors wander on their own, and each window's flash with the rotor that
+/// sweeps next. Measured on the real recording (48 MHz ticks, slot 0 / slot 1, 16 s): flash
+/// times off a straight line by 91 / 71 ticks RMS; the second difference of consecutive flashes
+/// 272 / 199 ticks (consecutive flashes are of different rotors), while the same rotor's flashes
+/// differ by 10 / 8 ticks two windows apart, 76 / 57 twenty apart, 132 / 99 sixty apart.
 #[test]
-fn flash_trains_wander_smoothly_and_independently() {
-    let ex = run(&one_leg("two-stations"), 30.0, 5);
+fn each_rotor_wanders_smoothly_and_on_its_own() {
+    let ex = run(&one_leg("two-stations"), 16.0, 4);
     let r = &ex.runs[0];
-    for (si, want) in [(0usize, 1.3e-6), (1, 3.0e-6)] {
-        let pts: Vec<(f64, f64)> = r
-            .windows
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    for (si, line_want) in [(0usize, 91.0), (1, 71.0)] {
+        let ys: Vec<f64> = r.windows.iter().map(|w| w.flash_times[si] * 48e6).collect();
+        let n = ys.len() as f64;
+        let mx = (n - 1.0) / 2.0;
+        let my = ys.iter().sum::<f64>() / n;
+        let sxx: f64 = (0..ys.len()).map(|i| (i as f64 - mx).powi(2)).sum();
+        let b = ys
             .iter()
-            .map(|w| (w.index as f64, w.flash_times[si]))
+            .enumerate()
+            .map(|(i, y)| (i as f64 - mx) * (y - my))
+            .sum::<f64>()
+            / sxx;
+        let res: Vec<f64> = ys
+            .iter()
+            .enumerate()
+            .map(|(i, y)| y - my - b * (i as f64 - mx))
             .collect();
-        let n = pts.len() as f64;
-        let (mx, my) = (
-            pts.iter().map(|p| p.0).sum::<f64>() / n,
-            pts.iter().map(|p| p.1).sum::<f64>() / n,
-        );
-        let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-        let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-        let b = sxy / sxx;
-        let res: Vec<f64> = pts.iter().map(|p| p.1 - my - b * (p.0 - mx)).collect();
-        let rms = (res.iter().map(|x| x * x).sum::<f64>() / n).sqrt();
-        // Off a line by a good part of the wander's RMS (a 30 s line absorbs its slow part) …
-        assert!(rms > 0.2 * want && rms < 1.5 * want, "station {si}: {rms:e}");
-        // … but the second difference of consecutive flashes is below a nanosecond.
-        let worst = res
-            .windows(3)
-            .map(|x| (x[0] - 2.0 * x[1] + x[2]).abs())
-            .fold(0.0, f64::max);
-        assert!(worst < 1e-9, "station {si}: {worst:e}");
+        let lag = |l: usize| {
+            rms(&(0..res.len() - l)
+                .map(|k| res[k + l] - res[k])
+                .collect::<Vec<_>>())
+        };
+        let d2: Vec<f64> = res.windows(3).map(|w| w[0] - 2.0 * w[1] + w[2]).collect();
+        let (line, second) = (rms(&res), rms(&d2));
         println!(
-            "station {si}: {:.0} µrad off a line",
-            rms * lighthouse_lh1::OMEGA * 1e6
+            "station {si}: {line:.0} ticks off a line ({:.0} µrad), consecutive 2nd difference {second:.0}, \
+             same rotor {:.1} / {:.1} / {:.1} ticks 2 / 20 / 60 windows apart",
+            line / 48e6 * lighthouse_lh1::OMEGA * 1e6,
+            lag(2),
+            lag(20),
+            lag(60)
         );
+        assert!(
+            line > 0.6 * line_want && line < 1.5 * line_want,
+            "station {si}: {line}"
+        );
+        assert!(second > 1.5 * line, "station {si}: the two rotors wander apart");
+        assert!(lag(2) < 20.0 && lag(2) > 2.0, "station {si}: {}", lag(2));
+        assert!(lag(60) > 5.0 * lag(2), "station {si}: smooth, not white");
     }
 }
 
