@@ -93,9 +93,20 @@ pub fn sync_range(hz: f64) -> (u64, u64) {
 /// the longest pulse or the earliest rise of a flash must not be taken from it.
 pub(crate) fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch) -> Flash {
     let fall = |g: &(u64, u8, u16)| g.0 + g.2 as u64;
-    let mut falls: Vec<u64> = group.iter().map(fall).collect();
-    falls.sort_unstable();
-    let median_fall = falls[falls.len() / 2];
+    // The median fall, on the stack for the usual flash of up to 32 sensors.
+    let median_fall = if group.len() <= 32 {
+        let mut buf = [0u64; 32];
+        for (b, g) in buf.iter_mut().zip(group) {
+            *b = fall(g);
+        }
+        let v = &mut buf[..group.len()];
+        let k = v.len() / 2;
+        *v.select_nth_unstable(k).1
+    } else {
+        let mut v: Vec<u64> = group.iter().map(fall).collect();
+        let k = v.len() / 2;
+        *v.select_nth_unstable(k).1
+    };
     let tol = (FALL_TOLERANCE_S * hz) as u64;
     let agrees = |g: &&(u64, u8, u16)| fall(g).abs_diff(median_fall) <= tol;
     // The longest agreeing pulse; the first of equals (the earliest rise).
@@ -107,17 +118,15 @@ pub(crate) fn decide(group: &[(u64, u8, u16)], hz: f64, stretch: &mut Stretch) -
     let rise = group.iter().find(agrees).map_or(group[0].0, |g| g.0);
     let length = w as f64 / hz;
     let (code, _) = SyncCode::nearest(length - stretch.of(ch));
-    let mut agreeing = 0u8;
-    for &(_, c, w) in group {
-        let len = w as f64 / hz;
-        let (own, _) = SyncCode::nearest(len - stretch.of(c));
-        if own == code {
-            agreeing = agreeing.saturating_add(1);
-            // Only pulses that agree say how much this channel stretches: a late, truncated
-            // pulse would drag the estimate down.
-            stretch.record(c, len - code.nominal_length_s());
-        }
-    }
+    // Only the deciding pulse says how much its channel stretches: a sensor that is usually
+    // late makes pulses short by less than half a code step often enough to pull its estimate
+    // down, and then misreads the flash the one time it is the best lit.
+    stretch.record(ch, length - code.nominal_length_s());
+    let agreeing = group
+        .iter()
+        .filter(|&&(_, c, w)| SyncCode::nearest(w as f64 / hz - stretch.of(c)).0 == code)
+        .count()
+        .min(255) as u8;
     Flash {
         rise: rise as f64,
         t0: 0.0,
