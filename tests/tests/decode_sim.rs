@@ -242,12 +242,11 @@ fn rise_spread_late_weak_sensors() {
     assert_ids(&ex, &d, "rise spread");
 }
 
+/// The same light flickering from flash to flash (0.15 decade), so the best-lit sensor changes:
+/// a sensor that is usually late must not teach the decoder a stretch that misreads its own
+/// full-length pulse when it is the longest (it did, for 3 % of the flashes, until the decoder
+/// learnt stretches from deciding pulses only).
 #[test]
-#[ignore = "decoder: with flicker the best-lit sensor changes from flash to flash, and the per-channel \
-            stretch (running median of length − nominal over the pulses that agree with the flash's code) \
-            of a sensor that is usually late drifts negative, so its full-length pulse, when it is the \
-            longest, is pushed to the next code: 36 of 1,199 flashes (3 %) misread here although the \
-            longest pulse's own nearest code is right in all 1,199"]
 fn rise_spread_with_flicker() {
     let ex = simulated(&weak_light(0.3, 0.15), 10.0, 1);
     let l = light(&ex);
@@ -274,10 +273,8 @@ fn few_sensor_flashes() {
     assert_ids(&ex, &d, "few-sensor flashes");
 }
 
+/// Few-sensor flashes in flickering light (59 % of the flashes misread before the same fix).
 #[test]
-#[ignore = "decoder: the stretch drift of rise_spread_with_flicker, worse when only one or two sensors \
-            catch a flash: 565 of the 961 flashes seen (59 %) misread (axis or skip bit), no OOTX frame, \
-            although the longest pulse's nearest code is right in all 961"]
 fn few_sensor_flashes_with_flicker() {
     let ex = simulated(&weak_light(0.45, 0.1), 10.0, 2);
     let l = light(&ex);
@@ -332,12 +329,11 @@ fn lost_flashes_of_one_station() {
     assert_ids(&ex, &d, "1 % lost flashes per station");
 }
 
+/// OOTX across many lost bits: 3 % of each station's flashes (~10 lost bits a frame), and 1 %
+/// of the windows with one station (following every value of the lost bits gave up beyond ~6;
+/// the decoder now stacks the frame's copies).
 #[test]
-#[ignore = "decoder: OOTX across lost flashes follows every value of the lost bits (MAX_HYPOTHESES = 64, \
-            so at most ~6 lost bits per ~360-bit frame); at 3 % lost flashes per station (~10 per frame) slot 0 \
-            decodes no frame in 20 s and slot 1 one, and at 1 % window loss with one station no frame in \
-            10 s (the hits all decode right)"]
-fn ootx_across_three_percent_lost_flashes() {
+fn ootx_across_three_percent_lost_flashes_and_one_percent_lost_windows() {
     let mut s = base("two-stations");
     for st in &mut s.stations {
         st.flash_loss = 0.03;
@@ -560,13 +556,11 @@ fn the_two_stations_scene_with_steady_rotors_decodes_to_the_truth() {
     assert!(c.rms < 10e-6, "{c:?}");
 }
 
-/// The shipped scenes with steady rotors on other seeds, and the wand: the decoder misreads a
-/// few flashes' codes (the stretch drift of `rise_spread_with_flicker`), so a few windows' hits
-/// come out on the wrong axis.
+/// The shipped scenes with steady rotors on other seeds, and the wand. (Before the decoder
+/// learnt a channel's stretch from deciding pulses only, a few flashes' codes were misread
+/// here: 4 hits of 14,392 on the wrong axis with two-stations seed 6, 30 and 12 of ~22,000 on
+/// the wand.)
 #[test]
-#[ignore = "decoder: the stretch drift of rise_spread_with_flicker on the shipped scenes' light (steady \
-            rotors): two-stations seed 6, 30 s: 1 window of 3,598 misread (4 hits on the wrong axis); \
-            wand seed 12, 30 s: 30 of 23,132 hits; wand seed 13: 12 of 21,854"]
 fn the_shipped_real_light_scenes_with_steady_rotors_decode_to_the_truth_on_every_seed() {
     for (name, seed) in [("two-stations", 6u64), ("wand", 12), ("wand", 13)] {
         let mut s = steady_rotors(Scene::shipped_named(name).unwrap());
