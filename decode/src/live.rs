@@ -6,9 +6,9 @@
 //! the sweeper from the skip bits, lost flashes inferred from the station's own previous flash,
 //! whole lost windows from the cycle, the longest pulse of a sensor in a window — and shares its
 //! pieces (`flashes::decide`, `period::fit`, `stations::Stream`). What it cannot do is look
-//! ahead: the window period is the line through the last ~4 s of a station's flashes instead of
-//! the ~4 s centred on the flash (angles differ from the batch decoder's by a few µrad at most
-//! once a second of flashes has been seen), and a session is known to have two stations only once
+//! ahead: a rotor's momentary speed is the line through its flashes of the last ~0.2 s instead of
+//! a curve centred on the window (on real light, whose rotors wander, the live angles differ from
+//! the batch decoder's by ~10 µrad RMS; on steady rotors by well under a µrad), and a session is known to have two stations only once
 //! three pairs of flashes have come (the first ~25 ms of such a session are taken as one
 //! station's). The batch pipeline stays the reference for recordings.
 //!
@@ -79,6 +79,40 @@ impl Period {
     }
 }
 
+/// One rotor's recent flashes and its curve through them, centred on the latest.
+#[derive(Default)]
+struct RotorTrail {
+    recent: VecDeque<(u64, f64)>,
+    curve: Option<period::Rotor>,
+}
+
+impl RotorTrail {
+    fn push(&mut self, number: u64, rise: f64, hz: f64) {
+        while self
+            .recent
+            .front()
+            .is_some_and(|&(n, _)| n + 2 * period::ROTOR_HALF_SPAN < number)
+        {
+            self.recent.pop_front();
+        }
+        self.recent.push_back((number, rise));
+        let v: Vec<(u64, f64)> = self.recent.iter().copied().collect();
+        self.curve = (v.len() >= 5)
+            .then(|| period::Rotor::fit_line(&v, (number, rise), hz))
+            .flatten();
+    }
+
+    /// The rotor's (flash time, period in seconds) at window `n`, when its curve is recent.
+    fn at(&self, n: u64, hz: f64) -> Option<(f64, f64)> {
+        let c = self.curve?;
+        if n.abs_diff(c.centre) > 2 * period::ROTOR_HALF_SPAN {
+            return None;
+        }
+        let p = c.slope_at(n) / hz;
+        ((p / WINDOW_S - 1.0).abs() < 0.01).then(|| (c.rise_at(n), p))
+    }
+}
+
 /// A flash placed in its window.
 #[derive(Debug, Clone)]
 struct Placed {
@@ -118,6 +152,8 @@ pub struct LiveDecoder {
     /// Per slot: the last placed flash.
     last_of: [Option<Placed>; 2],
     periods: [Period; 2],
+    /// Per (slot, axis): that rotor's recent flashes.
+    rotors: [[RotorTrail; 2]; 2],
     pairs: usize,
     gaps: VecDeque<f64>,
     mode: Mode,
@@ -156,6 +192,7 @@ impl LiveDecoder {
             last_flash: None,
             last_of: [None, None],
             periods: [Period::default(), Period::default()],
+            rotors: Default::default(),
             pairs: 0,
             gaps: VecDeque::new(),
             mode: Mode::NoStation,
@@ -411,8 +448,12 @@ impl LiveDecoder {
             .is_none_or(|p| number > p.number)
         {
             self.periods[slot.index()].push(number, f.rise, hz);
+            self.rotors[slot.index()][f.code.axis.index()].push(number, f.rise, hz);
         }
-        let period = self.periods[slot.index()].get();
+        // The window's period is its rotor's momentary speed (the station's line without one).
+        let period = self.rotors[slot.index()][f.code.axis.index()]
+            .at(number, hz)
+            .map_or_else(|| self.periods[slot.index()].get(), |(_, p)| p);
         // OOTX: lost flashes of this slot are lost bits.
         let stream = &mut self.ootx[slot.index()];
         stream.station.flashes += 1;
@@ -501,17 +542,21 @@ impl LiveDecoder {
         let Some((slot, axis, own)) = chosen else { return };
         let (rise, period, sync) = match own {
             Some(p) => (p.flash.rise, p.period, SyncSource::Flash),
-            None => {
-                let Some(prev) = &self.last_of[slot.index()] else {
-                    return;
-                };
-                let p = self.periods[slot.index()].get();
-                (
-                    prev.flash.rise + (n as f64 - prev.number as f64) * p * hz,
-                    p,
-                    SyncSource::Inferred,
-                )
-            }
+            None => match self.rotors[slot.index()][axis.index()].at(n, hz) {
+                // The lost flash on its own rotor's curve.
+                Some((rise, p)) => (rise, p, SyncSource::Inferred),
+                None => {
+                    let Some(prev) = &self.last_of[slot.index()] else {
+                        return;
+                    };
+                    let p = self.periods[slot.index()].get();
+                    (
+                        prev.flash.rise + (n as f64 - prev.number as f64) * p * hz,
+                        p,
+                        SyncSource::Inferred,
+                    )
+                }
+            },
         };
         let flash_index = None;
         let t0 = (rise - self.origin.unwrap_or(0) as f64) / hz;
@@ -546,10 +591,15 @@ impl LiveDecoder {
     fn inferred_window(&self, number: u64) -> Option<Window> {
         let cycle = self.mode.cycle();
         let &(_, slot, axis) = self.recent.iter().rev().find(|w| w.0 + cycle == number)?;
-        let prev = self.last_of[slot.index()].as_ref()?;
-        let p = self.periods[slot.index()].get();
         let hz = self.hz();
-        let rise = prev.flash.rise + (number as f64 - prev.number as f64) * p * hz;
+        let (rise, p) = match self.rotors[slot.index()][axis.index()].at(number, hz) {
+            Some(x) => x,
+            None => {
+                let prev = self.last_of[slot.index()].as_ref()?;
+                let p = self.periods[slot.index()].get();
+                (prev.flash.rise + (number as f64 - prev.number as f64) * p * hz, p)
+            }
+        };
         Some(Window {
             number,
             slot,
@@ -662,19 +712,24 @@ mod tests {
         let (live, d) = live_hits(&bytes, 777);
         assert_eq!(d.mode(), Mode::OneStation);
         assert_eq!(live.len(), batch.hits.len());
-        let mut worst = 0.0f64;
+        let (mut worst, mut sum, mut n) = (0.0f64, 0.0, 0);
         for (a, b) in live.iter().zip(&batch.hits) {
             assert_eq!(
                 (a.window, a.channel, a.axis, a.slot),
                 (b.window, b.channel, b.axis, b.slot)
             );
             assert!((a.time - b.time).abs() < 1e-12);
-            // The causal period differs from the centred one only in the first second.
+            // A rotor's curve trails its flash live and is centred on it in a recording: with
+            // this vector's 40 ns edge jitter the two periods differ by a fraction of a ppm.
             if a.time > 1.0 {
-                worst = worst.max((a.angle - b.angle).abs());
+                let e = (a.angle - b.angle).abs();
+                worst = worst.max(e);
+                sum += e * e;
+                n += 1;
             }
         }
-        assert!(worst < 1e-6, "worst {worst:e}");
+        let rms = (sum / n as f64).sqrt();
+        assert!(rms < 1e-6 && worst < 5e-6, "RMS {rms:e}, worst {worst:e}");
         assert_eq!(d.stations()[0].frames, batch.base_stations[0].frames);
     }
 }

@@ -13,6 +13,14 @@
 //! Flash times are whole ticks and window numbers whole windows, so the sums of the fit are kept
 //! as exact integers: a sliding window costs one addition and one subtraction per flash, and a
 //! recording of any length loses no precision.
+//!
+//! **Each rotor on its own** ([`Rotor`]). A window's flash is timed by the rotor that sweeps next
+//! (its `axis` bit), and each rotor's phase wanders on its own: on the real recording successive
+//! flashes of a station (of its two rotors) jump by 200–270 ticks at 48 MHz, while one rotor's
+//! flashes two windows apart differ by ~10. So a window's period is the momentary speed of its
+//! own rotor — the slope of a quadratic through that rotor's flashes within ±0.1 s — and a lost
+//! flash is that rotor's curve at the window, never the other rotor's flash plus a period. The
+//! station's line over ~4 s is the fallback where a rotor has too few flashes nearby.
 
 use lighthouse_lh1::WINDOW_S;
 
@@ -130,6 +138,123 @@ pub fn centred(points: &[(u64, f64)], hz: f64) -> Vec<f64> {
     second.iter().map(|s| s.period(hz).unwrap_or(WINDOW_S)).collect()
 }
 
+/// Windows on each side of a flash over which its rotor's curve is fitted (±0.1 s): long
+/// enough to average the flash jitter (~10 ticks at 48 MHz), short enough to follow a rotor's
+/// wander (µs over ~1.5 s on the real recording).
+pub const ROTOR_HALF_SPAN: u64 = 12;
+/// Fewest flashes of a rotor within the span for its own curve.
+const ROTOR_MIN_POINTS: usize = 5;
+/// A flash farther than this from its rotor's first curve is left out of the second (seconds).
+const ROTOR_OUTLIER_S: f64 = 20e-6;
+
+/// One rotor's flash times near a window: `rise ≈ c0 + c1·d + c2·d²` with `d = n − centre`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rotor {
+    pub centre: u64,
+    pub c0: f64,
+    pub c1: f64,
+    pub c2: f64,
+}
+
+impl Rotor {
+    /// The rotor's flash time at window `n`, ticks.
+    pub fn rise_at(&self, n: u64) -> f64 {
+        let d = n as f64 - self.centre as f64;
+        self.c0 + self.c1 * d + self.c2 * d * d
+    }
+
+    /// The rotor's period at window `n` (ticks per window).
+    pub fn slope_at(&self, n: u64) -> f64 {
+        let d = n as f64 - self.centre as f64;
+        self.c1 + 2.0 * self.c2 * d
+    }
+
+    /// The least-squares quadratic through `points` (window number, rise), centred on
+    /// `centre`; a line with fewer than four points; `None` with fewer than two. One pass drops
+    /// points more than [`ROTOR_OUTLIER_S`] off the first fit.
+    pub fn fit(points: &[(u64, f64)], centre: (u64, f64), hz: f64) -> Option<Rotor> {
+        Self::fit_with(points, centre, hz, true)
+    }
+
+    /// [`Rotor::fit`] with a straight line: for a curve that must be extrapolated to its end (a
+    /// live decoder has no flashes after the latest), where a quadratic's slope is noisy.
+    pub fn fit_line(points: &[(u64, f64)], centre: (u64, f64), hz: f64) -> Option<Rotor> {
+        Self::fit_with(points, centre, hz, false)
+    }
+
+    fn fit_with(points: &[(u64, f64)], centre: (u64, f64), hz: f64, quadratic: bool) -> Option<Rotor> {
+        let first = Self::solve(points.iter().copied(), centre, quadratic)?;
+        let tol = ROTOR_OUTLIER_S * hz;
+        let kept = points
+            .iter()
+            .copied()
+            .filter(|&(n, t)| (t - first.rise_at(n)).abs() <= tol);
+        Some(Self::solve(kept, centre, quadratic).unwrap_or(first))
+    }
+
+    fn solve(
+        points: impl Iterator<Item = (u64, f64)>,
+        (cn, ct): (u64, f64),
+        quadratic: bool,
+    ) -> Option<Rotor> {
+        let (mut s, mut t) = ([0.0f64; 5], [0.0f64; 3]);
+        for (n, rise) in points {
+            let d = n as f64 - cn as f64;
+            let y = rise - ct;
+            let mut dk = 1.0;
+            for sk in &mut s {
+                *sk += dk;
+                dk *= d;
+            }
+            t[0] += y;
+            t[1] += d * y;
+            t[2] += d * d * y;
+        }
+        let n = s[0] as usize;
+        let (c0, c1, c2) = if quadratic && n >= 4 {
+            let m = nalgebra::Matrix3::new(s[0], s[1], s[2], s[1], s[2], s[3], s[2], s[3], s[4]);
+            let c = m.lu().solve(&nalgebra::Vector3::new(t[0], t[1], t[2]))?;
+            (c.x, c.y, c.z)
+        } else if n >= 2 {
+            let den = s[0] * s[2] - s[1] * s[1];
+            if den.abs() < 1e-12 {
+                return None;
+            }
+            let c1 = (s[0] * t[1] - s[1] * t[0]) / den;
+            ((t[0] - c1 * s[1]) / s[0], c1, 0.0)
+        } else {
+            return None;
+        };
+        (c0.is_finite() && c1.is_finite() && c2.is_finite()).then_some(Rotor {
+            centre: cn,
+            c0: ct + c0,
+            c1,
+            c2,
+        })
+    }
+}
+
+/// For every flash of one rotor (`points` in window order): its rotor's curve around it, from
+/// the rotor's flashes within [`ROTOR_HALF_SPAN`] windows; `None` where they are too few.
+pub fn rotor_curves(points: &[(u64, f64)], hz: f64) -> Vec<Option<Rotor>> {
+    let (mut lo, mut hi) = (0usize, 0usize);
+    points
+        .iter()
+        .map(|&(n, t)| {
+            while points[lo].0 + ROTOR_HALF_SPAN < n {
+                lo += 1;
+            }
+            while hi < points.len() && points[hi].0 <= n + ROTOR_HALF_SPAN {
+                hi += 1;
+            }
+            let near = &points[lo..hi];
+            (near.len() >= ROTOR_MIN_POINTS)
+                .then(|| Rotor::fit(near, (n, t), hz))
+                .flatten()
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -173,6 +298,37 @@ mod tests {
             (q[700] - p[700]).abs() / p[700] < 1e-9,
             "{:e}",
             (q[700] - p[700]) / p[700]
+        );
+    }
+
+    #[test]
+    fn a_rotors_curve_follows_its_wander_and_bridges_a_lost_flash() {
+        // One rotor's flashes (every other window), its phase wandering by 2 µs over 1.5 s.
+        let w = WINDOW_S * (1.0 + 24e-6) * HZ;
+        let omega = 2.0 * std::f64::consts::PI * WINDOW_S / 1.5;
+        let a = 2e-6 * HZ;
+        let truth = |n: f64| n * w + a * (omega * n).sin();
+        let speed = |n: f64| w + a * omega * (omega * n).cos();
+        let points: Vec<(u64, f64)> = (0..400u64)
+            .step_by(2)
+            .filter(|&n| n != 200)
+            .map(|n| (n, truth(n as f64).round()))
+            .collect();
+        let curves = rotor_curves(&points, HZ);
+        let mut worst = 0.0f64;
+        for (&(n, _), c) in points.iter().zip(&curves).skip(20).take(150) {
+            let c = c.unwrap();
+            worst = worst.max((c.slope_at(n) / speed(n as f64) - 1.0).abs());
+        }
+        // Its momentary period within 0.5 ppm (a line over 4 s misses it by up to ~10 ppm).
+        assert!(worst < 5e-7, "{worst:e}");
+        // The lost flash of window 200, from the curve of its neighbour at 198.
+        let k = points.iter().position(|p| p.0 == 198).unwrap();
+        let bridged = curves[k].unwrap().rise_at(200);
+        assert!(
+            (bridged - truth(200.0)).abs() < 2.0,
+            "{} ticks",
+            bridged - truth(200.0)
         );
     }
 }

@@ -1,15 +1,19 @@
 //! Flashes → sweep windows: which station swept in each window, about which axis, from when,
 //! and over what period.
 //!
-//! **Period.** Each station's, from its own flash times ([`crate::period`]): the slope of a
-//! line through ~2 s of them, which averages their jitter away.
+//! **Period.** A window's is the momentary speed of the rotor that sweeps in it, from that
+//! rotor's own flashes ([`crate::period`]): a window's flash is timed by the rotor that sweeps
+//! next, and each rotor wanders on its own. The station's line over ~4 s is reported, and used
+//! where a rotor has too few flashes nearby.
 //!
 //! **Sweeper.** In each window the flash whose `skip` bit is 0 belongs to the station that
 //! sweeps. When that flash is missing but the other station's is there (its `skip` set), the
 //! other station swept, about the same axis (both flashes of a window carry the same `axis`
-//! bit), and its flash time is inferred from **its own** previous flash plus its measured period
-//! (≤ 0.5 µrad off on real data) — never from the other station's flash, whose rotor jitters
-//! independently (~300 µrad). A window with no flash at all takes its sweeper and axis from the
+//! bit), and its flash time is inferred from **that rotor's** curve through its own flashes —
+//! never from the other station's flash (its rotors jitter independently, ~300 µrad), nor from
+//! this station's previous flash, which its other rotor timed (on the real recording successive
+//! flashes of a station differ by 200–270 ticks from a line, its flashes two windows apart by
+//! ~10). A window with no flash at all takes its sweeper and axis from the
 //! window one cycle earlier or later (A0 A1 B0 B1 with two stations, A0 A1 with one) and its time
 //! the same way. Flash times are never smoothed: a window's sweep moves with its own flash.
 
@@ -83,16 +87,26 @@ pub fn build(flashes: &[Flash], layout: &Layout, hz: f64, seconds: impl Fn(f64) 
         numbers.push(n);
         last = Some((n, t));
     }
-    // Local period per flash, from the spacings of its own slot.
-    let periods = local_periods(flashes, &numbers, hz);
+    // Each station's period over ~4 s (the figure reported, and the fallback), then each
+    // rotor's curve around each of its flashes.
+    let station_periods = local_periods(flashes, &numbers, hz);
     let medians = [Slot::First, Slot::Second].map(|s| {
         let mut v: Vec<f64> = (0..flashes.len())
             .filter(|&i| flashes[i].slot == s)
-            .map(|i| periods[i])
+            .map(|i| station_periods[i])
             .collect();
         v.sort_by(f64::total_cmp);
         (!v.is_empty()).then(|| median_of_sorted(&v))
     });
+    let rotors = Rotors::new(flashes, &numbers, hz);
+    let periods: Vec<f64> = (0..flashes.len())
+        .map(|i| {
+            rotors.curve[i]
+                .map(|c| c.slope_at(numbers[i]) / hz)
+                .filter(|p| (p / WINDOW_S - 1.0).abs() < 0.01)
+                .unwrap_or(station_periods[i])
+        })
+        .collect();
 
     // The flashes of each window.
     let mut by_window: Vec<(u64, [Option<usize>; 2])> = Vec::new();
@@ -109,10 +123,21 @@ pub fn build(flashes: &[Flash], layout: &Layout, hz: f64, seconds: impl Fn(f64) 
     // Previous flash of each slot: (index).
     let mut prev: [Option<usize>; 2] = [None, None];
     let next_of_slot = |from: usize, s: Slot| (from..flashes.len()).find(|&j| flashes[j].slot == s);
-    let infer = |s: Slot, n: u64, prev: &[Option<usize>; 2], from: usize| -> Option<(f64, f64)> {
+    // A lost flash of rotor (s, a) in window n: that rotor's curve there; without one (too few
+    // of its flashes nearby), the station's previous flash plus its period.
+    let infer = |s: Slot, a: Axis, n: u64, prev: &[Option<usize>; 2], from: usize| -> Option<(f64, f64)> {
+        if let Some(c) = rotors.near(s, a, n, flashes, hz) {
+            let p = c.slope_at(n) / hz;
+            if (p / WINDOW_S - 1.0).abs() < 0.01 {
+                return Some((c.rise_at(n), p));
+            }
+        }
         let j = prev[s.index()].or_else(|| next_of_slot(from, s))?;
-        let p = periods[j] * hz;
-        Some((flashes[j].rise + (n as f64 - numbers[j] as f64) * p, periods[j]))
+        let p = station_periods[j] * hz;
+        Some((
+            flashes[j].rise + (n as f64 - numbers[j] as f64) * p,
+            station_periods[j],
+        ))
     };
     for (wi, &(n, present)) in by_window.iter().enumerate() {
         let first_here = present.iter().flatten().copied().min().unwrap_or(0);
@@ -127,7 +152,7 @@ pub fn build(flashes: &[Flash], layout: &Layout, hz: f64, seconds: impl Fn(f64) 
                         .find(|w| w.number + cycle == m)
                         .map(|w| (w.slot, w.axis));
                     if let Some((slot, axis)) = like {
-                        if let Some((rise, period)) = infer(slot, m, &prev, first_here) {
+                        if let Some((rise, period)) = infer(slot, axis, m, &prev, first_here) {
                             out.push(Window {
                                 number: m,
                                 slot,
@@ -171,7 +196,7 @@ pub fn build(flashes: &[Flash], layout: &Layout, hz: f64, seconds: impl Fn(f64) 
         if let Some((slot, axis, flash)) = chosen {
             let known = match flash {
                 Some(i) => Some((flashes[i].rise, periods[i], SyncSource::Flash)),
-                None => infer(slot, n, &prev, first_here).map(|(r, p)| (r, p, SyncSource::Inferred)),
+                None => infer(slot, axis, n, &prev, first_here).map(|(r, p)| (r, p, SyncSource::Inferred)),
             };
             if let Some((rise, period, sync)) = known {
                 out.push(Window {
@@ -194,6 +219,48 @@ pub fn build(flashes: &[Flash], layout: &Layout, hz: f64, seconds: impl Fn(f64) 
         windows: out,
         numbers,
         periods: medians,
+    }
+}
+
+/// Every rotor's curve around each of its flashes, and where to find a rotor's flashes.
+struct Rotors {
+    /// By flash index.
+    curve: Vec<Option<period::Rotor>>,
+    /// Per (slot, axis): (window number, flash index) in window order.
+    of: [[Vec<(u64, usize)>; 2]; 2],
+}
+
+impl Rotors {
+    fn new(flashes: &[Flash], numbers: &[u64], hz: f64) -> Rotors {
+        let mut of: [[Vec<(u64, usize)>; 2]; 2] = Default::default();
+        for (i, f) in flashes.iter().enumerate() {
+            of[f.slot.index()][f.code.axis.index()].push((numbers[i], i));
+        }
+        let mut curve = vec![None; flashes.len()];
+        for list in of.iter().flatten() {
+            let points: Vec<(u64, f64)> = list.iter().map(|&(n, i)| (n, flashes[i].rise)).collect();
+            for (&(_, i), c) in list.iter().zip(period::rotor_curves(&points, hz)) {
+                curve[i] = c;
+            }
+        }
+        Rotors { curve, of }
+    }
+
+    /// The curve of rotor (`slot`, `axis`) around window `n` (which has no flash of it): fitted
+    /// to the rotor's flashes within the span on both sides of `n`, so a lost flash is
+    /// interpolated between its rotor's neighbours rather than extrapolated from one of them.
+    fn near(&self, slot: Slot, axis: Axis, n: u64, flashes: &[Flash], hz: f64) -> Option<period::Rotor> {
+        let list = &self.of[slot.index()][axis.index()];
+        let lo = list.partition_point(|&(m, _)| m + period::ROTOR_HALF_SPAN < n);
+        let hi = list.partition_point(|&(m, _)| m <= n + period::ROTOR_HALF_SPAN);
+        let near: Vec<(u64, f64)> = list[lo..hi].iter().map(|&(m, i)| (m, flashes[i].rise)).collect();
+        if near.len() < 5 {
+            return None;
+        }
+        // Centre the fit on `n`, offset by the nearest flash (for the numbers' sake only).
+        let &(m0, t0) = near.iter().min_by_key(|p| p.0.abs_diff(n))?;
+        let centre = (n, t0 + (n as f64 - m0 as f64) * WINDOW_S * hz);
+        period::Rotor::fit(&near, centre, hz)
     }
 }
 

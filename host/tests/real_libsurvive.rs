@@ -425,8 +425,10 @@ fn the_live_decoder_agrees_with_the_batch_decoder_on_real_light() {
             batch.hits.iter().filter(late).collect(),
         );
         assert_eq!(a.len(), b.len(), "{name}");
-        // Both periods are fits through ~4 s of jittery flash times, the live one trailing, the
-        // batch one centred: they differ by a fraction of a ppm.
+        // A window's period is its rotor's momentary speed. The rotors of real stations wander
+        // (their speeds vary by ~10 ppm over a second): the batch decoder follows each rotor with
+        // a curve centred on the window, the live one with a line through its last ~0.2 s, so
+        // the live angles lag the wander by ~10 µrad RMS.
         let (mut worst, mut sum, mut n) = (0.0f64, 0.0, 0);
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(
@@ -447,7 +449,10 @@ fn the_live_decoder_agrees_with_the_batch_decoder_on_real_light() {
             rms * 1e6,
             worst * 1e6
         );
-        assert!(rms < 1e-6 && worst < 3e-6, "{name}: {rms:e} RMS, {worst:e} worst");
+        assert!(
+            rms < 12e-6 && worst < 80e-6,
+            "{name}: {rms:e} RMS, {worst:e} worst"
+        );
         for slot in 0..2 {
             assert_eq!(
                 live.stations()[slot].frames,

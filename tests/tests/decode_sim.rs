@@ -446,10 +446,6 @@ fn with_rotor_wander(mut s: Scene) -> Scene {
 }
 
 #[test]
-#[ignore = "decoder: the window period is the slope of a line through ±2 s of the station's flash \
-            times, but a rotor whose phase wanders by ~2 µs over ~1.5 s (as measured on the real recording) \
-            changes its speed by ~10 ppm, so angles late in a sweep are off by up to 41 µrad (RMS 13 µrad) \
-            here; the rotor's own flashes two windows apart give its momentary period"]
 fn rotor_wander_each_rotor_on_its_own() {
     let ex = simulated(&with_rotor_wander(base("two-stations")), 10.0, 7);
     let (_, c) = decode_and_compare(&ex, "each rotor wandering on its own");
@@ -457,11 +453,6 @@ fn rotor_wander_each_rotor_on_its_own() {
 }
 
 #[test]
-#[ignore = "decoder: a lost flash is inferred from the station's previous flash, which was timed by its \
-            other rotor: with the rotors wandering on their own (as on the real recording, whose consecutive \
-            flashes jump by 272 / 199 ticks while the same rotor's two windows apart differ by 10 / 8), \
-            the hits of those windows are off by up to 2.2 mrad here (10 % lost flashes per station); the same \
-            rotor's flash two windows back is ~100 times closer"]
 fn lost_flashes_with_rotor_wander() {
     let mut s = with_rotor_wander(base("two-stations"));
     for st in &mut s.stations {
@@ -497,11 +488,6 @@ fn clock_offsets_and_a_48_mhz_capture_clock() {
 /// jitter aside), decodes to every hit within 10 µrad of the simulator's truth on the right
 /// station, and both OOTX ids.
 #[test]
-#[ignore = "decoder: with the rotors wandering on their own as on the real recording, the windows whose \
-            sweeping flash was lost (inferred from the station's previous flash, of its other rotor) are off \
-            by up to 2.5 mrad, and the others by up to 46 µrad (the rotor's momentary speed against a ±2 s \
-            period): 9,592 hits, RMS 63 µrad; codes, stations, windows and both OOTX ids are right; see \
-            the_two_stations_scene_with_steady_rotors_decodes_to_the_truth for everything else"]
 fn the_two_stations_scene_decodes_to_the_truth() {
     let mut s = Scene::shipped_named("two-stations").unwrap();
     s.swivel.legs = Some(vec!["l1".into()]);
