@@ -18,6 +18,9 @@
 //!     step against the full solve, recovery of the true frame.
 //! * [`image`]: measured angles → the image point `(tan θ, tan φ)` every solver uses.
 //! * [`so3`], [`pose`]: rotations on SO(3); the pose of frame B in frame C from image points.
+//! * [`track`]: tracking an object of known sensors from single sweep angles (the angle model
+//!   with the factory calibration forward, an error-state Kalman filter, the joint pose of
+//!   several stations) and solving the second base station's pose from such an object.
 //! * [`kappa`]: relative condition number of the sensor positions (section 4, appendix A).
 //! * [`validation`]: the swivel point's reconstructed path and its spread (section 7).
 //! * [`bench_inputs`]: the deterministic inputs (and truth) of the pose and conic benches.
@@ -34,6 +37,7 @@ pub mod refine;
 pub mod so3;
 pub mod stations;
 pub mod swivel;
+pub mod track;
 pub mod validation;
 // The benches' inputs, shared with the exporter of `bench/compare_opencv.py`.
 pub mod bench_inputs;

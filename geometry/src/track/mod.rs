@@ -1,0 +1,174 @@
+//! Tracking an object of known sensor positions with one or two base stations, and solving the
+//! base stations' poses from such an object: the estimation core of `lighthouse track` and
+//! `lighthouse stations`.
+//!
+//! Everything here works on **single sweep angles**, each at its own time, predicted by one
+//! measurement model ([`model`]): the ideal angles of the sensor in the station's frame C, then
+//! the station's factory calibration applied *forward* (`Fcal::distort`, the form the OOTX
+//! values are defined in, `shared/spec/lighthouse-v1.md`). Nothing corrects measured angles
+//! first or pairs a θ with a φ: a θ and the φ of the same sensor are 8.33 ms apart, which is
+//! 4 mm at 0.5 m/s, and a model that takes each angle at its own time needs no compensation.
+//!
+//! * [`model`]: the predicted measured angle of one axis and its analytic Jacobian with respect
+//!   to the object's error state (and to a station's pose); which sensors face a station.
+//! * [`ekf`]: an error-state Kalman filter on pose and rates, updated by every angle (predict to
+//!   its time, one scalar update), outliers gated by Mahalanobis distance and counted per
+//!   sensor and station, the per-window common-mode angle error in the state.
+//! * [`joint`]: one pose from the angles of several stations taken at one instant, by
+//!   Gauss–Newton/LM on SO(3), robust to a grossly wrong angle.
+//! * [`survey`]: the second station's pose in the first one's frame, jointly with the object's
+//!   poses (static or moving), the object poses eliminated by a Schur complement.
+//! * [`robust`]: the Huber weights and the residual scale the solvers share.
+//! * [`synthetic`]: a deterministic moving object seen by two stations (tests and benches).
+//!
+//! Conventions, as everywhere in this crate: frame W is the world (by default the frame C of
+//! station 0), frame B the object's. A station maps `p_W = R_WC·p_C + origin`; an object pose
+//! maps `x_W = R_WB·s_B + p_WB`. Error states perturb positions additively in W and rotations
+//! on the right, in the body's own frame: `R = R̂·exp([δθ]×)`. 6-vectors and 6×6 covariances
+//! are ordered position first, then rotation.
+
+pub mod model;
+pub mod robust;
+pub mod synthetic;
+
+#[cfg(test)]
+mod tests;
+
+use crate::stations::StationSpec;
+use lighthouse_lh1::{Axis, Fcal, Slot};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// A base station in the world frame W: `p_W = rotation·p_C + origin`, and its factory
+/// calibration (`None`: angles are taken as ideal, and reports say so).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Station {
+    /// `R_WC`.
+    pub rotation: Rotation3<f64>,
+    /// The optical centre in W, metres.
+    pub origin: Vector3<f64>,
+    pub fcal: Option<Fcal>,
+}
+
+impl Station {
+    pub fn new(rotation: Rotation3<f64>, origin: Vector3<f64>, fcal: Option<Fcal>) -> Self {
+        Station {
+            rotation,
+            origin,
+            fcal,
+        }
+    }
+
+    /// The station whose frame C is W.
+    pub fn reference(fcal: Option<Fcal>) -> Self {
+        Station::new(Rotation3::identity(), Vector3::zeros(), fcal)
+    }
+
+    /// From a stations-file entry (assumed validated: `StationsSpec::validate`). The rotation
+    /// is projected onto SO(3), so printed values rounded to 1e-6 still make a rotation.
+    pub fn from_spec(spec: &StationSpec) -> Self {
+        let r = Matrix3::from_fn(|i, j| spec.rotation[i][j]);
+        Station::new(
+            Rotation3::from_matrix_unchecked(crate::so3::nearest_rotation(&r)),
+            Vector3::from(spec.origin),
+            spec.fcal,
+        )
+    }
+
+    /// As a stations-file entry.
+    pub fn to_spec(&self, slot: Slot, id: Option<u32>) -> StationSpec {
+        let m = self.rotation.matrix();
+        StationSpec {
+            slot,
+            id,
+            origin: self.origin.into(),
+            rotation: [0, 1, 2].map(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]]),
+            fcal: self.fcal,
+        }
+    }
+
+    /// A point of W in this station's frame C.
+    pub fn to_station(&self, p_w: &Vector3<f64>) -> Vector3<f64> {
+        self.rotation.inverse_transform_vector(&(p_w - self.origin))
+    }
+}
+
+/// The pose of the object: `x_W = rotation·s_B + position` (`R_WB`, `p_WB`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyPose {
+    pub rotation: Rotation3<f64>,
+    pub position: Vector3<f64>,
+}
+
+impl BodyPose {
+    pub fn new(rotation: Rotation3<f64>, position: Vector3<f64>) -> Self {
+        BodyPose { rotation, position }
+    }
+
+    pub fn identity() -> Self {
+        BodyPose::new(Rotation3::identity(), Vector3::zeros())
+    }
+
+    /// A point of B in W.
+    pub fn transform(&self, s_b: &Vector3<f64>) -> Vector3<f64> {
+        self.rotation * s_b + self.position
+    }
+
+    /// The unit quaternion of `R_WB` (the track CSV's `qw,qx,qy,qz`).
+    pub fn quaternion(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_rotation_matrix(&self.rotation)
+    }
+
+    /// The pose in W of an object whose pose in `station`'s frame C is `in_station` (what the
+    /// single-station `pose::solve` gives): `T_WB = T_WC·T_CB`.
+    pub fn from_station_pose(station: &Station, in_station: &crate::pose::Pose) -> Self {
+        let r_cb = Rotation3::from_matrix_unchecked(in_station.rotation);
+        BodyPose::new(
+            station.rotation * r_cb,
+            station.rotation * in_station.translation + station.origin,
+        )
+    }
+
+    /// Position difference (metres) and rotation angle (radians) from `other` to `self`.
+    pub fn error_to(&self, other: &BodyPose) -> (f64, f64) {
+        (
+            (self.position - other.position).norm(),
+            (self.rotation.inverse() * other.rotation).angle(),
+        )
+    }
+}
+
+/// One sweep angle: what a decoded `Hit` carries, with the station and sensor as indices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observation {
+    /// Seconds: when the sweep crossed the sensor (the centre of the hit).
+    pub time: f64,
+    /// The decoder's window number. Angles of one window share one sync flash and so one
+    /// common-mode error; the filter and the survey use it to tell windows apart.
+    pub window: u64,
+    /// Index into the stations the solver was given (`Slot::index` for the usual two).
+    pub station: usize,
+    /// Index into the object's sensors.
+    pub sensor: usize,
+    pub axis: Axis,
+    /// Radians, as measured (factory calibration not removed).
+    pub angle: f64,
+}
+
+/// The centroid of the sensors: the point every solver here moves the object about, so that a
+/// frame B whose origin lies far from the sensors (a leg tip, a CAD origin) does not couple its
+/// rotation and translation.
+pub(crate) fn centroid(object: &[Vector3<f64>]) -> Vector3<f64> {
+    if object.is_empty() {
+        return Vector3::zeros();
+    }
+    object.iter().sum::<Vector3<f64>>() / object.len() as f64
+}
+
+/// The Jacobian taking a pose error about the point `c_B` (position of that point in W, body
+/// rotation) to the same error about frame B's origin: `δp_o = δp_c + R·[c]×·δθ`.
+pub(crate) fn about_origin(rotation: &Rotation3<f64>, c: &Vector3<f64>) -> nalgebra::Matrix6<f64> {
+    let mut t = nalgebra::Matrix6::identity();
+    let rc = rotation.matrix() * crate::so3::hat(c);
+    t.fixed_view_mut::<3, 3>(0, 3).copy_from(&rc);
+    t
+}
