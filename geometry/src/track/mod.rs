@@ -27,6 +27,8 @@
 //! on the right, in the body's own frame: `R = R̂·exp([δθ]×)`. 6-vectors and 6×6 covariances
 //! are ordered position first, then rotation.
 
+pub mod ekf;
+pub mod joint;
 pub mod model;
 pub mod robust;
 pub mod synthetic;
