@@ -261,6 +261,9 @@ impl Problem<'_> {
             .sum();
         let rms = (ss / used.max(1) as f64).sqrt();
         let s2 = (self.options.sigma * self.options.sigma).max(ss / (used as f64 - 6.0).max(1.0));
+        if conditioning(&h) < MIN_CONDITIONING {
+            return Err(JointError::Singular);
+        }
         let inv = h.cholesky().ok_or(JointError::Singular)?.inverse() * s2;
         let t = about_origin(&state.0, c);
         let mut per = vec![(0.0, 0usize); self.stations.len()];
@@ -329,6 +332,20 @@ pub fn closed_form_pose(
     let sol = crate::pose::solve(&obj, &img).ok()?;
     Some(BodyPose::from_station_pose(st, &sol.pose))
 }
+
+/// The smallest eigenvalue of the normal matrix scaled to a unit diagonal (1 for independent
+/// unknowns, 0 for an undetermined combination).
+pub(crate) fn conditioning(h: &Matrix6<f64>) -> f64 {
+    let d = h.diagonal().map(|x| if x > 0.0 { 1.0 / x.sqrt() } else { 0.0 });
+    let scaled = Matrix6::from_fn(|i, j| h[(i, j)] * d[i] * d[j]);
+    scaled.symmetric_eigenvalues().min()
+}
+
+/// Below this [`conditioning`] a pose counts as undetermined: angles of one axis of one
+/// station, say, leave the depth to the perspective alone. Measured on the synthetic scene:
+/// 0.5 for one A/B cycle of both stations, 5e-2 and 7e-4 for either station's θ and φ alone,
+/// 6e-9 for one station's θ alone.
+pub const MIN_CONDITIONING: f64 = 1e-5;
 
 /// `(R·exp([δθ]×), p + δp)` for the step `d = (δp, δθ)`.
 fn step((r, p): &State, d: &Vector6<f64>) -> State {

@@ -31,6 +31,7 @@ pub mod ekf;
 pub mod joint;
 pub mod model;
 pub mod robust;
+pub mod survey;
 pub mod synthetic;
 
 #[cfg(test)]
@@ -130,11 +131,12 @@ impl BodyPose {
         )
     }
 
-    /// Position difference (metres) and rotation angle (radians) from `other` to `self`.
+    /// Position difference (metres) and rotation angle (radians) from `other` to `self`
+    /// (the angle through `so3::log`, exact near zero where `acos` of the trace is not).
     pub fn error_to(&self, other: &BodyPose) -> (f64, f64) {
         (
             (self.position - other.position).norm(),
-            (self.rotation.inverse() * other.rotation).angle(),
+            crate::so3::angle_between(self.rotation.matrix(), other.rotation.matrix()),
         )
     }
 }

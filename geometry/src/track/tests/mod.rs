@@ -3,7 +3,9 @@
 //! gating, reinitialisation), the joint pose and the station survey.
 
 mod ekf;
+mod joint;
 mod model;
+mod survey;
 
 /// RMS of a series.
 pub(super) fn rms(x: &[f64]) -> f64 {
