@@ -10,6 +10,9 @@
 //! * `joint pose per cycle`: no filter, one LM pose (`track::joint::joint_pose`) from each A/B
 //!   cycle's angles, warm-started from the previous one; reported per angle it consumes.
 //!
+//! `fixed, by window` is `Ekf::update_window` (each window's angles screened against each
+//! other first). `survey` times the station solve of a 10 s moving recording.
+//!
 //! Each measurement runs the whole recording from a fresh initialisation (the filter needs its
 //! angles in time order), and criterion's throughput gives the time per angle.
 
@@ -17,9 +20,10 @@ use criterion::{black_box, criterion_group, BenchmarkId, Criterion, Throughput};
 use lighthouse_geometry::track::ekf::{Ekf, EkfOptions, MotionModel};
 use lighthouse_geometry::track::joint::{joint_pose, JointOptions};
 use lighthouse_geometry::track::model::predict_angle_with_jacobian;
+use lighthouse_geometry::track::survey::{solve_stations, SurveyOptions};
 use lighthouse_geometry::track::synthetic::{moving_scene, sweep, Noise, Scene};
 use lighthouse_geometry::track::{BodyPose, Observation, Station};
-use nalgebra::{DMatrix, DVector, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
 use std::time::Duration;
 
 /// The constant-velocity error-state filter of `track::ekf` (13 states, same model, same
@@ -169,6 +173,20 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    let windows: Vec<&[Observation]> = obs.chunk_by(|a, b| a.window == b.window).collect();
+    g.bench_function(
+        BenchmarkId::new("fixed, by window", "constant acceleration"),
+        |b| {
+            b.iter(|| {
+                let mut f = Ekf::new(&scene.object, &scene.stations, EkfOptions::default());
+                f.initialise(obs[0].time, &start, None);
+                for w in &windows {
+                    black_box(f.update_window(black_box(w)));
+                }
+                f.pose()
+            })
+        },
+    );
     g.bench_function(BenchmarkId::new("dynamic", "constant velocity"), |b| {
         b.iter(|| {
             let mut f = Dynamic::new(
@@ -203,14 +221,24 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.finish();
-    // Keep the types honest about what they time.
-    let _ = Rotation3::<f64>::identity();
+    // The station survey of a 10 s moving recording: 300 samples (pose, rates and
+    // accelerations each), both stations' angles.
+    let long = sweep(&scene, &Noise::plain(8), 0, 1200);
+    let fcal = [scene.stations[0].fcal, scene.stations[1].fcal];
+    let mut g = c.benchmark_group("survey");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(8));
+    g.bench_function("moving, 10 s, 300 samples", |b| {
+        b.iter(|| solve_stations(&scene.object, fcal, black_box(&long), &SurveyOptions::default()).unwrap())
+    });
+    g.finish();
 }
 
 criterion_group!(benches, bench);
 
 /// `TRACK_PROFILE=N` runs the fixed-size filter (constant acceleration; `TRACK_MODEL=cv`:
-/// constant velocity) over the recording N times and exits (for instruction counts on a busy
+/// constant velocity, `TRACK_MODEL=dynamic`: the `DMatrix` baseline) over the recording N
+/// times and exits (for instruction counts on a busy
 /// machine: `valgrind --tool=callgrind`).
 fn main() {
     if let Some(n) = std::env::var("TRACK_PROFILE")
@@ -218,6 +246,24 @@ fn main() {
         .and_then(|v| v.parse::<usize>().ok())
     {
         let (scene, obs, start) = inputs();
+        if std::env::var("TRACK_MODEL").as_deref() == Ok("dynamic") {
+            let mut acc = 0.0;
+            for _ in 0..n {
+                let mut f = Dynamic::new(
+                    &scene.object,
+                    &scene.stations,
+                    EkfOptions::default(),
+                    obs[0].time,
+                    &start,
+                );
+                for o in &obs {
+                    black_box(f.update(black_box(o)));
+                }
+                acc += f.position.x;
+            }
+            println!("{acc:e}");
+            return;
+        }
         let model = match std::env::var("TRACK_MODEL").as_deref() {
             Ok("cv") => MotionModel::ConstantVelocity,
             _ => MotionModel::ConstantAcceleration,

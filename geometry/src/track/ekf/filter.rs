@@ -2,7 +2,7 @@
 //! [`super::motion`]) so that both are fixed-size and share one update.
 
 use super::covariance::{joseph, propagate, quat_exp, right_jacobian, Layout, Noise};
-use super::{EkfOptions, GateCount, MotionModel, Skip, Update};
+use super::{EkfOptions, GateCount, MotionModel, Skip, Update, WindowUpdate, MIN_CONSENSUS};
 use crate::track::model::jacobian_at;
 use crate::track::{about_origin, centroid, BodyPose, Observation, Station};
 use nalgebra::{Matrix6, Rotation3, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
@@ -30,7 +30,12 @@ pub(crate) struct Filter<const N: usize> {
     pub window: Option<(usize, u64)>,
     pub p: SMatrix<f64, N, N>,
     pub last_accepted: f64,
-    pub counts: Vec<GateCount>,
+    /// Angles gated since the last accepted one.
+    pub gated_run: usize,
+    /// Angle variance per station.
+    pub variance: Vec<f64>,
+    /// Per station and sensor, per axis.
+    pub counts: Vec<[GateCount; 2]>,
 }
 
 impl<const N: usize> Filter<N> {
@@ -56,7 +61,9 @@ impl<const N: usize> Filter<N> {
             window: None,
             p: SMatrix::identity(),
             last_accepted: 0.0,
-            counts: vec![GateCount::default(); stations.len() * object.len()],
+            gated_run: 0,
+            variance: vec![options.angle_sigma * options.angle_sigma; stations.len()],
+            counts: vec![[GateCount::default(); 2]; stations.len() * object.len()],
         }
     }
 
@@ -129,6 +136,7 @@ impl<const N: usize> Filter<N> {
         p[(l.b, l.b)] = o.window_sigma * o.window_sigma;
         self.p = p;
         self.last_accepted = time;
+        self.gated_run = 0;
         self.initialised = true;
     }
 
@@ -202,13 +210,7 @@ impl<const N: usize> Filter<N> {
         }
         let sensor = *sensor;
         self.predict(obs.time);
-        if self.window != Some((obs.station, obs.window)) {
-            self.window = Some((obs.station, obs.window));
-            self.bias = 0.0;
-            self.p.fixed_rows_mut::<1>(l.b).fill(0.0);
-            self.p.fixed_columns_mut::<1>(l.b).fill(0.0);
-            self.p[(l.b, l.b)] = self.options.window_sigma * self.options.window_sigma;
-        }
+        self.enter_window(obs);
         let lever = self.rotation * sensor;
         let station = &self.stations[obs.station];
         let Some((j, _, _)) = jacobian_at(station, &self.rotation, &lever, &self.position, &sensor, obs.axis)
@@ -230,12 +232,13 @@ impl<const N: usize> Filter<N> {
             .map(|k| hp[k] * u[l.p + k] + hr[k] * u[l.r + k])
             .sum::<f64>()
             + u[l.b];
-        let var = self.options.angle_sigma * self.options.angle_sigma;
+        let var = self.variance[obs.station];
         let s = hu + var;
         let distance = (residual * residual / s).sqrt();
         let index = obs.station * self.object.len() + obs.sensor;
         if distance.is_nan() || distance > self.options.gate {
-            self.counts[index].gated += 1;
+            self.counts[index][obs.axis.index()].gated += 1;
+            self.gated_run += 1;
             return Update::Gated { residual, distance };
         }
         let k: [f64; N] = std::array::from_fn(|i| u[i] / s);
@@ -248,7 +251,7 @@ impl<const N: usize> Filter<N> {
             return Update::Skipped(Skip::Numerical);
         }
         joseph(&mut self.p, &k, &u, s);
-        self.counts[index].accepted += 1;
+        self.counts[index][obs.axis.index()].accepted += 1;
         let dx = SVector::<f64, N>::from(k) * residual;
         self.position += dx.fixed_rows::<3>(l.p);
         self.velocity += dx.fixed_rows::<3>(l.v);
@@ -263,7 +266,127 @@ impl<const N: usize> Filter<N> {
         }
         self.bias += dx[l.b];
         self.last_accepted = obs.time;
+        self.gated_run = 0;
         Update::Accepted { residual, distance }
+    }
+
+    /// Resets the window state when `obs` opens a new window.
+    fn enter_window(&mut self, obs: &Observation) {
+        let l = Self::L;
+        if self.window != Some((obs.station, obs.window)) {
+            self.window = Some((obs.station, obs.window));
+            self.bias = 0.0;
+            self.p.fixed_rows_mut::<1>(l.b).fill(0.0);
+            self.p.fixed_columns_mut::<1>(l.b).fill(0.0);
+            self.p[(l.b, l.b)] = self.options.window_sigma * self.options.window_sigma;
+        }
+    }
+
+    /// The nominal state's predicted angle of `obs` at its own time (the covariance untouched)
+    /// and the Jacobian row at the current state: for screening a window.
+    fn screen_row(&self, obs: &Observation) -> Option<(f64, SVector<f64, N>)> {
+        let l = Self::L;
+        let dt = (obs.time - self.time).max(0.0);
+        let half = dt * dt / 2.0;
+        let (position, phi) = if l.acc {
+            (
+                self.position + self.velocity * dt + self.acceleration * half,
+                self.angular_velocity * dt + self.angular_acceleration * half,
+            )
+        } else {
+            (self.position + self.velocity * dt, self.angular_velocity * dt)
+        };
+        let rotation = (self.orientation * quat_exp(&phi)).to_rotation_matrix();
+        let station = self.stations.get(obs.station)?;
+        let sensor = self.object.get(obs.sensor)?;
+        let (j, _, _) = jacobian_at(
+            station,
+            &rotation,
+            &(rotation * sensor),
+            &position,
+            sensor,
+            obs.axis,
+        )?;
+        let mut h = SVector::<f64, N>::zeros();
+        h.fixed_rows_mut::<3>(l.p).copy_from(&j.d_position);
+        h.fixed_rows_mut::<3>(l.r).copy_from(&j.d_rotation);
+        h[l.b] = 1.0;
+        Some((obs.angle - j.angle - self.bias, h))
+    }
+
+    /// One window's angles (any order; one station, one window): see `Ekf::update_window`.
+    pub fn update_window(&mut self, window: &[Observation], gate: f64) -> WindowUpdate {
+        let mut out = WindowUpdate::default();
+        let mut order: Vec<usize> = (0..window.len()).collect();
+        order.sort_by(|&a, &b| window[a].time.total_cmp(&window[b].time));
+        let mut outlier = vec![false; window.len()];
+        let same = window
+            .iter()
+            .all(|o| (o.station, o.window) == (window[0].station, window[0].window));
+        if self.initialised
+            && same
+            && window.len() >= MIN_CONSENSUS
+            && window[order[0]].time >= self.time - self.options.max_lag
+        {
+            self.predict(window[order[0]].time);
+            self.enter_window(&window[0]);
+            let rows: Vec<Option<(f64, SVector<f64, N>)>> =
+                window.iter().map(|o| self.screen_row(o)).collect();
+            let idx: Vec<usize> = (0..window.len()).filter(|&i| rows[i].is_some()).collect();
+            let m = idx.len();
+            if m >= MIN_CONSENSUS {
+                // S = H·P·Hᵀ + R over the window, and the innovations.
+                let var = self.variance.get(window[0].station).copied().unwrap_or(0.0);
+                let u: Vec<SVector<f64, N>> = idx.iter().map(|&i| self.p * rows[i].unwrap().1).collect();
+                let mut s = nalgebra::DMatrix::<f64>::zeros(m, m);
+                for (a, &i) in idx.iter().enumerate() {
+                    for (b, ub) in u.iter().enumerate() {
+                        s[(a, b)] = rows[i].unwrap().1.dot(ub);
+                    }
+                    s[(a, a)] += var;
+                }
+                let r = nalgebra::DVector::from_iterator(m, idx.iter().map(|&i| rows[i].unwrap().0));
+                // Leave one out: t_a = (S⁻¹r)_a / √(S⁻¹)_aa is angle a's innovation against
+                // the prior and all the window's other angles, in σ. Drop the worst while it
+                // is beyond the gate, keeping at least MIN_CONSENSUS − 1.
+                let mut active: Vec<usize> = (0..m).collect();
+                while active.len() >= MIN_CONSENSUS {
+                    let k = active.len();
+                    let sub = nalgebra::DMatrix::from_fn(k, k, |x, y| s[(active[x], active[y])]);
+                    let rs = nalgebra::DVector::from_fn(k, |x, _| r[active[x]]);
+                    let Some(inv) = sub.cholesky().map(|c| c.inverse()) else {
+                        break;
+                    };
+                    let y = &inv * rs;
+                    let (worst, t) = (0..k)
+                        .map(|x| (x, (y[x] / inv[(x, x)].max(f64::MIN_POSITIVE).sqrt()).abs()))
+                        .max_by(|a, b| a.1.total_cmp(&b.1))
+                        .unwrap();
+                    if t.is_nan() || t <= gate {
+                        break;
+                    }
+                    outlier[idx[active[worst]]] = true;
+                    active.remove(worst);
+                }
+            }
+        }
+        for i in order {
+            if outlier[i] {
+                let o = &window[i];
+                if let Some(c) = self.counts.get_mut(o.station * self.object.len() + o.sensor) {
+                    c[o.axis.index()].gated += 1;
+                }
+                self.gated_run += 1;
+                out.outliers += 1;
+                continue;
+            }
+            match self.update(&window[i]) {
+                Update::Accepted { .. } => out.accepted += 1,
+                Update::Gated { .. } => out.gated += 1,
+                Update::Skipped(_) => out.skipped += 1,
+            }
+        }
+        out
     }
 
     /// A copy without the object, stations and counts (for extrapolation).
@@ -272,6 +395,7 @@ impl<const N: usize> Filter<N> {
             object: Vec::new(),
             stations: Vec::new(),
             counts: Vec::new(),
+            variance: Vec::new(),
             ..*self
         }
     }

@@ -69,9 +69,11 @@ pub enum MotionModel {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EkfOptions {
     pub model: MotionModel,
-    /// Independent noise of one angle, radians. Default 40 µrad: the real recording's
-    /// single-station residual is ~35 µrad once its bad sensor is dropped, the simulator's
-    /// noisy vectors 21 µrad; a little high costs little, too low gates good angles.
+    /// Independent noise of one angle, radians, for every station until
+    /// [`Ekf::set_angle_sigma`] says otherwise. Default 40 µrad (the simulator's noisy vectors
+    /// 21 µrad, real station 0x0AA54F65 ~35–50 µrad); real station F77E21F3 needs ~110 µrad. Too
+    /// low is the dangerous side: good angles are gated, and a track that gates everything
+    /// only extrapolates (see [`LossCriteria::max_gated_run`]).
     pub angle_sigma: f64,
     /// Common-mode error of one window's angles, radians. Default 35 µrad (25–45 µrad measured
     /// per window on the real recording). 0 turns the state off.
@@ -87,6 +89,9 @@ pub struct EkfOptions {
     pub angular_jerk_psd: f64,
     /// Mahalanobis distance (in σ of the innovation) beyond which an angle is gated. Default 5.
     pub gate: f64,
+    /// [`Ekf::update_window`]: an angle whose innovation against the prior and the window's
+    /// other angles is beyond this many σ is an outlier. Default 5.
+    pub window_gate: f64,
     /// Initial uncertainty of the position (m) and the rotation (rad) when
     /// [`Ekf::initialise`] gets no covariance. Defaults 5 mm and 10 mrad: a single-station
     /// closed-form pose at 2–3 m, or a joint pose of angles ~8 ms apart while moving.
@@ -115,6 +120,7 @@ impl Default for EkfOptions {
             jerk_psd: 10.0,
             angular_jerk_psd: 100.0,
             gate: 5.0,
+            window_gate: 5.0,
             initial_position_sigma: 5e-3,
             initial_rotation_sigma: 10e-3,
             initial_velocity_sigma: 0.5,
@@ -136,6 +142,10 @@ pub struct LossCriteria {
     pub max_position_sigma: f64,
     /// The same for the rotation, radians. Default 5°.
     pub max_rotation_sigma: f64,
+    /// Angles gated in a row. Default 24 (three windows): a bad sensor gates only its own
+    /// angles, a diverged track gates everything — and then only extrapolates, so this trips
+    /// well before the silence does.
+    pub max_gated_run: usize,
 }
 
 impl Default for LossCriteria {
@@ -144,6 +154,7 @@ impl Default for LossCriteria {
             max_silence: 0.2,
             max_position_sigma: 0.02,
             max_rotation_sigma: 5f64.to_radians(),
+            max_gated_run: 24,
         }
     }
 }
@@ -159,6 +170,8 @@ pub enum Loss {
         position: f64,
         rotation: f64,
     },
+    /// This many angles in a row were gated.
+    Rejecting(usize),
 }
 
 /// What became of one angle.
@@ -186,6 +199,20 @@ pub enum Skip {
     /// The update would have made a variance negative (refused, state unchanged).
     Numerical,
 }
+
+/// What became of one window's angles ([`Ekf::update_window`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct WindowUpdate {
+    pub accepted: usize,
+    /// Beyond the Mahalanobis gate.
+    pub gated: usize,
+    /// Out of line with the window's other angles (counted as gated in [`GateCount`] too).
+    pub outliers: usize,
+    pub skipped: usize,
+}
+
+/// A window needs this many angles to screen them against each other.
+pub const MIN_CONSENSUS: usize = 4;
 
 /// Angles of one sensor from one station, used and gated.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -285,16 +312,38 @@ impl Ekf {
         })
     }
 
+    /// Sets the angle noise of one station's angles (radians; the options' `angle_sigma` until
+    /// then). Stations differ: on the real recording one station's residuals are ~50 µrad RMS,
+    /// the other's ~110 µrad (per-sensor offsets that no pose removes); the survey's
+    /// `SurveySolution::rms` per station is a good value.
+    pub fn set_angle_sigma(&mut self, station: usize, sigma: f64) {
+        each!(&mut self.0, f => if let Some(v) = f.variance.get_mut(station) { *v = sigma * sigma })
+    }
+
     /// The angles of one sensor from one station, used and gated so far.
     pub fn gate_count(&self, station: usize, sensor: usize) -> GateCount {
+        let [a, b] = self.gate_counts(station, sensor);
+        GateCount {
+            accepted: a.accepted + b.accepted,
+            gated: a.gated + b.gated,
+        }
+    }
+
+    /// The same per axis (`[θ, φ]`): a sensor may be off on one axis only (the real tracker's
+    /// is 1.2 mrad off in φ, 0.3 mrad in θ).
+    pub fn gate_counts(&self, station: usize, sensor: usize) -> [GateCount; 2] {
         each!(&self.0, f => f.counts.get(station * f.object.len() + sensor).copied().unwrap_or_default())
     }
 
     /// Whether the track should be given up at time `now` (see [`LossCriteria`]).
     pub fn loss(&self, now: f64, criteria: &LossCriteria) -> Option<Loss> {
-        let (initialised, last, time) = each!(&self.0, f => (f.initialised, f.last_accepted, f.time));
+        let (initialised, last, time, run) =
+            each!(&self.0, f => (f.initialised, f.last_accepted, f.time, f.gated_run));
         if !initialised {
             return Some(Loss::NotInitialised);
+        }
+        if run > criteria.max_gated_run {
+            return Some(Loss::Rejecting(run));
         }
         let silent = now - last;
         if silent > criteria.max_silence {
@@ -320,5 +369,27 @@ impl Ekf {
     #[inline]
     pub fn update(&mut self, obs: &Observation) -> Update {
         each!(&mut self.0, f => f.update(obs))
+    }
+
+    /// All angles of one window (one station's sweep; any order), screened against each other
+    /// before any of them updates, then updated one by one at their own times as
+    /// [`Ekf::update`].
+    ///
+    /// The screen: with the window's innovations `r` and their joint covariance
+    /// `S = H·P·Hᵀ + R` (the window state included), angle `a`'s innovation against the prior
+    /// and all the window's other angles is `t_a = (S⁻¹r)_a / √(S⁻¹)_aa` σ (leave-one-out);
+    /// the worst angle is dropped while `|t_a|` exceeds [`EkfOptions::window_gate`], keeping at
+    /// least [`MIN_CONSENSUS`] − 1.
+    ///
+    /// Why: gating angle by angle depends on the order. On the real tracker the sensor that is
+    /// 1.2 mrad off in φ is the first of its window; right after a start, while the state is
+    /// uncertain, it passes the gate, the state follows it, and the good angles after it are
+    /// gated — window after window. Against the window's other angles it stands out whatever
+    /// the order and however uncertain the state. Costs one more model evaluation per angle
+    /// and an `m × m` Cholesky per window (a window of fewer than [`MIN_CONSENSUS`] angles
+    /// is updated as it comes).
+    pub fn update_window(&mut self, window: &[Observation]) -> WindowUpdate {
+        let gate = self.options().window_gate;
+        each!(&mut self.0, f => f.update_window(window, gate))
     }
 }

@@ -45,6 +45,17 @@ pub(super) fn closed_form_start(scene: &Scene, obs: &[Observation]) -> (f64, Bod
 }
 
 pub(super) fn run(scene: &Scene, obs: &[Observation], options: EkfOptions, settle: f64) -> Run {
+    run_with(scene, obs, options, settle, false)
+}
+
+/// [`run`], angle by angle or (`by_window`) window by window.
+pub(super) fn run_with(
+    scene: &Scene,
+    obs: &[Observation],
+    options: EkfOptions,
+    settle: f64,
+    by_window: bool,
+) -> Run {
     let (t0, start) = closed_form_start(scene, obs);
     let mut f = Ekf::new(&scene.object, &scene.stations, options);
     f.initialise(t0, &start, None);
@@ -57,11 +68,19 @@ pub(super) fn run(scene: &Scene, obs: &[Observation], options: EkfOptions, settl
         filter: f.clone(),
     };
     for w in obs.chunk_by(|a, b| a.window == b.window) {
-        for o in w.iter().filter(|o| o.time >= t0) {
-            match f.update(o) {
-                Update::Accepted { .. } => out.accepted += 1,
-                Update::Gated { .. } => out.gated += 1,
-                Update::Skipped(s) => panic!("{s:?}"),
+        if by_window {
+            let w: Vec<Observation> = w.iter().filter(|o| o.time >= t0).copied().collect();
+            let u = f.update_window(&w);
+            assert_eq!(u.skipped, 0);
+            out.accepted += u.accepted;
+            out.gated += u.gated + u.outliers;
+        } else {
+            for o in w.iter().filter(|o| o.time >= t0) {
+                match f.update(o) {
+                    Update::Accepted { .. } => out.accepted += 1,
+                    Update::Gated { .. } => out.gated += 1,
+                    Update::Skipped(s) => panic!("{s:?}"),
+                }
             }
         }
         if f.time() - t0 >= settle {
@@ -146,6 +165,15 @@ fn tracks_the_moving_object_below_a_millimetre() {
         assert!(p < max_p && q < max_r, "{model:?}: {p} m, {q} rad");
         assert!(p < 0.7 * rms(&pp) && q < 0.7 * rms(&pr));
         assert_eq!(r.gated, 0);
+        // Window by window: the same track (the screen drops nothing here).
+        let w = run_with(&scene, &obs, options(model), settle, true);
+        println!(
+            "  window by window: position {:.3} mm, rotation {:.4}°, {} gated",
+            rms(&w.position) * 1e3,
+            rms(&w.rotation).to_degrees(),
+            w.gated
+        );
+        assert!((rms(&w.position) - p).abs() < 0.05 * p && w.gated < 10);
         // Converged within the settling time: the worst error after it is still small.
         assert!(r.position.iter().all(|&e| e < 4.0 * max_p));
     }
@@ -412,5 +440,63 @@ fn tuning() {
                 mean(&r.nees)
             );
         }
+    }
+}
+
+/// The biased sensor is the first of its windows: angle by angle, right after the start it
+/// passes the gate, the state follows it and the good angles after it are gated (the track
+/// is lost); window by window, screened against the window's other angles, it is gated
+/// whatever the order.
+#[test]
+fn the_window_consensus_gates_a_bad_first_angle() {
+    let scene = synthetic::moving_scene();
+    let clean = synthetic::sweep(&scene, &Noise::plain(5), 0, 1200);
+    // The sensor most often first in station 1's φ windows.
+    let mut first = vec![0usize; scene.object.len()];
+    for w in clean.chunk_by(|a, b| a.window == b.window) {
+        if w[0].station == 1 && w[0].axis == lighthouse_lh1::Axis::Phi {
+            first[w[0].sensor] += 1;
+        }
+    }
+    let bj = (0..first.len()).max_by_key(|&j| first[j]).unwrap();
+    let mut noise = Noise::plain(5);
+    noise.biased = Some((1, bj, 1.2e-3));
+    let obs = synthetic::sweep(&scene, &noise, 0, 1200);
+    let o = EkfOptions {
+        model: MotionModel::ConstantAcceleration,
+        ..EkfOptions::default()
+    };
+    let (t0, start) = closed_form_start(&scene, &obs);
+    let mut by_angle = Ekf::new(&scene.object, &scene.stations, o);
+    let mut by_window = by_angle.clone();
+    by_angle.initialise(t0, &start, None);
+    by_window.initialise(t0, &start, None);
+    let (mut ea, mut ew) = (Vec::new(), Vec::new());
+    for w in obs.chunk_by(|a, b| a.window == b.window) {
+        let w: Vec<Observation> = w.iter().filter(|o| o.time > t0).copied().collect();
+        for ob in &w {
+            by_angle.update(ob);
+        }
+        by_window.update_window(&w);
+        if by_window.time() - t0 > 0.5 {
+            let truth = scene.path.pose(by_window.time());
+            ea.push(by_angle.pose().error_to(&truth).0);
+            ew.push(by_window.pose().error_to(&truth).0);
+        }
+    }
+    let (ga, gw) = (by_angle.gate_count(1, bj), by_window.gate_count(1, bj));
+    println!(
+        "sensor {bj}, first in {} of station 1's φ windows, 1.2 mrad off: angle by angle {:.1} % gated, {:.3} mm; window by window {:.1} % gated, {:.3} mm",
+        first[bj],
+        ga.gated_fraction() * 100.0,
+        rms(&ea) * 1e3,
+        gw.gated_fraction() * 100.0,
+        rms(&ew) * 1e3
+    );
+    assert!(gw.gated_fraction() > 0.98);
+    assert!(rms(&ew) < 0.3e-3);
+    for j in (0..scene.object.len()).filter(|&j| j != bj) {
+        assert!(by_window.gate_count(1, j).gated_fraction() < 0.01, "{j}");
+        assert!(by_window.gate_count(0, j).gated_fraction() < 0.01, "{j}");
     }
 }
