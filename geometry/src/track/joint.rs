@@ -335,7 +335,7 @@ pub fn closed_form_pose(
 
 /// The smallest eigenvalue of the normal matrix scaled to a unit diagonal (1 for independent
 /// unknowns, 0 for an undetermined combination).
-pub(crate) fn conditioning(h: &Matrix6<f64>) -> f64 {
+pub fn conditioning(h: &Matrix6<f64>) -> f64 {
     let d = h.diagonal().map(|x| if x > 0.0 { 1.0 / x.sqrt() } else { 0.0 });
     let scaled = Matrix6::from_fn(|i, j| h[(i, j)] * d[i] * d[j]);
     scaled.symmetric_eigenvalues().min()

@@ -12,12 +12,14 @@
 //! * [`model`]: the predicted measured angle of one axis and its analytic Jacobian with respect
 //!   to the object's error state (and to a station's pose); which sensors face a station.
 //! * [`ekf`]: an error-state Kalman filter on pose and rates, updated by every angle (predict to
-//!   its time, one scalar update), outliers gated by Mahalanobis distance and counted per
-//!   sensor and station, the per-window common-mode angle error in the state.
+//!   its time, one scalar update), outliers gated by Mahalanobis distance — a window's angles
+//!   screened against each other first — and counted per sensor, station and axis, the
+//!   per-window common-mode angle error in the state.
 //! * [`joint`]: one pose from the angles of several stations taken at one instant, by
-//!   Gauss–Newton/LM on SO(3), robust to a grossly wrong angle.
+//!   Gauss–Newton/LM on SO(3), robust to a grossly wrong angle; and the closed-form start in W.
 //! * [`survey`]: the second station's pose in the first one's frame, jointly with the object's
-//!   poses (static or moving), the object poses eliminated by a Schur complement.
+//!   states (static, or moving with its rates, tied by a motion prior), the object states
+//!   eliminated through their block-tridiagonal band.
 //! * [`robust`]: the Huber weights and the residual scale the solvers share.
 //! * [`synthetic`]: a deterministic moving object seen by two stations (tests and benches).
 //!

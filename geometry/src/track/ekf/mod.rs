@@ -13,16 +13,18 @@
 //! entries, or 19 with accelerations ([`covariance`] has the layouts). Fixed-size nalgebra matrices
 //! throughout, no allocation per angle.
 //!
-//! **Motion models.** [`MotionModel::ConstantVelocity`] (the default): constant velocity and
-//! angular velocity driven by white acceleration (W) and white angular acceleration (B) of
-//! densities [`EkfOptions::acceleration_psd`], [`EkfOptions::angular_acceleration_psd`].
-//! [`MotionModel::ConstantAcceleration`]: one derivative more, driven by white jerk. Why offer
-//! the second: each direction of the position is seen by one window in four (station 0's θ
-//! sees x, station 1's θ mostly depth, the φ windows y), i.e. once per 33 ms cycle, and over a
-//! cycle a hand-held object's 2–3 m/s² and 5–10 rad/s² move it `a·T²/2` ≈ 1.4 mm and 4 mrad
-//! off a constant-velocity prediction; the filter can only trade that lag against noise. A
-//! constant-acceleration prediction misses by `jerk·T³/6` instead, tens of micrometres. The
-//! tests print both on the same synthetic path.
+//! **Motion models.** [`MotionModel::ConstantVelocity`]: constant velocity and angular
+//! velocity driven by white acceleration (W) and white angular acceleration (B) of densities
+//! [`EkfOptions::acceleration_psd`], [`EkfOptions::angular_acceleration_psd`].
+//! [`MotionModel::ConstantAcceleration`] (the default): one derivative more, driven by white
+//! jerk. Why the second is the default: each direction of the position is seen by one window
+//! in four (station 0's θ sees x, station 1's θ mostly depth, the φ windows y), i.e. once per
+//! 33 ms cycle, and over a cycle a hand-held object's 2–3 m/s² and 5–10 rad/s² move it
+//! `a·T²/2` ≈ 1.4 mm and 4 mrad off a constant-velocity prediction; the filter can only trade
+//! that lag against noise. A constant-acceleration prediction misses by `jerk·T³/6` instead,
+//! tens of micrometres. On the tests' 0.5 m/s, 90°/s path: 0.175 mm and 0.094° RMS against
+//! 0.60–0.63 mm and 0.115° at the best constant-velocity tuning; it costs 19 error states
+//! instead of 13 (the bench: ~1.6× the time per angle).
 //!
 //! **The common-mode state.** All angles of one window hang on one sync flash, whose detected
 //! time scatters by 25–45 µrad on real recordings (`shared/spec/lighthouse-v1.md`). Treated as
@@ -33,20 +35,30 @@
 //! from what the angles say differently; across windows the errors average out.
 //!
 //! **Gating.** An angle whose innovation `r` has `r²/S > gate²` (`S = H·P·Hᵀ + σ²`) is not used
-//! and is counted per station and sensor ([`Ekf::gate_count`]): a sensor that one station sees
-//! ~1 mrad off (a real tracker's) is ~20σ out and rejected every time, so it shows as a sensor
-//! whose angles are nearly all gated, while normal angles (σ 20–60 µrad, innovations within a
-//! few σ) pass the default 5σ gate.
+//! and is counted per station, sensor and axis ([`Ekf::gate_counts`]): a sensor that one
+//! station sees ~1 mrad off (a real tracker's) is ~20σ out and rejected every time, so it shows
+//! as a sensor whose angles are nearly all gated, while normal angles (σ 20–60 µrad,
+//! innovations within a few σ) pass the default 5σ gate. Angle by angle the outcome depends on
+//! the order (a bad angle that comes first, while the state is uncertain, can pass and pull
+//! the state after it); [`Ekf::update_window`] screens a window's angles against each other
+//! first and is what a tracker should call. Each station's angle noise may differ
+//! ([`Ekf::set_angle_sigma`]; the real recording's two stations: ~50 and ~110 µrad).
 //!
-//! **Covariance update.** The Joseph form `(I − KH)·P·(I − KH)ᵀ + K·σ²·Kᵀ`, evaluated factored
-//! (`A = P − K·(HP)`, then `A − (A·Hᵀ)·Kᵀ + σ²·K·Kᵀ`) in O(n²) for the scalar update, then
-//! symmetrised; an update that would leave a negative variance is refused. The error is
+//! **Covariance update.** The Joseph form `(I − KH)·P·(I − KH)ᵀ + K·σ²·Kᵀ`, expanded for the
+//! scalar update to `P − K·uᵀ − u·Kᵀ + S·K·Kᵀ` (`u = P·Hᵀ`): valid for any gain, so an error in
+//! K changes P only to second order, and O(n²). It is evaluated on the upper triangle and
+//! mirrored, and the propagation mirrors what it changes, so P stays exactly symmetric; an
+//! update that would leave a negative variance is refused ([`Skip::Numerical`]). The error is
 //! injected into the nominal state after each update; the reset Jacobian `I − ½[δθ]×` of the
 //! rotation block is left out (δθ per angle is below 10⁻⁴ rad once converged).
 //!
 //! **Lifecycle.** [`Ekf::initialise`] from a closed-form or joint pose (rates zero, with the
-//! uncertainty of a hand-held object); [`Ekf::loss`] says when to start again: no accepted
-//! angle for [`LossCriteria::max_silence`], or the pose uncertainty beyond a limit.
+//! uncertainty of a hand-held object), best with the joint pose's covariance; a partial
+//! cycle's single-station pose can be centimetres off, and its covariance says so (start from
+//! a pose whose covariance is a few millimetres). [`Ekf::loss`] says when to start again: no
+//! accepted angle for [`LossCriteria::max_silence`], a run of gated angles, or the pose
+//! uncertainty beyond a limit. Angles must come in time order (within
+//! [`EkfOptions::max_lag`]); the decoder hands them over by window, so sort each window.
 
 pub mod covariance;
 mod filter;
@@ -79,12 +91,17 @@ pub struct EkfOptions {
     /// per window on the real recording). 0 turns the state off.
     pub window_sigma: f64,
     /// Constant velocity: density of the white acceleration (m²/s³) and of the white angular
-    /// acceleration in B (rad²/s³). Defaults 0.1 and 1 (see `tuning` in the tests: on a
-    /// 0.5 m/s, 90°/s path the position error is smallest at 0.03–0.1, the rotation's at ~1;
-    /// larger values follow sudden starts faster and average less).
+    /// acceleration in B (rad²/s³). Defaults 0.1 and 1: on the tests' 0.5 m/s, 90°/s path
+    /// (`tuning`) the position error is smallest at 0.03–0.1 (0.60–0.63 mm), the rotation's at
+    /// ~1 (0.115°), and NEES is 4–6; ten times more follows sudden starts faster and doubles
+    /// the error.
     pub acceleration_psd: f64,
     pub angular_acceleration_psd: f64,
     /// Constant acceleration: density of the white jerk (m²/s⁵) and angular jerk (rad²/s⁵).
+    /// Defaults 10 and 100: on the same path the errors are flat from 3 to 10 (0.17–0.18 mm,
+    /// 0.094–0.095°; NEES 4.7–5.9) and grow slowly above (30: 0.21 mm; 100: 0.34 mm); a
+    /// hand-held object's jerks of 5–15 m/s³ and 20–40 rad/s³ are within the defaults'
+    /// reach over the ~0.2 s the filter remembers.
     pub jerk_psd: f64,
     pub angular_jerk_psd: f64,
     /// Mahalanobis distance (in σ of the innovation) beyond which an angle is gated. Default 5.
@@ -94,7 +111,7 @@ pub struct EkfOptions {
     pub window_gate: f64,
     /// Initial uncertainty of the position (m) and the rotation (rad) when
     /// [`Ekf::initialise`] gets no covariance. Defaults 5 mm and 10 mrad: a single-station
-    /// closed-form pose at 2–3 m, or a joint pose of angles ~8 ms apart while moving.
+    /// closed-form pose at 2–3 m from a θ/φ window pair 8 ms apart while moving.
     pub initial_position_sigma: f64,
     pub initial_rotation_sigma: f64,
     /// Initial uncertainty of the rates, which start at zero: 0.5 m/s and 90°/s, what a

@@ -5,7 +5,7 @@
 //! station's factory calibration forward ([`super::model`]). The scale comes from the object's
 //! known sensor positions.
 //!
-//! **Start** ([`start`]). In each sample each station gives a closed-form pose of the object
+//! **Start** (`start.rs`). In each sample each station gives a closed-form pose of the object
 //! (its angles corrected by `Fcal::correct`, paired per sensor, `pose::solve`), so each sample
 //! with both gives `T_C0C1 = T_C0B·T_C1B⁻¹`. These are averaged robustly (the candidate with the
 //! smallest median distance to the others, then the mean of those near it), and the object
@@ -25,11 +25,11 @@
 //!   and angular acceleration, each angle is predicted at its own time
 //!   (`p(t) = p_k + v_k·τ + a_k·τ²/2`, `R(t) = R_k·exp([ω_k τ + α_k τ²/2]×)`, `τ = t − t_k` from
 //!   the mean time of the sample's angles), and consecutive samples are tied by a
-//!   constant-acceleration motion prior ([`prior`]: without it a common velocity offset of all
+//!   constant-acceleration motion prior (`prior.rs`: without it a common velocity offset of all
 //!   samples would absorb any shift of station 1). What is left of the motion is third order,
 //!   `jerk·τ³/6` with `|τ| ≤ 17 ms`: ~10 µm at 12 m/s³.
 //!
-//! **Structure** ([`solver`]). A sample couples only with its neighbours (the prior) and the
+//! **Structure** (`solver.rs`). A sample couples only with its neighbours (the prior) and the
 //! station's 6 unknowns, so every step eliminates the samples through their block-tridiagonal
 //! band and solves a 6×6 Schur complement for the station: O(samples) per step, hundreds of
 //! samples in well under a second.
@@ -79,7 +79,7 @@ pub struct SurveyOptions {
     pub huber: f64,
     pub reject: f64,
     /// The motion prior's densities of white jerk (m²/s⁵) and angular jerk (rad²/s⁵, body
-    /// frame), see [`prior`]. Defaults 30 and 300: a hand-held object's jerks (5–15 m/s³,
+    /// frame), see `prior.rs`. Defaults 30 and 300: a hand-held object's jerks (5–15 m/s³,
     /// 20–40 rad/s³) change its accelerations between samples by about half the prior's σ, so
     /// the prior ties the samples without pulling the path (the survey test sweeps them).
     pub jerk_psd: f64,
