@@ -18,6 +18,7 @@
 //!     step against the full solve, recovery of the true frame.
 //! * [`image`]: measured angles → the image point `(tan θ, tan φ)` every solver uses.
 //! * [`so3`], [`pose`]: rotations on SO(3); the pose of frame B in frame C from image points.
+//! * [`consistency`]: sensors whose angles stay far from the others' pose (a damaged sensor).
 //! * [`track`]: tracking an object of known sensors from single sweep angles (the angle model
 //!   with the factory calibration forward, an error-state Kalman filter, the joint pose of
 //!   several stations) and solving the second base station's pose from such an object.
@@ -29,6 +30,7 @@ pub mod rig;
 // calib: conic fit, circle from its image, leg positions, sensor solve.
 pub mod circle;
 pub mod conic;
+pub mod consistency;
 pub mod image;
 pub mod kappa;
 pub mod legs;

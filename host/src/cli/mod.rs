@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 pub mod calibrate;
 pub mod decode;
 pub mod demo;
+pub mod export;
 pub mod gateware;
 pub mod import;
 pub mod kappa;
@@ -27,7 +28,7 @@ pub enum Command {
     Demo(demo::Args),
     /// Emit the capture gateware as Verilog and a complete Quartus project for the DE0-Nano.
     Gateware(gateware::Args),
-    /// Generate a synthetic swivel experiment: frame file, one recording per leg, and the truth.
+    /// Generate a synthetic experiment (a swivel, or a free object): frame file, recordings, and the truth.
     Simulate(simulate::Args),
     /// Record the raw byte stream of the capture board from a serial port.
     Record(record::Args),
@@ -43,6 +44,8 @@ pub enum Command {
     Kappa(kappa::Args),
     /// Convert another tool's recording (libsurvive) into recordings, frame and stations files.
     Import(import::Args),
+    /// Write a frame's sensors in another tool's format (a libsurvive device configuration).
+    Export(export::Args),
 }
 
 /// Runs one subcommand; returns the process exit code on success.
@@ -58,5 +61,6 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Validate(a) => validate::run(a),
         Command::Kappa(a) => kappa::run(a),
         Command::Import(a) => import::run(a),
+        Command::Export(a) => export::run(a),
     }
 }
