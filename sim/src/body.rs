@@ -1,5 +1,6 @@
 //! The mobile frame as it really came out of the workshop, and the user's hand measurements.
 
+use lighthouse_geometry::frames::Direction;
 use lighthouse_geometry::rig::{DistanceSpec, FrameSpec, LegSpec, SensorSpec};
 use nalgebra::{Rotation3, Unit, Vector3};
 use rand::Rng;
@@ -17,6 +18,8 @@ pub struct TrueSensor {
     pub position: Vector3<f64>,
     /// Unit normal in frame B.
     pub normal: Vector3<f64>,
+    /// The normal as designed (normalised; the real one is the same).
+    pub design_normal: Vector3<f64>,
 }
 
 /// One leg tip (swivel point).
@@ -83,6 +86,7 @@ impl Body {
                     design,
                     position: design + err - n * m.optical_depth,
                     normal: n,
+                    design_normal: n,
                 }
             })
             .collect();
@@ -119,6 +123,8 @@ impl Body {
 
     /// The frame file the user writes: design positions and hand-measured distances between
     /// every pair of legs (true distance + Gaussian noise, rounded to the tape's resolution).
+    /// A free object's file also carries each sensor's design normal (a tracker skips sensors
+    /// facing away); a swivel frame's does not, as the user's frame files never did.
     pub fn frame_spec(&self, scene: &Scene, seed: u64) -> FrameSpec {
         let mut rng = stream(seed, Stream::Measurement, 0);
         let meas = &scene.measurement;
@@ -146,7 +152,10 @@ impl Body {
                     name: s.name.clone(),
                     position: s.design.into(),
                     design: None,
-                    normal: None,
+                    normal: scene
+                        .free
+                        .as_ref()
+                        .map(|_| Direction::new_unchecked(s.design_normal)),
                 })
                 .collect(),
             legs: self

@@ -1,0 +1,402 @@
+//! The filter for either motion model, generic over the error state's size (13 or 19, see
+//! [`super::motion`]) so that both are fixed-size and share one update.
+
+use super::covariance::{joseph, propagate, quat_exp, right_jacobian, Layout, Noise};
+use super::{EkfOptions, GateCount, MotionModel, Skip, Update, WindowUpdate, MIN_CONSENSUS};
+use crate::track::model::jacobian_at;
+use crate::track::{about_origin, centroid, BodyPose, Observation, Station};
+use nalgebra::{Matrix6, Rotation3, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
+
+#[derive(Debug, Clone)]
+pub(crate) struct Filter<const N: usize> {
+    /// Sensors relative to their centroid, frame B.
+    pub object: Vec<Vector3<f64>>,
+    pub centroid: Vector3<f64>,
+    pub stations: Vec<Station>,
+    pub options: EkfOptions,
+    pub initialised: bool,
+    pub time: f64,
+    /// The centroid's position, velocity and acceleration in W.
+    pub position: Vector3<f64>,
+    pub velocity: Vector3<f64>,
+    pub acceleration: Vector3<f64>,
+    pub orientation: UnitQuaternion<f64>,
+    /// `R_WB`, kept in step with `orientation`.
+    pub rotation: Rotation3<f64>,
+    /// Body frame.
+    pub angular_velocity: Vector3<f64>,
+    pub angular_acceleration: Vector3<f64>,
+    pub bias: f64,
+    pub window: Option<(usize, u64)>,
+    pub p: SMatrix<f64, N, N>,
+    pub last_accepted: f64,
+    /// Angles gated since the last accepted one.
+    pub gated_run: usize,
+    /// Angle variance per station.
+    pub variance: Vec<f64>,
+    /// Per station and sensor, per axis.
+    pub counts: Vec<[GateCount; 2]>,
+}
+
+impl<const N: usize> Filter<N> {
+    const L: Layout = Layout::of(N);
+
+    pub fn new(object: &[Vector3<f64>], stations: &[Station], options: EkfOptions) -> Self {
+        let c = centroid(object);
+        Filter {
+            object: object.iter().map(|s| s - c).collect(),
+            centroid: c,
+            stations: stations.to_vec(),
+            options,
+            initialised: false,
+            time: 0.0,
+            position: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            acceleration: Vector3::zeros(),
+            orientation: UnitQuaternion::identity(),
+            rotation: Rotation3::identity(),
+            angular_velocity: Vector3::zeros(),
+            angular_acceleration: Vector3::zeros(),
+            bias: 0.0,
+            window: None,
+            p: SMatrix::identity(),
+            last_accepted: 0.0,
+            gated_run: 0,
+            variance: vec![options.angle_sigma * options.angle_sigma; stations.len()],
+            counts: vec![[GateCount::default(); 2]; stations.len() * object.len()],
+        }
+    }
+
+    fn noise(&self) -> Noise {
+        let o = &self.options;
+        match o.model {
+            MotionModel::ConstantVelocity => Noise {
+                q: o.acceleration_psd,
+                q_rot: o.angular_acceleration_psd,
+            },
+            MotionModel::ConstantAcceleration => Noise {
+                q: o.jerk_psd,
+                q_rot: o.angular_jerk_psd,
+            },
+        }
+    }
+
+    pub fn initialise(&mut self, time: f64, pose: &BodyPose, covariance: Option<&Matrix6<f64>>) {
+        let (o, l) = (self.options, Self::L);
+        self.time = time;
+        self.rotation = pose.rotation;
+        self.orientation = UnitQuaternion::from_rotation_matrix(&pose.rotation);
+        self.position = pose.position + pose.rotation * self.centroid;
+        self.velocity = Vector3::zeros();
+        self.acceleration = Vector3::zeros();
+        self.angular_velocity = Vector3::zeros();
+        self.angular_acceleration = Vector3::zeros();
+        self.bias = 0.0;
+        self.window = None;
+        let pose_cov = match covariance {
+            Some(c) => {
+                // From the origin to the centroid: δp_c = δp_o − R·[c]×·δθ.
+                let mut t = about_origin(&pose.rotation, &self.centroid);
+                let off = -t.fixed_view::<3, 3>(0, 3).into_owned();
+                t.fixed_view_mut::<3, 3>(0, 3).copy_from(&off);
+                t * c * t.transpose()
+            }
+            None => {
+                let (sp, sr) = (o.initial_position_sigma, o.initial_rotation_sigma);
+                Matrix6::from_diagonal(&Vector6::new(
+                    sp * sp,
+                    sp * sp,
+                    sp * sp,
+                    sr * sr,
+                    sr * sr,
+                    sr * sr,
+                ))
+            }
+        };
+        let mut p = SMatrix::<f64, N, N>::zeros();
+        for (i, a) in [l.p, l.r].into_iter().enumerate() {
+            for (j, b) in [l.p, l.r].into_iter().enumerate() {
+                p.fixed_view_mut::<3, 3>(a, b)
+                    .copy_from(&pose_cov.fixed_view::<3, 3>(3 * i, 3 * j));
+            }
+        }
+        let mut rates = vec![
+            (l.v, o.initial_velocity_sigma),
+            (l.w, o.initial_angular_velocity_sigma),
+        ];
+        if l.acc {
+            rates.push((l.a, o.initial_acceleration_sigma));
+            rates.push((l.al, o.initial_angular_acceleration_sigma));
+        }
+        for (x, s) in rates {
+            for k in 0..3 {
+                p[(x + k, x + k)] = s * s;
+            }
+        }
+        p[(l.b, l.b)] = o.window_sigma * o.window_sigma;
+        self.p = p;
+        self.last_accepted = time;
+        self.gated_run = 0;
+        self.initialised = true;
+    }
+
+    pub fn pose(&self) -> BodyPose {
+        BodyPose::new(self.rotation, self.position - self.rotation * self.centroid)
+    }
+
+    /// The pose block of the error covariance, moved from the centroid to frame B's origin.
+    pub fn pose_covariance(&self) -> Matrix6<f64> {
+        let l = Self::L;
+        let mut m = Matrix6::zeros();
+        for (i, a) in [l.p, l.r].into_iter().enumerate() {
+            for (j, b) in [l.p, l.r].into_iter().enumerate() {
+                m.fixed_view_mut::<3, 3>(3 * i, 3 * j)
+                    .copy_from(&self.p.fixed_view::<3, 3>(a, b));
+            }
+        }
+        let t = about_origin(&self.rotation, &self.centroid);
+        t * m * t.transpose()
+    }
+
+    pub fn velocity(&self) -> Vector3<f64> {
+        self.velocity + self.rotation * self.angular_velocity.cross(&-self.centroid)
+    }
+
+    pub fn predict(&mut self, time: f64) {
+        let dt = time - self.time;
+        if dt.is_nan() || dt <= 0.0 {
+            return;
+        }
+        let l = Self::L;
+        let half = dt * dt / 2.0;
+        let phi = if l.acc {
+            self.angular_velocity * dt + self.angular_acceleration * half
+        } else {
+            self.angular_velocity * dt
+        };
+        let dq = quat_exp(&phi);
+        if l.acc {
+            self.position += self.velocity * dt + self.acceleration * half;
+            self.velocity += self.acceleration * dt;
+            self.angular_velocity += self.angular_acceleration * dt;
+        } else {
+            self.position += self.velocity * dt;
+        }
+        self.orientation = UnitQuaternion::new_unchecked(self.orientation.into_inner() * dq.into_inner());
+        self.orientation.renormalize_fast();
+        self.rotation = self.orientation.to_rotation_matrix();
+        let a = dq.inverse().to_rotation_matrix().into_inner();
+        let noise = self.noise();
+        propagate(&mut self.p, dt, &a, &right_jacobian(&phi), noise);
+        self.time = time;
+    }
+
+    pub fn update(&mut self, obs: &Observation) -> Update {
+        let l = Self::L;
+        if !self.initialised {
+            return Update::Skipped(Skip::NotInitialised);
+        }
+        if !(obs.angle.is_finite() && obs.time.is_finite()) {
+            return Update::Skipped(Skip::NotFinite);
+        }
+        if obs.station >= self.stations.len() {
+            return Update::Skipped(Skip::UnknownStation);
+        }
+        let Some(sensor) = self.object.get(obs.sensor) else {
+            return Update::Skipped(Skip::UnknownSensor);
+        };
+        if obs.time < self.time - self.options.max_lag {
+            return Update::Skipped(Skip::OutOfOrder);
+        }
+        let sensor = *sensor;
+        self.predict(obs.time);
+        self.enter_window(obs);
+        let lever = self.rotation * sensor;
+        let station = &self.stations[obs.station];
+        let Some((j, _, _)) = jacobian_at(station, &self.rotation, &lever, &self.position, &sensor, obs.axis)
+        else {
+            return Update::Skipped(Skip::Behind);
+        };
+        let residual = obs.angle - (j.angle + self.bias);
+        // u = P·Hᵀ (H is zero but at δp, δθ and δb), from P's contiguous columns.
+        let hp = [j.d_position.x, j.d_position.y, j.d_position.z];
+        let hr = [j.d_rotation.x, j.d_rotation.y, j.d_rotation.z];
+        let c = &self.p.data.0;
+        let mut u = c[l.b];
+        for k in 0..3 {
+            for (x, (y, z)) in u.iter_mut().zip(c[l.p + k].iter().zip(&c[l.r + k])) {
+                *x += hp[k] * y + hr[k] * z;
+            }
+        }
+        let hu = (0..3)
+            .map(|k| hp[k] * u[l.p + k] + hr[k] * u[l.r + k])
+            .sum::<f64>()
+            + u[l.b];
+        let var = self.variance[obs.station];
+        let s = hu + var;
+        let distance = (residual * residual / s).sqrt();
+        let index = obs.station * self.object.len() + obs.sensor;
+        if distance.is_nan() || distance > self.options.gate {
+            self.counts[index][obs.axis.index()].gated += 1;
+            self.gated_run += 1;
+            return Update::Gated { residual, distance };
+        }
+        let k: [f64; N] = std::array::from_fn(|i| u[i] / s);
+        // The Joseph form (see `joseph`); a negative variance refuses the update.
+        let mut lowest = f64::INFINITY;
+        for i in 0..N {
+            lowest = lowest.min(c[i][i] - 2.0 * k[i] * u[i] + s * (k[i] * k[i]));
+        }
+        if !(lowest >= 0.0 && lowest.is_finite()) {
+            return Update::Skipped(Skip::Numerical);
+        }
+        joseph(&mut self.p, &k, &u, s);
+        self.counts[index][obs.axis.index()].accepted += 1;
+        let dx = SVector::<f64, N>::from(k) * residual;
+        self.position += dx.fixed_rows::<3>(l.p);
+        self.velocity += dx.fixed_rows::<3>(l.v);
+        let dq = quat_exp(&dx.fixed_rows::<3>(l.r).into_owned());
+        self.orientation = UnitQuaternion::new_unchecked(self.orientation.into_inner() * dq.into_inner());
+        self.orientation.renormalize_fast();
+        self.rotation = self.orientation.to_rotation_matrix();
+        self.angular_velocity += dx.fixed_rows::<3>(l.w);
+        if l.acc {
+            self.acceleration += dx.fixed_rows::<3>(l.a);
+            self.angular_acceleration += dx.fixed_rows::<3>(l.al);
+        }
+        self.bias += dx[l.b];
+        self.last_accepted = obs.time;
+        self.gated_run = 0;
+        Update::Accepted { residual, distance }
+    }
+
+    /// Resets the window state when `obs` opens a new window.
+    fn enter_window(&mut self, obs: &Observation) {
+        let l = Self::L;
+        if self.window != Some((obs.station, obs.window)) {
+            self.window = Some((obs.station, obs.window));
+            self.bias = 0.0;
+            self.p.fixed_rows_mut::<1>(l.b).fill(0.0);
+            self.p.fixed_columns_mut::<1>(l.b).fill(0.0);
+            self.p[(l.b, l.b)] = self.options.window_sigma * self.options.window_sigma;
+        }
+    }
+
+    /// The nominal state's predicted angle of `obs` at its own time (the covariance untouched)
+    /// and the Jacobian row at the current state: for screening a window.
+    fn screen_row(&self, obs: &Observation) -> Option<(f64, SVector<f64, N>)> {
+        let l = Self::L;
+        let dt = (obs.time - self.time).max(0.0);
+        let half = dt * dt / 2.0;
+        let (position, phi) = if l.acc {
+            (
+                self.position + self.velocity * dt + self.acceleration * half,
+                self.angular_velocity * dt + self.angular_acceleration * half,
+            )
+        } else {
+            (self.position + self.velocity * dt, self.angular_velocity * dt)
+        };
+        let rotation = (self.orientation * quat_exp(&phi)).to_rotation_matrix();
+        let station = self.stations.get(obs.station)?;
+        let sensor = self.object.get(obs.sensor)?;
+        let (j, _, _) = jacobian_at(
+            station,
+            &rotation,
+            &(rotation * sensor),
+            &position,
+            sensor,
+            obs.axis,
+        )?;
+        let mut h = SVector::<f64, N>::zeros();
+        h.fixed_rows_mut::<3>(l.p).copy_from(&j.d_position);
+        h.fixed_rows_mut::<3>(l.r).copy_from(&j.d_rotation);
+        h[l.b] = 1.0;
+        Some((obs.angle - j.angle - self.bias, h))
+    }
+
+    /// One window's angles (any order; one station, one window): see `Ekf::update_window`.
+    pub fn update_window(&mut self, window: &[Observation], gate: f64) -> WindowUpdate {
+        let mut out = WindowUpdate::default();
+        let mut order: Vec<usize> = (0..window.len()).collect();
+        order.sort_by(|&a, &b| window[a].time.total_cmp(&window[b].time));
+        let mut outlier = vec![false; window.len()];
+        let same = window
+            .iter()
+            .all(|o| (o.station, o.window) == (window[0].station, window[0].window));
+        if self.initialised
+            && same
+            && window.len() >= MIN_CONSENSUS
+            && window[order[0]].time >= self.time - self.options.max_lag
+        {
+            self.predict(window[order[0]].time);
+            self.enter_window(&window[0]);
+            let rows: Vec<Option<(f64, SVector<f64, N>)>> =
+                window.iter().map(|o| self.screen_row(o)).collect();
+            let idx: Vec<usize> = (0..window.len()).filter(|&i| rows[i].is_some()).collect();
+            let m = idx.len();
+            if m >= MIN_CONSENSUS {
+                // S = H·P·Hᵀ + R over the window, and the innovations.
+                let var = self.variance.get(window[0].station).copied().unwrap_or(0.0);
+                let u: Vec<SVector<f64, N>> = idx.iter().map(|&i| self.p * rows[i].unwrap().1).collect();
+                let mut s = nalgebra::DMatrix::<f64>::zeros(m, m);
+                for (a, &i) in idx.iter().enumerate() {
+                    for (b, ub) in u.iter().enumerate() {
+                        s[(a, b)] = rows[i].unwrap().1.dot(ub);
+                    }
+                    s[(a, a)] += var;
+                }
+                let r = nalgebra::DVector::from_iterator(m, idx.iter().map(|&i| rows[i].unwrap().0));
+                // Leave one out: t_a = (S⁻¹r)_a / √(S⁻¹)_aa is angle a's innovation against
+                // the prior and all the window's other angles, in σ. Drop the worst while it
+                // is beyond the gate, keeping at least MIN_CONSENSUS − 1.
+                let mut active: Vec<usize> = (0..m).collect();
+                while active.len() >= MIN_CONSENSUS {
+                    let k = active.len();
+                    let sub = nalgebra::DMatrix::from_fn(k, k, |x, y| s[(active[x], active[y])]);
+                    let rs = nalgebra::DVector::from_fn(k, |x, _| r[active[x]]);
+                    let Some(inv) = sub.cholesky().map(|c| c.inverse()) else {
+                        break;
+                    };
+                    let y = &inv * rs;
+                    let (worst, t) = (0..k)
+                        .map(|x| (x, (y[x] / inv[(x, x)].max(f64::MIN_POSITIVE).sqrt()).abs()))
+                        .max_by(|a, b| a.1.total_cmp(&b.1))
+                        .unwrap();
+                    if t.is_nan() || t <= gate {
+                        break;
+                    }
+                    outlier[idx[active[worst]]] = true;
+                    active.remove(worst);
+                }
+            }
+        }
+        for i in order {
+            if outlier[i] {
+                let o = &window[i];
+                if let Some(c) = self.counts.get_mut(o.station * self.object.len() + o.sensor) {
+                    c[o.axis.index()].gated += 1;
+                }
+                self.gated_run += 1;
+                out.outliers += 1;
+                continue;
+            }
+            match self.update(&window[i]) {
+                Update::Accepted { .. } => out.accepted += 1,
+                Update::Gated { .. } => out.gated += 1,
+                Update::Skipped(_) => out.skipped += 1,
+            }
+        }
+        out
+    }
+
+    /// A copy without the object, stations and counts (for extrapolation).
+    pub fn clone_state(&self) -> Self {
+        Filter {
+            object: Vec::new(),
+            stations: Vec::new(),
+            counts: Vec::new(),
+            variance: Vec::new(),
+            ..*self
+        }
+    }
+}
