@@ -349,6 +349,8 @@ fn cases() -> Vec<Case> {
             &["cannot create directory afile: a file of that name exists"]),
         case("calibrate: unknown flag", "calibrate --frame good.toml --swivel l1=l1.lhs --out cal --colour",
             &["unexpected argument '--colour'", "(see --help)"]),
+        case("calibrate: --station the recordings do not have", leak(format!("calibrate --frame good.toml {swivel4} --station 1 --out cal")),
+            &["--station 1: leg l1 has no sweep of base-station slot 1 (slots seen: 0)"]),
         case("validate: --station the recording does not have", "validate --frame good.toml --swivel l1=l1.lhs --station 9",
             &["--station 9: leg l1 has no sweep of base-station slot 9 (slots seen: 0)"]),
         case("kappa: plot into a missing directory (no JSON left behind)", "kappa --config fig4.toml --json k.json --plot nodir/k.svg",

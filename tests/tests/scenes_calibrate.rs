@@ -146,3 +146,105 @@ fn wide_scene() {
 fn six_sensor_scene() {
     check("six");
 }
+
+/// Issue 12: `calibrate` and `validate` keep working on one station of a two-station session.
+/// The two-stations scene is the paper's experiment under real light (flicker, late rises,
+/// lost flashes, wandering rotors) seen by two stations in A/B mode. Each station alone must
+/// calibrate the frame as the one-station scenes do and validate like the true positions.
+///
+/// The shipped scene also has station B see sensor s3 1 mrad off. With four sensors nothing
+/// can single that sensor out (`geometry::consistency` needs five), and its offset changes the
+/// frame's apparent size, so each pose's depth, by ~1 % at 2.2 m: station B's swivel points
+/// then scatter by millimetres, with the true positions as with the calibrated ones. That case
+/// is checked for what it is (the calibration's distances still hold; the spread is that of
+/// the true positions), and the same scene without the bias for station B's own accuracy.
+fn one_station_at_a_time(scene: &Scene) -> Vec<(lighthouse_lh1::Slot, f64, Vec<(f64, f64)>)> {
+    let (ex, decoded) = experiment(scene);
+    let truth = true_frame(&ex.frame, &ex.truth);
+    let runs: Vec<(&str, &Decoded, Option<&str>)> =
+        decoded.iter().map(|(l, d)| (l.as_str(), d, None)).collect();
+    let vruns: Vec<(&str, &Decoded)> = decoded.iter().map(|(l, d)| (l.as_str(), d)).collect();
+    let mut out = Vec::new();
+    for slot in lighthouse_lh1::Slot::BOTH {
+        let opts = Options {
+            station: Some(slot),
+            ..Options::default()
+        };
+        let cal = calibrate_decoded(&ex.frame, &runs, &opts, &mut |_| {}).unwrap();
+        let vopts = validate::Options {
+            station: Some(slot),
+            ..validate::Options::default()
+        };
+        let v_cal = validate_decoded(&cal.frame, &vruns, &vopts).unwrap();
+        let v_true = validate_decoded(&truth, &vruns, &vopts).unwrap();
+        let worst = worst_distance_error(&cal.frame, &truth);
+        eprintln!(
+            "{} slot {slot}: worst sensor-to-leg error {:.3} mm, bundle adjustment kept: {}",
+            scene.name,
+            worst * 1e3,
+            cal.bundle.refined
+        );
+        let mut sigmas = Vec::new();
+        for (c, t) in v_cal.legs.iter().zip(&v_true.legs) {
+            assert_eq!(c.station, slot);
+            assert_eq!(t.station, slot);
+            eprintln!(
+                "{} slot {slot} {}: σ calibrated {:.1} µm, true {:.1} µm",
+                scene.name,
+                c.name,
+                c.measured.sigma * 1e6,
+                t.measured.sigma * 1e6
+            );
+            sigmas.push((c.measured.sigma, t.measured.sigma));
+        }
+        out.push((slot, worst, sigmas));
+    }
+    out
+}
+
+#[test]
+fn two_stations_scene_one_station_at_a_time() {
+    let scene = shipped("two-stations");
+    assert!(
+        !scene.sensors.bias.is_empty(),
+        "the shipped scene has its biased sensor"
+    );
+    let biased_slots: Vec<usize> = scene.sensors.bias.iter().map(|b| b.station).collect();
+    for (slot, worst, sigmas) in one_station_at_a_time(&scene) {
+        assert!(
+            worst < 0.15e-3,
+            "slot {slot}: worst sensor-to-leg error {:.3} mm",
+            worst * 1e3
+        );
+        for (cal, truth) in sigmas {
+            assert!(
+                cal.is_finite() && cal <= 1.15 * truth,
+                "slot {slot}: σ {cal} vs true {truth}"
+            );
+            if biased_slots.contains(&slot.index()) {
+                assert!(
+                    truth > 1e-3,
+                    "slot {slot}: the biased sensor should show ({truth})"
+                );
+            } else {
+                assert!(truth < 0.2e-3, "slot {slot}: σ true {truth}");
+            }
+        }
+    }
+    let mut unbiased = scene.clone();
+    unbiased.sensors.bias.clear();
+    unbiased.name = "two-stations without the bias".into();
+    for (slot, worst, sigmas) in one_station_at_a_time(&unbiased) {
+        assert!(
+            worst < 0.15e-3,
+            "slot {slot}: worst sensor-to-leg error {:.3} mm",
+            worst * 1e3
+        );
+        for (cal, truth) in sigmas {
+            assert!(
+                cal <= 1.15 * truth && truth < 0.2e-3,
+                "slot {slot}: σ {cal} vs true {truth}"
+            );
+        }
+    }
+}

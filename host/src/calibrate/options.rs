@@ -2,6 +2,7 @@
 
 use lighthouse_decode::{Pairing, SampleOptions};
 use lighthouse_geometry::conic::RobustOptions;
+use lighthouse_lh1::Slot;
 
 /// Settings of a calibration.
 #[derive(Debug, Clone, PartialEq)]
@@ -9,6 +10,10 @@ pub struct Options {
     pub pairing: Pairing,
     /// Apply the base station's factory calibration when its info block was received.
     pub fcal: bool,
+    /// Base-station slot whose sweeps are used; `None`: the busiest of each run. In a
+    /// two-station session the stations see the frame from different places, and one
+    /// calibration uses one station's view throughout.
+    pub station: Option<Slot>,
     pub robust: RobustOptions,
     /// A sensor needs at least this many samples on a leg for its ellipse to count.
     pub min_samples: usize,
@@ -44,6 +49,7 @@ impl Default for Options {
         Options {
             pairing: Pairing::InterpolateTheta,
             fcal: true,
+            station: None,
             robust: RobustOptions::default(),
             min_samples: 20,
             min_semi_axis: 2e-4,
@@ -60,12 +66,12 @@ impl Default for Options {
 }
 
 impl Options {
-    /// How the runs' samples are made: the busiest base station of each run.
+    /// How the runs' samples are made: from `station`, or the busiest base station of each run.
     pub fn samples(&self) -> SampleOptions {
         SampleOptions {
             pairing: self.pairing,
             fcal: self.fcal,
-            slot: None,
+            slot: self.station,
         }
     }
 }

@@ -25,6 +25,9 @@ pub struct Args {
     /// Do not apply the base station's factory calibration.
     #[arg(long)]
     pub no_fcal: bool,
+    /// Base-station slot whose sweeps are used (default: the busiest of each run).
+    #[arg(long)]
+    pub station: Option<u8>,
     /// Outlier threshold, in robust standard deviations of the ellipse residuals.
     #[arg(long, default_value_t = 5.0)]
     pub sigmas: f64,
@@ -102,6 +105,9 @@ pub fn run(args: Args) -> Result<i32> {
             swivel_args::check_usable(&recs)?;
             swivel_args::check_seen(&frame, &recs)?;
         }
+        if let Some(s) = args.station {
+            swivel_args::check_station(&recs, s)?;
+        }
         Ok::<(), swivel_args::SwivelArgError>(())
     })();
     if let Err(e) = loaded {
@@ -116,6 +122,9 @@ pub fn run(args: Args) -> Result<i32> {
             Pairing::InterpolateTheta
         },
         fcal: !args.no_fcal,
+        station: args
+            .station
+            .and_then(|s| lighthouse_lh1::Slot::from_index(s as usize)),
         joint: !args.sequential,
         sigma_distance: args.distance_sigma * 1e-3,
         sigma_radius: args.radius_sigma * 1e-3,

@@ -45,19 +45,10 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     }
     let frame = frame_file::read(&args.frame)?;
     let recs = swivel_args::load(&args.swivel, &frame)?;
-    if let Some(station) = args.station {
-        for r in &recs {
-            let seen: std::collections::BTreeSet<u8> = r.decoded.hits.iter().map(|h| h.slot.into()).collect();
-            if !seen.contains(&station) {
-                let seen: Vec<String> = seen.iter().map(u8::to_string).collect();
-                anyhow::bail!(
-                    "--station {station}: leg {} has no sweep of base-station slot {station} (slots seen: {})",
-                    r.leg,
-                    seen.join(", ")
-                );
-            }
-        }
-    }
+    let station = args
+        .station
+        .map(|s| swivel_args::check_station(&recs, s))
+        .transpose()?;
     let mut opts = Options {
         pairing: if args.as_measured {
             Pairing::AsMeasured
@@ -65,9 +56,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
             Pairing::InterpolateTheta
         },
         fcal: !args.no_fcal,
-        station: args
-            .station
-            .and_then(|s| lighthouse_lh1::Slot::from_index(s as usize)),
+        station,
         ..Options::default()
     };
     opts.path.max_rms = args.max_rms;

@@ -5,6 +5,7 @@
 //! so a typo in the last argument does not cost the time of decoding the first ones.
 
 use lighthouse_geometry::rig::FrameSpec;
+use lighthouse_lh1::Slot;
 use std::path::PathBuf;
 
 /// One `--swivel` argument, checked against the frame.
@@ -60,6 +61,11 @@ pub enum SwivelArgError {
         verb: &'static str,
         seen: String,
     },
+    /// `--station SLOT` names a slot that is not a slot, or one a run never saw.
+    #[error(
+        "--station {station}: leg {leg} has no sweep of base-station slot {station} (slots seen: {seen})"
+    )]
+    StationUnseen { station: u8, leg: String, seen: String },
 }
 
 /// Parses `LEG=FILE` arguments against `frame`: every leg must exist, at most once, and every
@@ -206,6 +212,26 @@ pub fn check_seen(frame: &FrameSpec, recs: &[SwivelRecording]) -> Result<(), Swi
         verb: if missing.len() == 1 { "is" } else { "are" },
         sensors: missing.join(", "),
         seen: seen.iter().map(u8::to_string).collect::<Vec<_>>().join(", "),
+    })
+}
+
+/// The slot `--station` asks for, checked against every run: each must hold that station's
+/// sweeps (a calibration or validation from one station's view needs them all).
+pub fn check_station(recs: &[SwivelRecording], station: u8) -> Result<Slot, SwivelArgError> {
+    for r in recs {
+        let seen: std::collections::BTreeSet<u8> = r.decoded.hits.iter().map(|h| h.slot.into()).collect();
+        if !seen.contains(&station) {
+            return Err(SwivelArgError::StationUnseen {
+                station,
+                leg: r.leg.clone(),
+                seen: seen.iter().map(u8::to_string).collect::<Vec<_>>().join(", "),
+            });
+        }
+    }
+    Slot::from_index(station as usize).ok_or_else(|| SwivelArgError::StationUnseen {
+        station,
+        leg: recs.first().map_or_else(String::new, |r| r.leg.clone()),
+        seen: String::new(),
     })
 }
 
