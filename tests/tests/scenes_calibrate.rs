@@ -158,7 +158,10 @@ fn six_sensor_scene() {
 /// then scatter by millimetres, with the true positions as with the calibrated ones. That case
 /// is checked for what it is (the calibration's distances still hold; the spread is that of
 /// the true positions), and the same scene without the bias for station B's own accuracy.
-fn one_station_at_a_time(scene: &Scene) -> Vec<(lighthouse_lh1::Slot, f64, Vec<(f64, f64)>)> {
+/// Per station: the slot, the worst sensor-to-leg error, and per leg (σ calibrated, σ true).
+type PerStation = Vec<(lighthouse_lh1::Slot, f64, Vec<(f64, f64)>)>;
+
+fn one_station_at_a_time(scene: &Scene) -> PerStation {
     let (ex, decoded) = experiment(scene);
     let truth = true_frame(&ex.frame, &ex.truth);
     let runs: Vec<(&str, &Decoded, Option<&str>)> =
