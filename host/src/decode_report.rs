@@ -207,7 +207,7 @@ impl DecodeReport {
         }
         let _ = writeln!(
             t,
-            "windows        {} ({} with the flash time inferred from the station's previous flash)",
+            "windows        {} ({} with the flash time inferred from the sweeping rotor's own flashes)",
             self.windows, self.inferred_windows
         );
         let _ = writeln!(

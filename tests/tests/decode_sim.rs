@@ -306,7 +306,7 @@ fn lost_flashes_whole_windows() {
 #[test]
 fn lost_flashes_of_one_station() {
     // Two stations, each losing 10 % of its flashes on its own (and 1 % of the windows both):
-    // a window whose sweeper's flash is lost is timed from that station's previous flash,
+    // a window whose sweeper's flash is lost is timed from the sweeping rotor's own flashes around it,
     // never from the other's (whose flash train wanders on its own: 3 µs RMS here).
     let mut s = base("two-stations");
     for st in &mut s.stations {
