@@ -10,6 +10,7 @@ use crate::flashes::{sync_range, Flash};
 use crate::pulses::Pulses;
 use crate::windows::Window;
 use lighthouse_lh1::{sweep_angle, Axis, Slot, FIELD_OF_VIEW};
+use lighthouse_wire::Pulse;
 
 /// One sweep hit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,6 +59,38 @@ impl Rejected {
     }
 }
 
+/// The hit a sweep pulse makes in `win`: the angle of the pulse's centre within the window's
+/// period, or none when the centre falls outside the window or the field of view (counted in
+/// `rejected`). One function for the batch and the live decoder, so both read a pulse alike.
+pub(crate) fn sweep_hit(
+    win: &Window,
+    q: &Pulse,
+    hz: f64,
+    seconds: impl Fn(f64) -> f64,
+    rejected: &mut Rejected,
+) -> Option<Hit> {
+    let centre = q.rise as f64 + q.width as f64 / 2.0;
+    let dt = (centre - win.rise) / hz;
+    if !(0.0..=win.period).contains(&dt) {
+        rejected.outside_window += 1;
+        return None;
+    }
+    let angle = sweep_angle(dt, win.period);
+    if angle.abs() > FIELD_OF_VIEW {
+        rejected.out_of_view += 1;
+        return None;
+    }
+    Some(Hit {
+        window: win.number,
+        channel: q.channel,
+        axis: win.axis,
+        slot: win.slot,
+        angle,
+        time: seconds(centre),
+        width: q.width as f64 / hz,
+    })
+}
+
 /// Classifies the pulses of a recording that are not sync pulses into hits, in time order.
 ///
 /// Pulses come in stream order, close to time order, so the flash and the window of each are
@@ -96,25 +129,8 @@ pub fn classify(p: &Pulses, flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>,
             continue;
         }
         let win = &windows[wc - 1];
-        let centre = rise + q.width as f64 / 2.0;
-        let dt = (centre - win.rise) / hz;
-        if dt > win.period {
-            rejected.outside_window += 1;
+        let Some(hit) = sweep_hit(win, q, hz, |t| p.seconds(t), &mut rejected) else {
             continue;
-        }
-        let angle = sweep_angle(dt, win.period);
-        if angle.abs() > FIELD_OF_VIEW {
-            rejected.out_of_view += 1;
-            continue;
-        }
-        let hit = Hit {
-            window: win.number,
-            channel: q.channel,
-            axis: win.axis,
-            slot: win.slot,
-            angle,
-            time: p.seconds(centre),
-            width: q.width as f64 / hz,
         };
         let slot = &mut last[q.channel as usize];
         match slot {

@@ -17,11 +17,11 @@
 //! which is what keeps the latency of a live tracker below a window.
 
 use crate::flashes::{sync_range, Flash, Stretch};
-use crate::hits::{Hit, Rejected};
+use crate::hits::{sweep_hit, Hit, Rejected};
 use crate::slots::{Mode, PAIR_MAX_S};
 use crate::stations::{BaseStation, Stream};
 use crate::windows::Window;
-use lighthouse_lh1::{sweep_angle, Slot, FIELD_OF_VIEW};
+use lighthouse_lh1::Slot;
 use lighthouse_wire::{DecodeStats, Event, EventDecoder, Pulse, Status};
 use std::collections::VecDeque;
 use trail::{Period, RotorTrail};
@@ -308,25 +308,10 @@ impl LiveDecoder {
                 }
             }
         }
-        let centre = rise + q.width as f64 / 2.0;
-        let dt = (centre - win.rise) / hz;
-        if dt > win.period || dt < 0.0 {
-            self.rejected.outside_window += 1;
+        // `seconds` without borrowing `self`, whose rejection counts the call updates.
+        let origin = self.origin.unwrap_or(0) as f64;
+        let Some(hit) = sweep_hit(&win, &q, hz, |t| (t - origin) / hz, &mut self.rejected) else {
             return;
-        }
-        let angle = sweep_angle(dt, win.period);
-        if angle.abs() > FIELD_OF_VIEW {
-            self.rejected.out_of_view += 1;
-            return;
-        }
-        let hit = Hit {
-            window: win.number,
-            channel: q.channel,
-            axis: win.axis,
-            slot: win.slot,
-            angle,
-            time: self.seconds(centre),
-            width: q.width as f64 / hz,
         };
         let Some(open) = self.open.as_mut() else { return };
         match open.hits.iter_mut().find(|h| h.0.channel == q.channel) {
