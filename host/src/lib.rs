@@ -4,6 +4,7 @@
 //! `lighthouse_decode`; this crate runs the pipelines on its output.
 //! * [`calibrate`], [`validate`], [`kappa_map`]: the seed paper's method on decoded recordings,
 //!   built on the pure math of `lighthouse_geometry`.
+//! * [`stations`]: the base stations' poses from a known object both see (`lighthouse stations`).
 //! * [`io`] reads and writes files and serial ports (recordings, frame files, reports).
 //! * [`plot`] draws the figures (SVG).
 //! * [`cli`] is one thin module per subcommand.
@@ -14,4 +15,5 @@ pub mod decode_report;
 pub mod io;
 pub mod kappa_map;
 pub mod plot;
+pub mod stations;
 pub mod validate;

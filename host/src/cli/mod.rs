@@ -12,6 +12,7 @@ pub mod kappa;
 pub mod legs;
 pub mod record;
 pub mod simulate;
+pub mod stations;
 pub mod validate;
 
 /// Measure where the light sensors sit on a lighthouse-tracked object, and track it.
@@ -46,6 +47,8 @@ pub enum Command {
     Import(import::Args),
     /// Write a frame's sensors in another tool's format (a libsurvive device configuration).
     Export(export::Args),
+    /// Solve the base stations' poses in one world frame from recordings of a known object both see.
+    Stations(stations::Args),
 }
 
 /// Runs one subcommand; returns the process exit code on success.
@@ -62,5 +65,6 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Kappa(a) => kappa::run(a),
         Command::Import(a) => import::run(a),
         Command::Export(a) => export::run(a),
+        Command::Stations(a) => stations::run(a),
     }
 }
