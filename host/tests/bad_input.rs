@@ -671,6 +671,42 @@ fn cases() -> Vec<Case> {
         ),
     ]);
 
+    // stations.
+    // The paper frame without its fourth sensor.
+    let frame = vector_frame();
+    let fourth = frame.match_indices("[[sensor]]").nth(3).unwrap().0;
+    let legs = frame.find("[[leg]]").unwrap();
+    let three = format!("{}{}", &frame[..fourth], &frame[legs..]);
+    all.extend([
+        case(
+            "stations: no such recording",
+            "stations --frame good.toml nosuch.lhs --out s.toml",
+            &["cannot read nosuch.lhs: No such file or directory"],
+        ),
+        case(
+            "stations: a recording of one station",
+            "stations --frame good.toml l1.lhs --out s.toml --json s.json",
+            &["l1.lhs: only base station slot 0 sweeps the object in this recording; `stations` needs both stations seen"],
+        ),
+        case(
+            "stations: frame of three sensors",
+            "stations --frame three.toml l1.lhs --out s.toml",
+            &["three.toml: the frame has 3 sensors; `stations` needs at least 4"],
+        )
+        .with("three.toml", three),
+        case(
+            "stations: never seen by both stations at once",
+            "stations --frame good.toml apart.csv --out s.toml --motion moving",
+            &["the object is never seen by both stations at once: no A/B cycle has angles of at least 4 sensors on both axes from each station"],
+        )
+        .with("apart.csv", apart_hits()),
+        case(
+            "stations: an empty recording",
+            "stations --frame good.toml empty --out s.toml",
+            &["empty: the file is empty"],
+        ),
+    ]);
+
     // gateware.
     all.extend([
         case(
@@ -764,6 +800,32 @@ fn cases() -> Vec<Case> {
         ),
     ]);
     all
+}
+
+/// A hits CSV of a moving object (`shared/spec/cli-and-files.md`) that station 0 sees for its
+/// first 0.2 s and station 1 only after 0.5 s: never both in one A/B cycle.
+fn apart_hits() -> String {
+    let mut out = String::from("time,channel,axis,angle,width,station\n");
+    for w in 0..120u32 {
+        let slot = if w < 24 {
+            0
+        } else if w >= 60 {
+            1
+        } else {
+            continue;
+        };
+        let t0 = f64::from(w) / 120.0;
+        for ch in 0..4u32 {
+            for axis in 0..2u32 {
+                let angle = 0.01 * f64::from(ch) + 0.02 * f64::from(axis) + 1e-4 * f64::from(w);
+                out.push_str(&format!(
+                    "{:.6},{ch},{axis},{angle:.6},0.00001,{slot}\n",
+                    t0 + 1e-3 * f64::from(ch)
+                ));
+            }
+        }
+    }
+    out
 }
 
 fn leak(s: String) -> &'static str {

@@ -224,14 +224,16 @@ fn real_still_tracker_stations() {
     let libs = single_station_disagreement(&object, &obs, &world(&theirs));
     let (dp, dr) = difference(&relative(&solved), &relative(&theirs));
     println!(
-        "T20: the device from each station alone {:.3} mm / {:.4}° apart with the solved stations, {:.1} mm / {:.2}° with libsurvive's; station 1 {:.1} mm and {:.2}° from libsurvive's",
-        ours.0 * 1e3,
+        "T20: the device from each station alone {:.2} µm / {:.5}° apart with the solved stations, {:.1} mm / {:.2}° with libsurvive's; station 1 {:.1} mm and {:.2}° from libsurvive's",
+        ours.0 * 1e6,
         ours.1.to_degrees(),
         libs.0 * 1e3,
         libs.1.to_degrees(),
         dp * 1e3,
         dr.to_degrees()
     );
+    // One still pose and station 1's six unknowns: the static solve makes the two views agree
+    // nearly by construction (what is left is the robust weighting and the rejected angles).
     assert!(ours.0 < 1e-3 && ours.1 < 0.05f64.to_radians(), "{ours:?}");
     assert!(dp < 0.15 && dr < 3f64.to_radians());
 
@@ -281,6 +283,31 @@ fn real_still_tracker_stations() {
         json(&d.join("twice.json"))["samples"].as_array().unwrap().len(),
         2
     );
+
+    // The same angles as a hits CSV: no OOTX, so no ids and no factory calibration (warned).
+    lighthouse(d, &["decode", &lhs, "--csv", "hits.csv"]);
+    let (_, err) = lighthouse(
+        d,
+        &[
+            "stations",
+            "--frame",
+            &frame_name,
+            "hits.csv",
+            "--out",
+            "csv.toml",
+        ],
+    );
+    assert!(err.contains("warning: no OOTX data from station slot 0"), "{err}");
+    let csv = stations_file::read(&d.join("csv.toml")).unwrap();
+    assert!(csv.stations.iter().all(|s| s.id.is_none() && s.fcal.is_none()));
+    let (dp, dr) = difference(&relative(&csv), &relative(&solved));
+    println!(
+        "T20 from its hits CSV (no factory calibration): station 1 {:.1} mm and {:.2}° from the solve with it",
+        dp * 1e3,
+        dr.to_degrees()
+    );
+    // Measured 53 mm and 4.9°: the OOTX phase offsets of 0x0AA54F65 alone are 3.4° and 3.6°.
+    assert!(dp < 0.2 && dr < 8f64.to_radians());
 
     // W = slot 1's frame: the same pair.
     lighthouse(
