@@ -188,12 +188,9 @@ pub fn solve_near(
     }
     let o = [object[0], object[1], object[2]];
     let m = [image[0], image[1], image[2]];
-    let cands = p3p::solve(&o, &m);
-    let best = cands
-        .iter()
-        .min_by(|a, b| a.distance_to(reference).total_cmp(&b.distance_to(reference)))
-        .ok_or(PoseError::NoSolution)?;
-    Ok(refine(object, image, best, &LmOptions::default()))
+    // The candidate nearest to the reference, polishing only it when that is unambiguous.
+    let best = p3p::solve_nearest(&o, &m, reference).ok_or(PoseError::NoSolution)?;
+    Ok(refine(object, image, &best, &LmOptions::default()))
 }
 
 fn best_refined(

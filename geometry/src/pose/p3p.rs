@@ -47,19 +47,39 @@ fn eval(p: &Poly, x: f64) -> (f64, f64) {
 /// rounding (within 8 ε of the size of its terms: a double root, which has no sign change)
 /// counts as one root, as the companion method's "imaginary part below 1e-6" did; two simple
 /// roots closer than ~1e-7 (relative) are taken for such a double root.
+#[cfg(test)]
 fn real_roots(p: &Poly) -> Vec<f64> {
-    let scale = p.iter().fold(0.0f64, |m, c| m.max(c.abs()));
-    if scale == 0.0 || !scale.is_finite() {
-        return Vec::new();
-    }
-    let p: Poly = p.map(|c| c / scale);
-    let deg = (0..5).rev().find(|&i| p[i].abs() > 1e-14).unwrap_or(0);
-    let (roots, n) = roots_upto(&p, deg);
+    let (roots, n) = roots_above(p, f64::NEG_INFINITY);
     roots[..n].to_vec()
 }
 
-/// Real roots of `p` (leading coefficient `p[deg]`, non-zero) in ascending order, and how many.
-fn roots_upto(p: &Poly, deg: usize) -> ([f64; 4], usize) {
+/// The real roots of [`real_roots`] that are above `floor` (a P3P depth ratio is positive),
+/// without finding the others: each root is bracketed and polished on its own interval, so
+/// the ones kept are bit for bit those of [`real_roots`], and the intervals that lie at or
+/// below `floor` (a root there would be thrown away) are skipped.
+fn roots_above(p: &Poly, floor: f64) -> ([f64; 4], usize) {
+    let scale = p.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return ([0.0; 4], 0);
+    }
+    let p: Poly = p.map(|c| c / scale);
+    let deg = (0..5).rev().find(|&i| p[i].abs() > 1e-14).unwrap_or(0);
+    let (mut roots, n) = roots_upto(&p, deg, floor);
+    // Degrees 1 and 2 are closed forms: keep what is above the floor.
+    let mut k = 0;
+    for i in 0..n {
+        if roots[i] > floor {
+            roots[k] = roots[i];
+            k += 1;
+        }
+    }
+    (roots, k)
+}
+
+/// Real roots of `p` (leading coefficient `p[deg]`, non-zero) in ascending order, and how many;
+/// for degree 3 and up, the intervals (and double roots) at or below `floor` are skipped (the
+/// roots of the derivative, which bound the intervals, are all found).
+fn roots_upto(p: &Poly, deg: usize, floor: f64) -> ([f64; 4], usize) {
     let mut out = [0.0; 4];
     let mut n = 0;
     match deg {
@@ -91,7 +111,7 @@ fn roots_upto(p: &Poly, deg: usize) -> ([f64; 4], usize) {
             for i in 1..=deg {
                 dp[i - 1] = i as f64 * p[i];
             }
-            let (crit, nc) = roots_upto(&dp, deg - 1);
+            let (crit, nc) = roots_upto(&dp, deg - 1, f64::NEG_INFINITY);
             let mut knots = [0.0; 5];
             knots[0] = -bound;
             let mut nk = 1;
@@ -113,8 +133,14 @@ fn roots_upto(p: &Poly, deg: usize) -> ([f64; 4], usize) {
             };
             for w in 0..nk - 1 {
                 let (lo, hi) = (knots[w], knots[w + 1]);
+                if hi <= floor {
+                    continue;
+                }
                 let (flo, fhi) = (eval(p, lo).0, eval(p, hi).0);
                 if w > 0 && flo.abs() <= 8.0 * f64::EPSILON * size(lo) {
+                    if lo <= floor {
+                        continue;
+                    }
                     // A critical point on the axis: a double root (counted once).
                     if n == 0 || out[n - 1] != lo {
                         out[n] = lo;
@@ -206,59 +232,169 @@ fn align(b: &[Vector3<f64>; 3], c: &[Vector3<f64>; 3]) -> Option<BToC> {
     Some(BToC::from_matrix_unchecked(r, cc - r * cb))
 }
 
-/// All poses (up to four) that image the three sensors `object` exactly at `image`, with every
-/// sensor in front of the lighthouse.
-pub fn solve(object: &[Point<B>; 3], image: &[ImagePoint; 3]) -> Vec<BToC> {
-    let y: Vec<Vector3<f64>> = image.iter().map(|m| m.ray().coords).collect();
-    let object = object.map(|s| s.coords);
-    let d2 = |i: usize, j: usize| (object[i] - object[j]).norm_squared();
-    let scale = d2(0, 2);
-    if scale <= 0.0 || !scale.is_finite() {
-        return Vec::new();
+/// The quartic of a P3P problem and what turns its roots into poses.
+struct Setup {
+    y: [Vector3<f64>; 3],
+    object: [Vector3<f64>; 3],
+    scale: f64,
+    a: [f64; 3],
+    c: [f64; 3],
+    num: [f64; 3],
+    den: [f64; 2],
+    quartic: Poly,
+}
+
+impl Setup {
+    fn new(object: &[Point<B>; 3], image: &[ImagePoint; 3]) -> Option<Setup> {
+        let y = image.map(|m| m.ray().coords);
+        let object = object.map(|s| s.coords);
+        let d2 = |i: usize, j: usize| (object[i] - object[j]).norm_squared();
+        let scale = d2(0, 2);
+        if scale <= 0.0 || !scale.is_finite() {
+            return None;
+        }
+        // Work with d₁₃ = 1 so the quartic's coefficients are O(1).
+        let (a12, a13, a23) = (d2(0, 1) / scale, 1.0, d2(1, 2) / scale);
+        let (c12, c13, c23) = (y[0].dot(&y[1]), y[0].dot(&y[2]), y[1].dot(&y[2]));
+        let g = [1.0, -2.0 * c13, 1.0]; // 1 + v² − 2 c₁₃ v
+        let k = a12 - a23;
+        let num = [-a13 + k, -2.0 * c13 * k, a13 + k]; // u = num / den
+        let den = [-2.0 * a13 * c12, 2.0 * a13 * c23];
+        // a₁₃ (u² − 2 c₁₂ u + 1) = a₁₂ g, times den²:
+        let nn = mul(&num, &num);
+        let nd = mul(&num, &den);
+        let dd = mul(&den, &den);
+        let gdd = mul(&g, &dd);
+        let mut quartic = [0.0; 5];
+        for i in 0..5 {
+            quartic[i] = a13 * (nn[i] - 2.0 * c12 * nd[i] + dd[i]) - a12 * gdd[i];
+        }
+        Some(Setup {
+            y,
+            object,
+            scale,
+            a: [a12, a13, a23],
+            c: [c12, c13, c23],
+            num,
+            den,
+            quartic,
+        })
     }
-    // Work with d₁₃ = 1 so the quartic's coefficients are O(1).
-    let (a12, a13, a23) = (d2(0, 1) / scale, 1.0, d2(1, 2) / scale);
-    let (c12, c13, c23) = (y[0].dot(&y[1]), y[0].dot(&y[2]), y[1].dot(&y[2]));
-    let g = [1.0, -2.0 * c13, 1.0]; // 1 + v² − 2 c₁₃ v
-    let k = a12 - a23;
-    let num = [-a13 + k, -2.0 * c13 * k, a13 + k]; // u = num / den
-    let den = [-2.0 * a13 * c12, 2.0 * a13 * c23];
-    // a₁₃ (u² − 2 c₁₂ u + 1) = a₁₂ g, times den²:
-    let nn = mul(&num, &num);
-    let nd = mul(&num, &den);
-    let dd = mul(&den, &den);
-    let gdd = mul(&g, &dd);
-    let mut quartic = [0.0; 5];
-    for i in 0..5 {
-        quartic[i] = a13 * (nn[i] - 2.0 * c12 * nd[i] + dd[i]) - a12 * gdd[i];
-    }
-    let mut out: Vec<BToC> = Vec::new();
-    for v in real_roots(&quartic) {
+
+    /// The unpolished depths of root `v`, `None` where the root is inadmissible.
+    fn depths(&self, v: f64) -> Option<[f64; 3]> {
+        let (num, den) = (&self.num, &self.den);
         let dv = den[0] + den[1] * v;
         if v <= 0.0 || dv.abs() < 1e-14 {
-            continue;
+            return None;
         }
         let u = (num[0] + num[1] * v + num[2] * v * v) / dv;
-        let gv = 1.0 + v * v - 2.0 * c13 * v;
+        let gv = 1.0 + v * v - 2.0 * self.c[1] * v;
         if u <= 0.0 || gv <= 0.0 {
-            continue;
+            return None;
         }
-        let l1 = (a13 / gv).sqrt();
-        let lam = polish_depths([l1, u * l1, v * l1], [c12, c13, c23], [a12, a13, a23]);
+        let l1 = (self.a[1] / gv).sqrt();
+        Some([l1, u * l1, v * l1])
+    }
+
+    /// The pose of depths `lam` (polished or not), `None` for a spurious root (one that fails
+    /// the third side) or a degenerate triangle.
+    fn pose(&self, lam: [f64; 3]) -> Option<BToC> {
+        let (y, scale) = (&self.y, self.scale);
         let sc = scale.sqrt();
         let pts = [y[0] * (lam[0] * sc), y[1] * (lam[1] * sc), y[2] * (lam[2] * sc)];
         // A spurious root (from the squared elimination) fails the third side.
         let d23 = (pts[1] - pts[2]).norm_squared() / scale;
-        if (d23 - a23).abs() > 1e-6 * (1.0 + a23) {
-            continue;
+        if (d23 - self.a[2]).abs() > 1e-6 * (1.0 + self.a[2]) {
+            return None;
         }
-        if let Some(p) = align(&object, &pts) {
-            if p.matrix().iter().all(|x| x.is_finite()) && !out.iter().any(|q| q.distance_to(&p) < 1e-9) {
+        align(&self.object, &pts).filter(|p| p.matrix().iter().all(|x| x.is_finite()))
+    }
+
+    fn polished(&self, v: f64) -> Option<BToC> {
+        let lam = polish_depths(self.depths(v)?, self.c, self.a);
+        self.pose(lam)
+    }
+}
+
+/// All poses (up to four) that image the three sensors `object` exactly at `image`, with every
+/// sensor in front of the lighthouse.
+pub fn solve(object: &[Point<B>; 3], image: &[ImagePoint; 3]) -> Vec<BToC> {
+    let Some(setup) = Setup::new(object, image) else {
+        return Vec::new();
+    };
+    let mut out: Vec<BToC> = Vec::new();
+    // Only positive depth ratios make poses: the roots at or below zero are not looked for.
+    let (roots, n) = roots_above(&setup.quartic, 0.0);
+    for &v in &roots[..n] {
+        if let Some(p) = setup.polished(v) {
+            if !out.iter().any(|q| q.distance_to(&p) < 1e-9) {
                 out.push(p);
             }
         }
     }
     out
+}
+
+/// How much nearer to the reference the nearest unpolished candidate must be than every other
+/// one, and how far apart any two must be, for [`solve_nearest`] to polish that one alone.
+/// Polishing moves a candidate by the rounding of its root (~1e-12 in [`BToC::distance_to`]'s
+/// units) except near a double root, where two candidates come close and the rule does not
+/// apply.
+pub const NEAREST_MARGIN: f64 = 1e-6;
+
+/// The pose of [`solve`] nearest to `reference` (the first of equal distances), as
+/// `solve(..).min_by(distance to reference)` gives it, bit for bit: when the nearest of the
+/// unpolished candidates is clearly the nearest and no two candidates are close
+/// ([`NEAREST_MARGIN`]), only it is polished (the others' Gauss–Newton steps are most of a
+/// P3P solve's time after its roots); otherwise every candidate is polished as in [`solve`].
+pub fn solve_nearest(object: &[Point<B>; 3], image: &[ImagePoint; 3], reference: &BToC) -> Option<BToC> {
+    let setup = Setup::new(object, image)?;
+    let (roots, n) = roots_above(&setup.quartic, 0.0);
+    let mut rough: [Option<(f64, BToC)>; 4] = [None; 4];
+    let mut clear = true;
+    for (k, &v) in roots[..n].iter().enumerate() {
+        let Some(lam) = setup.depths(v) else {
+            continue;
+        };
+        // A candidate the third side rejects unpolished may pass polished: no shortcut.
+        let Some(p) = setup.pose(lam) else {
+            clear = false;
+            break;
+        };
+        rough[k] = Some((p.distance_to(reference), p));
+    }
+    if clear {
+        let mut best: Option<(usize, f64)> = None;
+        for (k, r) in rough.iter().enumerate() {
+            if let Some((d, _)) = r {
+                if best.is_none_or(|(_, b)| *d < b) {
+                    best = Some((k, *d));
+                }
+            }
+        }
+        let (k, d) = best?;
+        let p = rough[k]?.1;
+        let separated = rough.iter().enumerate().all(|(j, r)| match r {
+            Some((dj, q)) if j != k => {
+                *dj > d + NEAREST_MARGIN
+                    && rough[..j]
+                        .iter()
+                        .flatten()
+                        .all(|(_, o)| o.distance_to(q) > NEAREST_MARGIN)
+                    && p.distance_to(q) > NEAREST_MARGIN
+            }
+            _ => true,
+        });
+        if separated {
+            if let Some(best) = setup.polished(roots[k]) {
+                return Some(best);
+            }
+        }
+    }
+    solve(object, image)
+        .into_iter()
+        .min_by(|a, b| a.distance_to(reference).total_cmp(&b.distance_to(reference)))
 }
 
 /// Indices of three sensors spanning a large triangle (largest area among the first few
@@ -369,6 +505,54 @@ mod tests {
         }
         eprintln!("worst P3P pose error {worst:e}");
         assert!(worst < 1e-9, "{worst}");
+    }
+
+    /// `solve_nearest` is, bit for bit, the nearest of `solve`'s poses, whether the reference is
+    /// near one of them (the shortcut) or halfway between two (the full path); and the roots
+    /// above a floor are exactly the roots above it.
+    #[test]
+    fn the_nearest_pose_is_the_nearest_of_all_bit_for_bit() {
+        let mut rng = Lcg(7);
+        let frame = cube_frame();
+        let mut shortcut = 0;
+        for i in 0..400 {
+            let truth = random_pose(&mut rng);
+            let obj = [frame[0], frame[3], frame[6]];
+            let img = [
+                truth.project(&obj[0]),
+                truth.project(&obj[1]),
+                truth.project(&obj[2]),
+            ];
+            let all = solve(&obj, &img);
+            let reference = match (i % 3, all.len()) {
+                (0, _) | (_, 0 | 1) => nudged(
+                    &truth,
+                    Vector3::new(1e-3, -2e-3, 5e-4),
+                    Vector3::new(1e-3, 0.0, -1e-3),
+                ),
+                // Between two candidates: the shortcut must not decide.
+                (1, _) => BToC::from_matrix_unchecked(
+                    *all[0].matrix(),
+                    (all[0].translation + all[1].translation) / 2.0,
+                ),
+                _ => all[1],
+            };
+            let want = all
+                .iter()
+                .min_by(|a, b| a.distance_to(&reference).total_cmp(&b.distance_to(&reference)))
+                .copied();
+            let got = solve_nearest(&obj, &img, &reference);
+            assert_eq!(got, want, "case {i}");
+            let setup = Setup::new(&obj, &img).unwrap();
+            let (r, n) = roots_above(&setup.quartic, 0.0);
+            let every: Vec<f64> = real_roots(&setup.quartic)
+                .into_iter()
+                .filter(|&v| v > 0.0)
+                .collect();
+            assert_eq!(&r[..n], &every[..]);
+            shortcut += usize::from(all.len() > 1 && i % 3 == 0);
+        }
+        assert!(shortcut > 50);
     }
 
     #[test]

@@ -61,14 +61,31 @@ pub fn triplet_poses(
 }
 
 /// The paper's estimate of a frame-B point `point` in frame C: trimmed mean over triplets.
+///
+/// The same as mapping `point` by every pose of [`triplet_poses`], without collecting the
+/// triplets and their poses first (this runs for every sample of a validation).
 pub fn triplet_point(
     object: &[Point<B>],
     image: &[ImagePoint],
     reference: &BToC,
     point: &Point<B>,
 ) -> Result<Point<C>, PoseError> {
-    let poses = triplet_poses(object, image, reference)?;
-    let pts: Vec<Point<C>> = poses.iter().map(|(_, p)| p.transform(point)).collect();
+    super::check_inputs(object, image)?;
+    let n = object.len();
+    let mut pts: Vec<Point<C>> = Vec::with_capacity(n * (n - 1) * (n - 2) / 6);
+    for i in 0..n {
+        for j in i + 1..n {
+            for k in j + 1..n {
+                let o = [object[i], object[j], object[k]];
+                let m = [image[i], image[j], image[k]];
+                if let Ok(sol) = solve_near(&o, &m, reference) {
+                    if sol.rms.is_finite() {
+                        pts.push(sol.pose.transform(point));
+                    }
+                }
+            }
+        }
+    }
     trimmed_mean(&pts, TRIM_FRACTION).ok_or(PoseError::NoSolution)
 }
 

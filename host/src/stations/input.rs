@@ -14,6 +14,9 @@ use lighthouse_geometry::track::Observation;
 use lighthouse_lh1::{Fcal, Slot};
 use std::path::{Path, PathBuf};
 
+/// A station's OOTX id and factory calibration, when a full OOTX frame arrived.
+pub type Ootx = Option<(u32, Fcal)>;
+
 /// One recording's angles of the frame's sensors and its stations' OOTX data.
 #[derive(Debug, Clone)]
 pub struct Segment {
@@ -21,7 +24,7 @@ pub struct Segment {
     /// Angles of the frame's sensors (`sensor` indexes the frame's sensors, `station` the slot).
     pub observations: Vec<Observation>,
     /// Per slot: the OOTX id and factory calibration, when a full OOTX frame arrived.
-    pub ootx: [Option<(u32, Fcal)>; 2],
+    pub ootx: [Ootx; 2],
     /// Sweep hits per slot, all channels (before keeping the frame's sensors).
     pub hits: [usize; 2],
 }
@@ -104,7 +107,7 @@ pub fn read(path: &Path, channels: &[u8]) -> Result<Segment> {
 /// Per slot, the OOTX id and calibration common to every segment that has one; an error when
 /// two segments disagree. Warnings (a slot without OOTX anywhere) are returned for the caller
 /// to print.
-pub fn common_ootx(segments: &[Segment]) -> Result<([Option<(u32, Fcal)>; 2], Vec<String>)> {
+pub fn common_ootx(segments: &[Segment]) -> Result<([Ootx; 2], Vec<String>)> {
     let mut out = [None; 2];
     let mut warnings = Vec::new();
     for slot in Slot::BOTH {
