@@ -44,9 +44,11 @@ const SEGMENT_SHIFT: u32 = 40;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum MotionChoice {
-    /// Decided from the data ([`motion`]).
+    /// Decide from the data: still unless a recording's per-cycle poses spread beyond their noise.
     Auto,
+    /// One pose of the object for all angles of a recording.
     Static,
+    /// A pose and its rates per A/B cycle, each angle at its own time.
     Moving,
 }
 
