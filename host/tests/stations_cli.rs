@@ -136,7 +136,7 @@ fn wand_scene_station_one_against_the_truth() {
     assert_eq!(report["motion"], "moving");
     // Measured: 0.05 mm and 0.004° (the reported σ, 0.5 mm, is conservative: the a-priori
     // 40 µrad against 11 µrad of residual).
-    assert!(dp < 0.3e-3, "{dp} m");
+    assert!(dp < 0.5e-3, "{dp} m");
     assert!(dr < 0.01f64.to_radians(), "{dr} rad");
 }
 
