@@ -14,4 +14,5 @@ pub mod decode_report;
 pub mod io;
 pub mod kappa_map;
 pub mod plot;
+pub mod track;
 pub mod validate;

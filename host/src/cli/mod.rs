@@ -12,6 +12,7 @@ pub mod kappa;
 pub mod legs;
 pub mod record;
 pub mod simulate;
+pub mod track;
 pub mod validate;
 
 /// Measure where the light sensors sit on a lighthouse-tracked object, and track it.
@@ -44,6 +45,8 @@ pub enum Command {
     Kappa(kappa::Args),
     /// Convert another tool's recording (libsurvive) into recordings, frame and stations files.
     Import(import::Args),
+    /// Track the 6-DoF pose of an object with known sensor positions from one or two base stations.
+    Track(track::Args),
     /// Write a frame's sensors in another tool's format (a libsurvive device configuration).
     Export(export::Args),
 }
@@ -61,6 +64,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Validate(a) => validate::run(a),
         Command::Kappa(a) => kappa::run(a),
         Command::Import(a) => import::run(a),
+        Command::Track(a) => track::run(a),
         Command::Export(a) => export::run(a),
     }
 }

@@ -2,4 +2,5 @@
 
 pub mod calibration;
 pub mod kappa;
+pub mod track;
 pub mod validation;

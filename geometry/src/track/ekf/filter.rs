@@ -315,11 +315,18 @@ impl<const N: usize> Filter<N> {
     }
 
     /// One window's angles (any order; one station, one window): see `Ekf::update_window`.
-    pub fn update_window(&mut self, window: &[Observation], gate: f64) -> WindowUpdate {
+    /// `each` is told what became of every angle (by its index in `window`); an angle screened
+    /// out as an outlier is `Update::Gated` with its leave-one-out residual and distance.
+    pub fn update_window(
+        &mut self,
+        window: &[Observation],
+        gate: f64,
+        mut each: impl FnMut(usize, Update),
+    ) -> WindowUpdate {
         let mut out = WindowUpdate::default();
         let mut order: Vec<usize> = (0..window.len()).collect();
         order.sort_by(|&a, &b| window[a].time.total_cmp(&window[b].time));
-        let mut outlier = vec![false; window.len()];
+        let mut outlier: Vec<Option<(f64, f64)>> = vec![None; window.len()];
         let same = window
             .iter()
             .all(|o| (o.station, o.window) == (window[0].station, window[0].window));
@@ -365,13 +372,14 @@ impl<const N: usize> Filter<N> {
                     if t.is_nan() || t <= gate {
                         break;
                     }
-                    outlier[idx[active[worst]]] = true;
+                    outlier[idx[active[worst]]] = Some((r[active[worst]], t));
                     active.remove(worst);
                 }
             }
         }
         for i in order {
-            if outlier[i] {
+            if let Some((residual, distance)) = outlier[i] {
+                each(i, Update::Gated { residual, distance });
                 let o = &window[i];
                 if let Some(c) = self.counts.get_mut(o.station * self.object.len() + o.sensor) {
                     c[o.axis.index()].gated += 1;
@@ -380,11 +388,13 @@ impl<const N: usize> Filter<N> {
                 out.outliers += 1;
                 continue;
             }
-            match self.update(&window[i]) {
+            let u = self.update(&window[i]);
+            match u {
                 Update::Accepted { .. } => out.accepted += 1,
                 Update::Gated { .. } => out.gated += 1,
                 Update::Skipped(_) => out.skipped += 1,
             }
+            each(i, u);
         }
         out
     }

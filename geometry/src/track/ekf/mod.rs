@@ -407,6 +407,19 @@ impl Ekf {
     /// is updated as it comes).
     pub fn update_window(&mut self, window: &[Observation]) -> WindowUpdate {
         let gate = self.options().window_gate;
-        each!(&mut self.0, f => f.update_window(window, gate))
+        each!(&mut self.0, f => f.update_window(window, gate, |_, _| {}))
+    }
+
+    /// [`Ekf::update_window`], telling `each` what became of every angle (its index in
+    /// `window`, and the [`Update`]; an angle the screen dropped is `Gated` with its
+    /// leave-one-out residual and distance): what a tracker needs for per-sensor residuals.
+    pub fn update_window_each(&mut self, window: &[Observation], each: impl FnMut(usize, Update)) -> WindowUpdate {
+        let gate = self.options().window_gate;
+        each!(&mut self.0, f => f.update_window(window, gate, each))
+    }
+
+    /// The current angle noise of one station's angles (radians).
+    pub fn angle_sigma(&self, station: usize) -> Option<f64> {
+        each!(&self.0, f => f.variance.get(station).map(|v| v.sqrt()))
     }
 }

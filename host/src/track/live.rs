@@ -1,0 +1,295 @@
+//! `track --port`: poses from a serial port as the bytes come.
+//!
+//! A reader thread owns the port and hands chunks over a channel, so the decoder and the
+//! estimator never wait on a read and a quiet line is noticed (the open window is closed after
+//! [`QUIET`], which keeps a pose's latency below a window). `LiveDecoder` turns bytes into
+//! closed windows; each window's angles go to the same [`Tracker`] as a file's, and each pose is
+//! written to the CSV and flushed at once — whatever ends the run (Ctrl-C, the port vanishing,
+//! a stations-file id that does not match), the poses so far are on disk.
+//!
+//! Stations become known as their OOTX blocks arrive (a few seconds into a session). A station
+//! whose factory calibration is still unknown (none in the stations file, and not `--no-fcal`)
+//! is not tracked until its block arrives: angles taken as ideal would give poses
+//! centimetres off, with confidence. Without a stations file the station is `--station`, or
+//! slot 0.
+
+use super::input::{AngleHit, Ootx};
+use super::object::{Object, UnknownChannels};
+use super::report::RowWriter;
+use super::setup::{FcalSource, Setup};
+use super::{observations, TrackError, TrackOptions, TrackedPose, Tracker};
+use crate::io::serial::{open_port, TimedRead};
+use crate::io::track_csv;
+use anyhow::{Context, Result};
+use lighthouse_decode::{LiveDecoder, LiveEvent};
+use lighthouse_geometry::stations::StationsSpec;
+use lighthouse_lh1::Slot;
+use std::io::{ErrorKind, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// A line quiet this long closes the open window.
+pub const QUIET: Duration = Duration::from_millis(20);
+/// The status line is redrawn this often.
+pub const STATUS_PERIOD: Duration = Duration::from_millis(250);
+
+/// What a live run needs.
+#[derive(Debug, Clone)]
+pub struct LiveOptions {
+    pub port: String,
+    pub baud: u32,
+    pub out: PathBuf,
+    pub seconds: Option<Duration>,
+}
+
+/// How a live run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LiveEnd {
+    Interrupted,
+    TimeLimit,
+    /// The port closed or vanished (the reason), poses so far kept.
+    PortClosed(String),
+    /// The input contradicted the setup (a stations-file id, a station it lacks).
+    Refused(String),
+}
+
+/// The result of a live run.
+#[derive(Debug, Clone)]
+pub struct LiveRun {
+    pub poses: Vec<TrackedPose>,
+    pub tracker: Option<Tracker>,
+    pub setup: Setup,
+    pub unknown: UnknownChannels,
+    pub span: f64,
+    pub end: LiveEnd,
+}
+
+/// The status line.
+pub fn status_line(elapsed: f64, bytes: u64, poses: usize, last: Option<&TrackedPose>, waiting: &str) -> String {
+    let mut s = format!("{elapsed:6.1} s  {:>9} B  {poses} poses", bytes);
+    if let Some(p) = last {
+        let x = p.pose.position;
+        s.push_str(&format!(
+            "  at ({:+.4}, {:+.4}, {:+.4}) m, rms {:.0} µrad",
+            x.x,
+            x.y,
+            x.z,
+            p.rms * 1e6
+        ));
+    }
+    if !waiting.is_empty() {
+        s.push_str("  ");
+        s.push_str(waiting);
+    }
+    s
+}
+
+/// Tracks from the port until Ctrl-C (`stop`), `seconds`, or the port closes. `stations`: the
+/// stations file and its name. Errors only for what prevents starting (port, output file).
+pub fn run(
+    opts: &LiveOptions,
+    object: &Object,
+    stations: Option<(&StationsSpec, &str)>,
+    options: &TrackOptions,
+    stop: &AtomicBool,
+    mut status: impl FnMut(&str),
+) -> Result<LiveRun> {
+    let port = open_port(&opts.port, opts.baud)?;
+    let node = PathBuf::from(&opts.port);
+    let vanished = move || cfg!(unix) && !node.exists();
+    run_from(port, vanished, opts, object, stations, options, stop, &mut status)
+}
+
+fn describe(e: &std::io::Error) -> String {
+    match e.kind() {
+        ErrorKind::BrokenPipe => format!("the far end hung up ({e})"),
+        _ => format!("read failed: {e}"),
+    }
+}
+
+/// [`run`] over any byte source.
+#[allow(clippy::too_many_arguments)]
+pub fn run_from(
+    mut source: impl TimedRead + Send + 'static,
+    vanished: impl Fn() -> bool + Send + 'static,
+    opts: &LiveOptions,
+    object: &Object,
+    stations: Option<(&StationsSpec, &str)>,
+    options: &TrackOptions,
+    stop: &AtomicBool,
+    status: &mut dyn FnMut(&str),
+) -> Result<LiveRun> {
+    let input = format!("serial port {}", opts.port);
+    let file_name = stations.map_or(String::new(), |(_, f)| f.to_string());
+    let mut setup = match stations {
+        Some((spec, file)) => Setup::from_file(spec, &[None, None], options.fcal, file, &input)?,
+        None => Setup::single(options.station.unwrap_or(Slot::First), None, options.fcal),
+    };
+    let mut csv = std::io::BufWriter::new(
+        std::fs::File::create(&opts.out).with_context(|| format!("cannot create {}", opts.out.display()))?,
+    );
+    writeln!(csv, "{}", track_csv::HEADER)
+        .and_then(|_| csv.flush())
+        .with_context(|| format!("cannot write {}", opts.out.display()))?;
+
+    let (tx, rx) = mpsc::sync_channel::<Result<Vec<u8>, String>>(256);
+    std::thread::spawn(move || {
+        let mut buf = vec![0u8; 16 * 1024];
+        loop {
+            let r = match source.read_timeout(&mut buf, QUIET) {
+                Ok(0) => Err("the far end closed the port (end of file)".to_string()),
+                Ok(n) => Ok(buf[..n].to_vec()),
+                Err(e) if matches!(e.kind(), ErrorKind::TimedOut | ErrorKind::WouldBlock) => {
+                    if vanished() {
+                        Err("the port disappeared".to_string())
+                    } else {
+                        continue;
+                    }
+                }
+                Err(e) if e.kind() == ErrorKind::Interrupted => continue,
+                Err(e) => Err(describe(&e)),
+            };
+            let last = r.is_err();
+            if tx.send(r).is_err() || last {
+                return;
+            }
+        }
+    });
+
+    let ready = |setup: &Setup| -> Vec<bool> {
+        setup
+            .fcal_source
+            .iter()
+            .map(|s| !options.fcal || *s != FcalSource::None)
+            .collect()
+    };
+    let start = Instant::now();
+    let mut decoder = LiveDecoder::new();
+    let mut tracker: Option<Tracker> = None;
+    let mut rows = RowWriter::default();
+    let mut poses: Vec<TrackedPose> = Vec::new();
+    let mut unknown = UnknownChannels::default();
+    let mut bytes = 0u64;
+    let mut first_time: Option<f64> = None;
+    let mut last_time = 0.0;
+    let mut next_status = start;
+    let mut events = Vec::new();
+    let end = 'run: loop {
+        if stop.load(Ordering::SeqCst) {
+            break LiveEnd::Interrupted;
+        }
+        if opts.seconds.is_some_and(|d| start.elapsed() >= d) {
+            break LiveEnd::TimeLimit;
+        }
+        let mut closed = None;
+        match rx.recv_timeout(QUIET) {
+            Ok(Ok(b)) => {
+                bytes += b.len() as u64;
+                decoder.push(&b, &mut |e| events.push(e));
+            }
+            Ok(Err(reason)) => closed = Some(reason),
+            Err(mpsc::RecvTimeoutError::Timeout) => decoder.close_window(&mut |e| events.push(e)),
+            Err(mpsc::RecvTimeoutError::Disconnected) => closed = Some("the reader stopped".to_string()),
+        }
+        if closed.is_some() {
+            decoder.finish(&mut |e| events.push(e));
+        }
+        for e in events.drain(..) {
+            match e {
+                LiveEvent::Station(b) => {
+                    if let Some(info) = b.info {
+                        let o = Ootx {
+                            id: info.id,
+                            fcal: info.fcal,
+                        };
+                        match setup.learn(b.slot, o, options.fcal, &file_name, &input) {
+                            Ok(_) => {}
+                            Err(e) => break 'run LiveEnd::Refused(e.to_string()),
+                        }
+                    }
+                }
+                LiveEvent::Status(_) => {}
+                LiveEvent::Window { hits, .. } => {
+                    let angles: Vec<AngleHit> = hits
+                        .iter()
+                        .map(|h| AngleHit {
+                            time: h.time,
+                            window: h.window,
+                            slot: h.slot,
+                            channel: h.channel,
+                            axis: h.axis,
+                            angle: h.angle,
+                        })
+                        .collect();
+                    if let Some(h) = angles.iter().find(|h| setup.frame_of.is_none() && setup.index(h.slot).is_none()) {
+                        let e = TrackError::MissingStation {
+                            file: file_name.clone(),
+                            input: input.clone(),
+                            slot: h.slot,
+                        };
+                        break 'run LiveEnd::Refused(e.to_string());
+                    }
+                    if tracker.is_none() && ready(&setup).iter().all(|&r| r) {
+                        tracker = Some(Tracker::new(object, &setup, options));
+                    }
+                    let Some(t) = tracker.as_mut() else { continue };
+                    let obs = observations(&angles, object, &setup, &mut unknown);
+                    let mut new = Vec::new();
+                    for w in obs.chunk_by(|a, b| a.window == b.window && a.station == b.station) {
+                        first_time.get_or_insert(w[0].time);
+                        last_time = w[w.len() - 1].time;
+                        t.push(w, &mut new);
+                    }
+                    write_rows(&mut csv, &mut rows, &setup, &new, &opts.out)?;
+                    poses.extend(new);
+                }
+            }
+        }
+        if let Some(reason) = closed {
+            break LiveEnd::PortClosed(reason);
+        }
+        if Instant::now() >= next_status {
+            let waiting = if tracker.is_none() { "waiting for the stations' OOTX blocks" } else { "" };
+            status(&status_line(start.elapsed().as_secs_f64(), bytes, poses.len(), poses.last(), waiting));
+            next_status = Instant::now() + STATUS_PERIOD;
+        }
+    };
+    drop(rx);
+    if let Some(t) = tracker.as_mut() {
+        let mut new = Vec::new();
+        t.finish(&mut new);
+        write_rows(&mut csv, &mut rows, &setup, &new, &opts.out)?;
+        poses.extend(new);
+    }
+    csv.into_inner()
+        .map_err(|e| e.into_error())
+        .and_then(|f| f.sync_all())
+        .with_context(|| format!("cannot flush {}", opts.out.display()))?;
+    Ok(LiveRun {
+        poses,
+        tracker,
+        setup,
+        unknown,
+        span: first_time.map_or(0.0, |f| last_time - f),
+        end,
+    })
+}
+
+fn write_rows(
+    csv: &mut impl Write,
+    rows: &mut RowWriter,
+    setup: &Setup,
+    poses: &[TrackedPose],
+    out: &Path,
+) -> Result<()> {
+    if poses.is_empty() {
+        return Ok(());
+    }
+    for p in poses {
+        csv.write_all(track_csv::row(&rows.row(setup, p)).as_bytes())
+            .with_context(|| format!("cannot write {}", out.display()))?;
+    }
+    csv.flush().with_context(|| format!("cannot write {}", out.display()))
+}
