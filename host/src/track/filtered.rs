@@ -16,9 +16,15 @@
 //! **Start and restart.** While there is no track the last [`START_WINDOWS`] windows per
 //! station are kept; after each new window, the closed-form pose of a station with four
 //! sensors seen on both axes starts `joint_pose` over the kept windows (all stations), and the
-//! filter starts from that pose and covariance when its position σ is below [`START_SIGMA`].
-//! `Ekf::loss` (silence, a run of gated angles, a covariance grown too large) ends a track; the
-//! next start is counted as a restart.
+//! filter starts from that pose when its position σ is below the loss criterion's (a partial
+//! cycle's single-station pose can be centimetres off, and says so), with that covariance plus
+//! the options' initial uncertainty (see `start`).
+//! `Ekf::loss` (silence, a run of gated angles, a covariance grown too large), asked from the
+//! [`GRACE`]th window after a start on, ends a track; the next start is counted as a restart.
+//!
+//! **Counts.** The summary's residuals and gate counts are those of a settled track: the
+//! first [`GRACE`] windows after each start are left out (their innovations are the start's
+//! error, not the angles'; on the real tracker they made the RMS 530 µrad instead of 90).
 //!
 //! **Angle noise.** One σ for every station's angles: [`EkfOptions::angle_sigma`] (40 µrad) or
 //! `--angle-sigma`. Learning it per station from the innovations was tried and dropped: the
@@ -35,11 +41,13 @@ use lighthouse_lh1::WINDOW_S;
 use nalgebra::Vector3;
 use std::collections::VecDeque;
 
-/// A start needs a joint pose whose position is known to this (√trace, metres): a partial
-/// cycle's single-station pose can be centimetres off and says so in its covariance.
-pub const START_SIGMA: f64 = 5e-3;
 /// Windows per station kept for a start: one θ and one φ.
 pub const START_WINDOWS: usize = 2;
+/// Windows after a start before `Ekf::loss` is asked: a fresh track's rates are uncertain by
+/// a hand's speed (0.5 m/s), so with one station of an A/B pair (a θ/φ pair every 33 ms) the
+/// predicted position's σ passes the loss criterion's 20 mm before the first update; a few
+/// windows of updates bring it to millimetres.
+pub const GRACE: usize = 8;
 /// One A/B cycle (four windows), for the `stations` column.
 pub const CYCLE: f64 = 4.0 * WINDOW_S;
 
@@ -51,6 +59,8 @@ pub struct Filtered {
     stations: Vec<Station>,
     criteria: LossCriteria,
     tracking: bool,
+    /// Windows since the start.
+    windows: usize,
     kept: VecDeque<Vec<Observation>>,
     last_accepted: Vec<f64>,
     pub stats: Stats,
@@ -74,6 +84,7 @@ impl Filtered {
             stations: stations.to_vec(),
             criteria,
             tracking: false,
+            windows: 0,
             kept: VecDeque::new(),
             last_accepted: vec![f64::NEG_INFINITY; stations.len()],
             stats: Stats::new(stations.len(), object.len()),
@@ -94,7 +105,7 @@ impl Filtered {
             return;
         }
         let now = window.iter().map(|o| o.time).fold(f64::INFINITY, f64::min);
-        if self.tracking && self.ekf.loss(now, &self.criteria).is_some() {
+        if self.tracking && self.windows > GRACE && self.ekf.loss(now, &self.criteria).is_some() {
             self.tracking = false;
             self.stats.restarts += 1;
             self.kept.clear();
@@ -108,6 +119,8 @@ impl Filtered {
             self.start();
             return;
         }
+        self.windows += 1;
+        let settled = self.windows > GRACE;
         let Filtered { ekf, stats, .. } = self;
         let mut sum_sq = 0.0;
         let mut accepted = 0usize;
@@ -115,11 +128,14 @@ impl Filtered {
             let o = &window[i];
             match up {
                 Update::Accepted { residual, .. } => {
-                    stats.used(o.station, o.sensor, o.axis.index(), residual);
+                    if settled {
+                        stats.used(o.station, o.sensor, o.axis.index(), residual);
+                    }
                     sum_sq += residual * residual;
                     accepted += 1;
                 }
-                Update::Gated { .. } => stats.gated(o.station, o.sensor, o.axis.index()),
+                Update::Gated { .. } if settled => stats.gated(o.station, o.sensor, o.axis.index()),
+                Update::Gated { .. } => {}
                 Update::Skipped(_) => {}
             }
         });
@@ -163,11 +179,20 @@ impl Filtered {
         let Ok(j) = joint_pose(&self.object, &self.stations, &obs, &start, &options) else {
             return;
         };
-        if j.covariance.fixed_view::<3, 3>(0, 0).trace().sqrt() > START_SIGMA {
+        if j.covariance.fixed_view::<3, 3>(0, 0).trace().sqrt() > self.criteria.max_position_sigma {
             return;
         }
-        self.ekf.initialise(t, &j.pose, None);
+        // The joint pose treats the kept windows (up to a cycle, 33 ms) as one instant; a
+        // moving object has moved millimetres meanwhile, which its covariance does not know.
+        // The options' initial uncertainty is added for that: started from the joint
+        // covariance alone, the filter trusted a pose 16 mm off on the wand and took a second
+        // to recover (RMS 11 mm in that second, against 0.8 mm so).
+        let o = self.ekf.options();
+        let (p, r) = (o.initial_position_sigma.powi(2), o.initial_rotation_sigma.powi(2));
+        let cov = j.covariance + nalgebra::Matrix6::from_diagonal(&nalgebra::Vector6::new(p, p, p, r, r, r));
+        self.ekf.initialise(t, &j.pose, Some(&cov));
         self.tracking = true;
+        self.windows = 0;
         self.kept.clear();
     }
 }
