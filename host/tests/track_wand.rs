@@ -4,8 +4,8 @@
 //! frame.toml holds the design positions, 0.2 mm off by manufacturing, which alone tilt a pose
 //! by ~0.3°.
 //!
-//! The default suite runs a 4 s span (the acceptance bounds of the issue apply to the full
-//! 30 s: `cargo test --release -p lighthouse --test track_wand -- --ignored --nocapture`).
+//! Both the issue's 30 s scene and a 4 s span (a start-up-dominated run) are checked;
+//! `cargo test -p lighthouse --test track_wand -- --nocapture` prints the figures.
 
 use lighthouse::io::{frame_file, stations_file, track_csv};
 use lighthouse::track::object::Object;
@@ -146,9 +146,8 @@ fn wand_short_span_ekf_within_bounds_and_better_than_none() {
     assert!(a <= 0.7 * an, "EKF {a} against none {an}");
 }
 
-/// The issue's acceptance on the whole 30 s scene.
+/// The issue's acceptance on the whole 30 s scene (0.4 s of test time even in debug).
 #[test]
-#[ignore]
 fn wand_30s_acceptance() {
     let ((p, a), (pn, an)) = run(None);
     assert!(p <= 0.5e-3, "EKF position error {p}");
