@@ -725,6 +725,85 @@ fn cases() -> Vec<Case> {
         ),
     ]);
 
+    // track: the inputs that cannot give a pose, each refused before any output is written.
+    let station0 = "[[station]]\nslot = 0\norigin = [0.0, 0.0, 0.0]\nrotation = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\n";
+    let hits = |station: u8, angle: &str| {
+        format!(
+            "time,channel,axis,angle,width,station\n0.001,0,0,0.1,0,{station}\n0.002,1,0,{angle},0,{station}\n"
+        )
+    };
+    let three_sensors = {
+        let good = vector_frame();
+        let start = good.find("[[sensor]]\nchannel = 3").unwrap();
+        let end = good.find("[[leg]]").unwrap();
+        format!("{}{}", &good[..start], &good[end..])
+    };
+    all.extend([
+        case(
+            "track: hits CSV station not in the stations file",
+            "track --frame good.toml --stations st.toml --hits h.csv --out p.csv",
+            &["hits CSV h.csv has angles of the station in slot 1, which st.toml lacks"],
+        )
+        .with("st.toml", station0)
+        .with("h.csv", hits(1, "0.2")),
+        case(
+            "track: NaN angle",
+            "track --frame good.toml --hits h.csv --out p.csv",
+            &["h.csv:3: angle `NaN` is not a finite number"],
+        )
+        .with("h.csv", hits(0, "NaN")),
+        case(
+            "track: angle out of range",
+            "track --frame good.toml --hits h.csv --out p.csv",
+            &["h.csv:3: angle 2 rad is outside ±π/2"],
+        )
+        .with("h.csv", hits(0, "2")),
+        case(
+            "track: hits CSV without hits",
+            "track --frame good.toml --hits h.csv --out p.csv",
+            &["h.csv: no hits (only the header)"],
+        )
+        .with("h.csv", "time,channel,axis,angle,width,station\n"),
+        case(
+            "track: non-orthonormal rotation",
+            "track --frame good.toml --stations st.toml l1.lhs --out p.csv",
+            &["st.toml: station in slot 0: the rotation is not a rotation"],
+        )
+        .with("st.toml", station0.replace("[0.0, 1.0, 0.0]", "[0.0, 1.1, 0.0]")),
+        case(
+            "track: three sensors",
+            "track --frame f3.toml l1.lhs --out p.csv",
+            &["f3.toml: the frame has 3 sensors; a pose from one station needs at least 4"],
+        )
+        .with("f3.toml", three_sensors),
+        case(
+            "track: stations-file id not the recording's",
+            "track --frame good.toml --stations st.toml l1.lhs --out p.csv",
+            &["st.toml: the station in slot 0 has id 0x12345678, but recording l1.lhs says 0xFF4EF685"],
+        )
+        .with("st.toml", station0.replace("slot = 0", "slot = 0\nid = 0x12345678")),
+        case(
+            "track: no input",
+            "track --frame good.toml --out p.csv",
+            &["the following required arguments were not provided"],
+        ),
+        case(
+            "track: --station 2",
+            "track --frame good.toml l1.lhs --station 2 --out p.csv",
+            &["--station 2: a slot is 0 or 1"],
+        ),
+        case(
+            "track: station without angles",
+            "track --frame good.toml l1.lhs --station 1 --out p.csv",
+            &["recording l1.lhs: no angle of the station in slot 1 hits a sensor of the frame"],
+        ),
+        case(
+            "track: empty recording",
+            "track --frame good.toml empty --out p.csv",
+            &["empty: the file is empty"],
+        ),
+    ]);
+
     // record (no port needed to be refused) and demo.
     all.extend([
         case(
