@@ -1,0 +1,160 @@
+//! `lighthouse track --port` for real, through a pseudo-terminal pair (as `record_pty.rs`): the
+//! tracker opens the slave end as its serial port, the test plays the capture board on the
+//! master end with a simulated wand recording. Poses reach the CSV as they come; a port that
+//! vanishes mid-run ends with one error line and exit 2, the poses so far kept; Ctrl-C ends
+//! cleanly with exit 0.
+#![cfg(unix)]
+
+use lighthouse::io::track_csv;
+use nix::fcntl::OFlag;
+use nix::pty::{grantpt, posix_openpt, ptsname_r, unlockpt};
+use nix::sys::signal::{kill, Signal};
+use nix::sys::termios::{cfmakeraw, tcgetattr, tcsetattr, SetArg};
+use nix::unistd::Pid;
+use std::fs::File;
+use std::io::{ErrorKind, Write};
+use std::os::fd::{FromRawFd, IntoRawFd};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const PATIENCE: Duration = Duration::from_secs(30);
+
+struct Pty {
+    master: File,
+    _slave: File,
+    path: PathBuf,
+}
+
+/// Close-on-exec from the start, the slave raw (see record_pty.rs).
+fn pty() -> Pty {
+    let master = posix_openpt(OFlag::O_RDWR | OFlag::O_NOCTTY | OFlag::O_CLOEXEC | OFlag::O_NONBLOCK)
+        .expect("posix_openpt");
+    grantpt(&master).unwrap();
+    unlockpt(&master).unwrap();
+    let path = PathBuf::from(ptsname_r(&master).unwrap());
+    let slave = std::fs::OpenOptions::new().read(true).write(true).open(&path).unwrap();
+    let mut t = tcgetattr(&slave).unwrap();
+    cfmakeraw(&mut t);
+    tcsetattr(&slave, SetArg::TCSANOW, &t).unwrap();
+    // SAFETY: the descriptor comes straight from posix_openpt and has no other owner.
+    let master = unsafe { File::from_raw_fd(master.into_raw_fd()) };
+    Pty {
+        master,
+        _slave: slave,
+        path,
+    }
+}
+
+fn feed(master: &mut File, bytes: &[u8]) {
+    let deadline = Instant::now() + PATIENCE;
+    let mut rest = bytes;
+    while !rest.is_empty() {
+        let n = rest.len().min(1024);
+        match master.write(&rest[..n]) {
+            Ok(k) => rest = &rest[k..],
+            Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                assert!(Instant::now() < deadline, "the tracker stopped reading");
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            Err(e) => panic!("write to the pty master: {e}"),
+        }
+    }
+}
+
+/// A 4 s wand recording and its frame and stations files (with the factory calibrations, so
+/// tracking needs no OOTX block).
+fn wand(dir: &Path) -> Vec<u8> {
+    let o = Command::new(env!("CARGO_BIN_EXE_lighthouse"))
+        .args(["simulate", "--scene", "wand", "--duration", "4", "--out"])
+        .arg(dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    std::fs::read(dir.join("wand.lhs")).unwrap()
+}
+
+fn track(dir: &Path, port: &Path, out: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_lighthouse"))
+        .args(["track", "--frame"])
+        .arg(dir.join("frame.toml"))
+        .arg("--stations")
+        .arg(dir.join("stations.toml"))
+        .arg("--port")
+        .arg(port)
+        .arg("--out")
+        .arg(out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn finish(mut child: Child) -> Output {
+    let deadline = Instant::now() + PATIENCE;
+    while child.try_wait().unwrap().is_none() {
+        if Instant::now() > deadline {
+            child.kill().unwrap();
+            panic!("the tracker did not stop");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    child.wait_with_output().unwrap()
+}
+
+fn rows(out: &Path) -> usize {
+    std::fs::read_to_string(out).map_or(0, |t| t.lines().count().saturating_sub(1))
+}
+
+fn wait_for_rows(out: &Path, n: usize) {
+    let deadline = Instant::now() + PATIENCE;
+    while rows(out) < n {
+        assert!(Instant::now() < deadline, "no poses in {} yet", out.display());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn port_vanishing_keeps_the_poses_so_far_and_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = wand(dir.path());
+    let out = dir.path().join("poses.csv");
+    let mut pty = pty();
+    let child = track(dir.path(), &pty.path, &out);
+    feed(&mut pty.master, &bytes[..bytes.len() / 2]);
+    // Poses are on disk as they come, not at the end.
+    wait_for_rows(&out, 20);
+    drop(pty.master);
+    let o = finish(child);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: serial port ") && err.contains(" closed: "), "{err}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    let poses = track_csv::parse(&text, "poses.csv").unwrap();
+    assert!(err.contains(&format!("; {} poses saved to ", poses.len())), "{err}");
+    println!("{} poses kept; {}", poses.len(), err.trim());
+    assert!(poses.len() >= 20);
+    assert!(poses.windows(2).all(|w| w[1].time >= w[0].time));
+}
+
+#[test]
+fn ctrl_c_ends_cleanly_with_the_poses_on_disk() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = wand(dir.path());
+    let out = dir.path().join("poses.csv");
+    let mut pty = pty();
+    let child = track(dir.path(), &pty.path, &out);
+    feed(&mut pty.master, &bytes[..bytes.len() / 2]);
+    wait_for_rows(&out, 20);
+    kill(Pid::from_raw(child.id() as i32), Signal::SIGINT).unwrap();
+    let o = finish(child);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("tracking stopped (interrupted)"), "{err}");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("track (EKF)"), "{stdout}");
+    let poses = track_csv::parse(&std::fs::read_to_string(&out).unwrap(), "poses.csv").unwrap();
+    assert!(poses.len() >= 20);
+}
