@@ -781,7 +781,10 @@ fn cases() -> Vec<Case> {
             "track --frame good.toml --stations st.toml l1.lhs --out p.csv",
             &["st.toml: the station in slot 0 has id 0x12345678, but recording l1.lhs says 0xFF4EF685"],
         )
-        .with("st.toml", station0.replace("slot = 0", "slot = 0\nid = 0x12345678")),
+        .with(
+            "st.toml",
+            station0.replace("slot = 0", "slot = 0\nid = 0x12345678"),
+        ),
         case(
             "track: no input",
             "track --frame good.toml --out p.csv",

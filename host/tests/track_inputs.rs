@@ -25,10 +25,21 @@ fn lighthouse(dir: &Path, args: &[&str]) -> String {
 fn recording_and_its_hits_csv_give_the_same_poses() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    lighthouse(d, &["simulate", "--scene", "wand", "--duration", "3", "--out", "w"]);
+    lighthouse(
+        d,
+        &["simulate", "--scene", "wand", "--duration", "3", "--out", "w"],
+    );
     lighthouse(d, &["decode", "w/wand.lhs", "--csv", "hits.csv"]);
     for filter in ["ekf", "none"] {
-        let base = ["track", "--frame", "w/frame.toml", "--stations", "w/stations.toml", "--filter", filter];
+        let base = [
+            "track",
+            "--frame",
+            "w/frame.toml",
+            "--stations",
+            "w/stations.toml",
+            "--filter",
+            filter,
+        ];
         let a = format!("rec-{filter}.csv");
         let b = format!("hits-{filter}.csv");
         let j = format!("rec-{filter}.json");
@@ -43,16 +54,27 @@ fn recording_and_its_hits_csv_give_the_same_poses() {
         let ra = std::fs::read_to_string(d.join(&a)).unwrap();
         let rb = std::fs::read_to_string(d.join(&b)).unwrap();
         assert!(ra.starts_with("time,x,y,z,qw,qx,qy,qz,stations,sensors,rms\n"));
-        let (pa, pb) = (track_csv::parse(&ra, &a).unwrap(), track_csv::parse(&rb, &b).unwrap());
-        println!("{filter}: {} poses from the recording, {} from its hits CSV", pa.len(), pb.len());
+        let (pa, pb) = (
+            track_csv::parse(&ra, &a).unwrap(),
+            track_csv::parse(&rb, &b).unwrap(),
+        );
+        println!(
+            "{filter}: {} poses from the recording, {} from its hits CSV",
+            pa.len(),
+            pb.len()
+        );
         assert!(pa.len() > 50);
-        assert_eq!(pa, pb, "{filter}: the hits CSV's poses differ from the recording's");
+        assert_eq!(
+            pa, pb,
+            "{filter}: the hits CSV's poses differ from the recording's"
+        );
         for r in &pa {
             let n: f64 = r.quaternion.iter().map(|x| x * x).sum();
             assert!((n - 1.0).abs() < 1e-9);
             assert!(!r.stations.is_empty() && r.sensors.unwrap() >= 1 && r.rms.unwrap() >= 0.0);
         }
-        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join(&j)).unwrap()).unwrap();
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(&j)).unwrap()).unwrap();
         let poses = json["poses"].as_array().unwrap();
         assert_eq!(poses.len(), pa.len());
         let c = poses[poses.len() / 2]["covariance"].as_array().unwrap();

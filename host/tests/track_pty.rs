@@ -33,7 +33,11 @@ fn pty() -> Pty {
     grantpt(&master).unwrap();
     unlockpt(&master).unwrap();
     let path = PathBuf::from(ptsname_r(&master).unwrap());
-    let slave = std::fs::OpenOptions::new().read(true).write(true).open(&path).unwrap();
+    let slave = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(&path)
+        .unwrap();
     let mut t = tcgetattr(&slave).unwrap();
     cfmakeraw(&mut t);
     tcsetattr(&slave, SetArg::TCSANOW, &t).unwrap();
@@ -130,10 +134,16 @@ fn port_vanishing_keeps_the_poses_so_far_and_exits_2() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.starts_with("error: serial port ") && err.contains(" closed: "), "{err}");
+    assert!(
+        err.starts_with("error: serial port ") && err.contains(" closed: "),
+        "{err}"
+    );
     let text = std::fs::read_to_string(&out).unwrap();
     let poses = track_csv::parse(&text, "poses.csv").unwrap();
-    assert!(err.contains(&format!("; {} poses saved to ", poses.len())), "{err}");
+    assert!(
+        err.contains(&format!("; {} poses saved to ", poses.len())),
+        "{err}"
+    );
     println!("{} poses kept; {}", poses.len(), err.trim());
     assert!(poses.len() >= 20);
     assert!(poses.windows(2).all(|w| w[1].time >= w[0].time));

@@ -18,7 +18,10 @@ use lighthouse_lh1::Slot;
 use nalgebra::Vector3;
 use std::path::Path;
 
-const REC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/real/libsurvive-lh1/T20.rec.gz");
+const REC: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../data/real/libsurvive-lh1/T20.rec.gz"
+);
 
 struct Real {
     object: Object,
@@ -94,7 +97,11 @@ fn real_tracker_from_each_station_unfiltered() {
             sigma * 1e3,
             gated
         );
-        let bound = bounds.iter().find(|(i, _)| *i == id).map(|b| b.1).expect("a station of the bounds");
+        let bound = bounds
+            .iter()
+            .find(|(i, _)| *i == id)
+            .map(|b| b.1)
+            .expect("a station of the bounds");
         assert!(a <= bound, "0x{id:08X}: {a} rad");
         assert!(a <= 0.8 * b, "0x{id:08X}: {a} with fcal, {b} without");
         // The static σ ≤ 0.8 mm is checked in `real_tracker_static_sigma_acceptance`

@@ -35,7 +35,12 @@ fn true_frame(dir: &Path) -> lighthouse_geometry::rig::FrameSpec {
         serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap()).unwrap();
     for t in truth["sensors"].as_array().unwrap() {
         let c = t["channel"].as_u64().unwrap() as u8;
-        let p: Vec<f64> = t["position"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let p: Vec<f64> = t["position"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
         let s = frame.sensors.iter_mut().find(|s| s.channel == c).unwrap();
         s.position = lighthouse_geometry::frames::Point::new(p[0], p[1], p[2]);
     }
@@ -130,7 +135,10 @@ fn run(seconds: Option<f64>) -> ((f64, f64), (f64, f64)) {
                 .collect();
             println!("sensors gated over half the time (station, sensor): {bad:?}");
             assert_eq!(bad.len(), 1, "{bad:?}");
-            assert!(r.poses.iter().all(|p| p.covariance.diagonal().iter().all(|&v| v > 0.0)));
+            assert!(r
+                .poses
+                .iter()
+                .all(|p| p.covariance.diagonal().iter().all(|&v| v > 0.0)));
         }
         out.push((p, a));
     }

@@ -127,7 +127,9 @@ fn options(args: &Args) -> Result<TrackOptions> {
     }
     let station = match args.station {
         None => None,
-        Some(s) => Some(Slot::from_index(s as usize).with_context(|| format!("--station {s}: a slot is 0 or 1"))?),
+        Some(s) => {
+            Some(Slot::from_index(s as usize).with_context(|| format!("--station {s}: a slot is 0 or 1"))?)
+        }
     };
     if station.is_some() && args.stations.is_some() {
         bail!("--station picks the station without a stations file; with --stations every station listed is used");
@@ -237,7 +239,15 @@ fn run_live(
     let input = format!("serial port {port}");
     let saved = format!("{} poses saved to {}", run.poses.len(), args.out.display());
     if let Some(tracker) = &run.tracker {
-        let summary = Summary::of(&input, &run.poses, tracker, object, &run.setup, &run.unknown, run.span);
+        let summary = Summary::of(
+            &input,
+            &run.poses,
+            tracker,
+            object,
+            &run.setup,
+            &run.unknown,
+            run.span,
+        );
         print!("{}", summary.text());
         let mut files: Vec<(&PathBuf, String)> = Vec::new();
         if let Some(p) = &args.json {
@@ -245,7 +255,10 @@ fn run_live(
             files.push((p, format!("{}\n", serde_json::to_string_pretty(&j)?)));
         }
         if let (Some(p), false) = (&args.plot, run.poses.is_empty()) {
-            files.push((p, crate::plot::track::track_svg(&run.poses, &run.setup.frame_name())?));
+            files.push((
+                p,
+                crate::plot::track::track_svg(&run.poses, &run.setup.frame_name())?,
+            ));
         }
         let staged: Vec<(&PathBuf, &[u8])> = files.iter().map(|(p, t)| (*p, t.as_bytes())).collect();
         atomic::write_set(&staged)?;
@@ -254,7 +267,14 @@ fn run_live(
         LiveEnd::PortClosed(reason) => bail!("serial port {port} closed: {reason}; {saved}"),
         LiveEnd::Refused(why) => bail!("{why}; {saved}"),
         LiveEnd::Interrupted | LiveEnd::TimeLimit => {
-            eprintln!("tracking stopped ({}): {saved}", if run.end == LiveEnd::Interrupted { "interrupted" } else { "time limit" });
+            eprintln!(
+                "tracking stopped ({}): {saved}",
+                if run.end == LiveEnd::Interrupted {
+                    "interrupted"
+                } else {
+                    "time limit"
+                }
+            );
             Ok(0)
         }
     }

@@ -12,10 +12,16 @@ use std::path::Path;
 /// At most this many points per line (every k-th pose), so the SVG stays small.
 const MAX_POINTS: usize = 4000;
 
-const COLOURS: [RGBColor; 3] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44)];
+const COLOURS: [RGBColor; 3] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+];
 
 fn range(v: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
-    let (a, b) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let (a, b) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
     if !a.is_finite() || !b.is_finite() {
         return (0.0, 1.0);
     }
@@ -37,7 +43,10 @@ pub fn track_svg(poses: &[TrackedPose], frame: &str) -> Result<String> {
         root.fill(&WHITE).map_err(|x| e(&x))?;
         let (left, right) = root.split_horizontally(760);
         let (t0, t1) = range(pts.iter().map(|p| p.time));
-        let (y0, y1) = range(pts.iter().flat_map(|p| p.pose.position.iter().copied().collect::<Vec<_>>()));
+        let (y0, y1) = range(
+            pts.iter()
+                .flat_map(|p| p.pose.position.iter().copied().collect::<Vec<_>>()),
+        );
         let mut chart = ChartBuilder::on(&left)
             .caption(format!("position of frame B in {frame}"), ("sans-serif", 16))
             .margin(10)
@@ -54,7 +63,10 @@ pub fn track_svg(poses: &[TrackedPose], frame: &str) -> Result<String> {
         for (k, name) in ["x", "y", "z"].into_iter().enumerate() {
             let c = COLOURS[k];
             chart
-                .draw_series(LineSeries::new(pts.iter().map(|p| (p.time, p.pose.position[k])), c.stroke_width(1)))
+                .draw_series(LineSeries::new(
+                    pts.iter().map(|p| (p.time, p.pose.position[k])),
+                    c.stroke_width(1),
+                ))
                 .map_err(|x| e(&x))?
                 .label(name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));

@@ -101,7 +101,8 @@ pub fn from_recording(path: &Path) -> Result<Angles> {
 /// Reads a hits CSV (strict: see [`crate::io::hits_csv`]); window numbers recovered from the
 /// angles (module doc).
 pub fn from_hits_csv(path: &Path) -> Result<Angles> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read hits CSV {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read hits CSV {}", path.display()))?;
     let rows = hits_csv::parse(&text, &path.display().to_string())?;
     if rows.is_empty() {
         anyhow::bail!("{}: no hits (only the header)", path.display());

@@ -67,7 +67,13 @@ pub struct LiveRun {
 }
 
 /// The status line.
-pub fn status_line(elapsed: f64, bytes: u64, poses: usize, last: Option<&TrackedPose>, waiting: &str) -> String {
+pub fn status_line(
+    elapsed: f64,
+    bytes: u64,
+    poses: usize,
+    last: Option<&TrackedPose>,
+    waiting: &str,
+) -> String {
     let mut s = format!("{elapsed:6.1} s  {:>9} B  {poses} poses", bytes);
     if let Some(p) = last {
         let x = p.pose.position;
@@ -223,7 +229,10 @@ pub fn run_from(
                             angle: h.angle,
                         })
                         .collect();
-                    if let Some(h) = angles.iter().find(|h| setup.frame_of.is_none() && setup.index(h.slot).is_none()) {
+                    if let Some(h) = angles
+                        .iter()
+                        .find(|h| setup.frame_of.is_none() && setup.index(h.slot).is_none())
+                    {
                         let e = TrackError::MissingStation {
                             file: file_name.clone(),
                             input: input.clone(),
@@ -251,8 +260,18 @@ pub fn run_from(
             break LiveEnd::PortClosed(reason);
         }
         if Instant::now() >= next_status {
-            let waiting = if tracker.is_none() { "waiting for the stations' OOTX blocks" } else { "" };
-            status(&status_line(start.elapsed().as_secs_f64(), bytes, poses.len(), poses.last(), waiting));
+            let waiting = if tracker.is_none() {
+                "waiting for the stations' OOTX blocks"
+            } else {
+                ""
+            };
+            status(&status_line(
+                start.elapsed().as_secs_f64(),
+                bytes,
+                poses.len(),
+                poses.last(),
+                waiting,
+            ));
             next_status = Instant::now() + STATUS_PERIOD;
         }
     };
@@ -291,5 +310,6 @@ fn write_rows(
         csv.write_all(track_csv::row(&rows.row(setup, p)).as_bytes())
             .with_context(|| format!("cannot write {}", out.display()))?;
     }
-    csv.flush().with_context(|| format!("cannot write {}", out.display()))
+    csv.flush()
+        .with_context(|| format!("cannot write {}", out.display()))
 }

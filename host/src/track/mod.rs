@@ -52,7 +52,11 @@ pub enum TrackError {
     #[error("{input}: no angle of the station in slot {slot} hits a sensor of the frame")]
     NoAngles { input: String, slot: Slot },
     #[error("{input}: no sweep hits a sensor of the frame (channels seen: {seen}; the frame's: {frame})")]
-    NoSensorHit { input: String, seen: String, frame: String },
+    NoSensorHit {
+        input: String,
+        seen: String,
+        frame: String,
+    },
 }
 
 /// Which estimator.
@@ -111,10 +115,12 @@ pub struct TrackedPose {
 }
 
 /// Either estimator, fed window by window.
+// One per run, used per window: inline, not boxed.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Tracker {
     None(unfiltered::Unfiltered),
-    Ekf(Box<filtered::Filtered>),
+    Ekf(filtered::Filtered),
 }
 
 impl Tracker {
@@ -129,13 +135,13 @@ impl Tracker {
                     ..JointOptions::default()
                 },
             )),
-            FilterKind::Ekf => Tracker::Ekf(Box::new(filtered::Filtered::new(
+            FilterKind::Ekf => Tracker::Ekf(filtered::Filtered::new(
                 &object.positions,
                 &setup.stations,
                 options.ekf,
                 options.loss,
                 options.angle_sigma,
-            ))),
+            )),
         }
     }
 
@@ -172,7 +178,12 @@ impl Tracker {
 
 /// Hits → observations of the setup's stations and the object's sensors; hits of other
 /// channels counted in `unknown`, of stations the setup does not use skipped.
-pub fn observations(hits: &[AngleHit], object: &Object, setup: &Setup, unknown: &mut UnknownChannels) -> Vec<Observation> {
+pub fn observations(
+    hits: &[AngleHit],
+    object: &Object,
+    setup: &Setup,
+    unknown: &mut UnknownChannels,
+) -> Vec<Observation> {
     hits.iter()
         .filter_map(|h| {
             let Some(sensor) = object.sensor(h.channel) else {

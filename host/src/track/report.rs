@@ -180,7 +180,11 @@ impl Summary {
             frame: setup.frame_name(),
             poses: poses.len(),
             span,
-            rate: if span > 0.0 { poses.len() as f64 / span } else { 0.0 },
+            rate: if span > 0.0 {
+                poses.len() as f64 / span
+            } else {
+                0.0
+            },
             stations,
             sensors,
             unknown_channels: unknown.0.clone(),
@@ -207,7 +211,10 @@ impl Summary {
             self.input,
             self.frame
         );
-        let _ = writeln!(s, "\nstation  id          fcal           used    gated  rms [µrad]  σ [µrad]");
+        let _ = writeln!(
+            s,
+            "\nstation  id          fcal           used    gated  rms [µrad]  σ [µrad]"
+        );
         for t in &self.stations {
             let _ = writeln!(
                 s,
@@ -225,7 +232,10 @@ impl Summary {
                 us(t.angle_sigma)
             );
         }
-        let _ = writeln!(s, "\nstation  channel  sensor        used θ/φ       gated θ/φ   gated  rms [µrad]");
+        let _ = writeln!(
+            s,
+            "\nstation  channel  sensor        used θ/φ       gated θ/φ   gated  rms [µrad]"
+        );
         for t in &self.sensors {
             let _ = writeln!(
                 s,
@@ -247,7 +257,11 @@ impl Summary {
                 .iter()
                 .map(|(c, n)| format!("{c} ({n})"))
                 .collect();
-            let _ = writeln!(s, "\nhits of channels the frame does not have (not used): {}", list.join(", "));
+            let _ = writeln!(
+                s,
+                "\nhits of channels the frame does not have (not used): {}",
+                list.join(", ")
+            );
         }
         let _ = writeln!(
             s,

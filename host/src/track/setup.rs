@@ -47,7 +47,11 @@ impl Setup {
             stations: vec![Station::reference(fcal)],
             slots: vec![slot],
             ids: vec![ootx.map(|o| o.id)],
-            fcal_source: vec![if fcal.is_some() { FcalSource::Ootx } else { FcalSource::None }],
+            fcal_source: vec![if fcal.is_some() {
+                FcalSource::Ootx
+            } else {
+                FcalSource::None
+            }],
             frame_of: Some(slot),
         }
     }
@@ -94,7 +98,14 @@ impl Setup {
 
     /// A late OOTX block (a live run): checks the id, and fills in the factory calibration
     /// where none was known. Returns whether a station changed.
-    pub fn learn(&mut self, slot: Slot, o: Ootx, use_fcal: bool, file: &str, input: &str) -> Result<bool, TrackError> {
+    pub fn learn(
+        &mut self,
+        slot: Slot,
+        o: Ootx,
+        use_fcal: bool,
+        file: &str,
+        input: &str,
+    ) -> Result<bool, TrackError> {
         let Some(i) = self.index(slot) else {
             return Ok(false);
         };
@@ -119,7 +130,13 @@ impl Setup {
     }
 }
 
-fn check_id(file: &str, input: &str, slot: Slot, want: Option<u32>, seen: Option<u32>) -> Result<(), TrackError> {
+fn check_id(
+    file: &str,
+    input: &str,
+    slot: Slot,
+    want: Option<u32>,
+    seen: Option<u32>,
+) -> Result<(), TrackError> {
     match (want, seen) {
         (Some(w), Some(s)) if w != s => Err(TrackError::WrongId {
             file: file.to_string(),

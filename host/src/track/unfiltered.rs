@@ -100,7 +100,9 @@ impl Unfiltered {
                 self.per[s].last_theta = Some(w);
             }
             Axis::Phi => {
-                let Some(th) = self.per[s].last_theta.take() else { return };
+                let Some(th) = self.per[s].last_theta.take() else {
+                    return;
+                };
                 if w.num <= th.num || w.num - th.num >= 4 {
                     return;
                 }
@@ -157,7 +159,11 @@ impl Unfiltered {
         // A held sample of another station too old to pair now never will be: solved alone.
         let now = sample_time(&self.per[s].held);
         for k in (0..self.per.len()).filter(|&k| k != s) {
-            if self.per[k].held.as_ref().is_some_and(|h| now - h.time > JOINT_SPAN) {
+            if self.per[k]
+                .held
+                .as_ref()
+                .is_some_and(|h| now - h.time > JOINT_SPAN)
+            {
                 let h = self.per[k].held.take().unwrap();
                 self.solve(&[h], out);
             }
@@ -167,13 +173,18 @@ impl Unfiltered {
     fn solve(&mut self, samples: &[Sample], out: &mut Vec<TrackedPose>) {
         let obs: Vec<Observation> = samples.iter().flat_map(|s| s.obs.iter().copied()).collect();
         let time = samples.iter().map(|s| s.time).sum::<f64>() / samples.len() as f64;
-        let recent = |p: &Option<(f64, BodyPose)>| p.filter(|(t, _)| (time - t).abs() < WARM_START).map(|(_, p)| p);
+        let recent =
+            |p: &Option<(f64, BodyPose)>| p.filter(|(t, _)| (time - t).abs() < WARM_START).map(|(_, p)| p);
         let start = if samples.len() == 1 {
             recent(&self.last_per[samples[0].station]).or_else(|| recent(&self.last))
         } else {
             recent(&self.last)
         }
-        .or_else(|| samples.iter().find_map(|s| closed_form_pose(&self.object, &self.stations, s.station, &obs)));
+        .or_else(|| {
+            samples
+                .iter()
+                .find_map(|s| closed_form_pose(&self.object, &self.stations, s.station, &obs))
+        });
         let Some(start) = start else {
             self.stats.unsolved += 1;
             return;
@@ -189,7 +200,12 @@ impl Unfiltered {
         for (o, &r) in obs.iter().zip(&rejected) {
             if r {
                 self.stats.gated(o.station, o.sensor, o.axis.index());
-            } else if let Some(p) = predict_angle(&self.stations[o.station], &sol.pose, &self.object[o.sensor], o.axis) {
+            } else if let Some(p) = predict_angle(
+                &self.stations[o.station],
+                &sol.pose,
+                &self.object[o.sensor],
+                o.axis,
+            ) {
                 self.stats.used(o.station, o.sensor, o.axis.index(), o.angle - p);
             }
         }

@@ -413,7 +413,11 @@ impl Ekf {
     /// [`Ekf::update_window`], telling `each` what became of every angle (its index in
     /// `window`, and the [`Update`]; an angle the screen dropped is `Gated` with its
     /// leave-one-out residual and distance): what a tracker needs for per-sensor residuals.
-    pub fn update_window_each(&mut self, window: &[Observation], each: impl FnMut(usize, Update)) -> WindowUpdate {
+    pub fn update_window_each(
+        &mut self,
+        window: &[Observation],
+        each: impl FnMut(usize, Update),
+    ) -> WindowUpdate {
         let gate = self.options().window_gate;
         each!(&mut self.0, f => f.update_window(window, gate, each))
     }
