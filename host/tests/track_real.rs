@@ -104,9 +104,7 @@ fn real_tracker_from_each_station_unfiltered() {
             .expect("a station of the bounds");
         assert!(a <= bound, "0x{id:08X}: {a} rad");
         assert!(a <= 0.8 * b, "0x{id:08X}: {a} with fcal, {b} without");
-        // The static σ ≤ 0.8 mm is checked in `real_tracker_static_sigma_acceptance`
-        // (ignored: 0xF77E21F3 measures 0.88 mm); here only that it is millimetre-class.
-        assert!(sigma <= 1.5e-3, "0x{id:08X}: σ {sigma}");
+        assert!(sigma <= 0.8e-3, "0x{id:08X}: σ {sigma}");
         off.extend(gated.into_iter().map(|(j, f)| (slot, j, f)));
     }
     // One sensor of one station, rejected nearly always.
@@ -114,17 +112,16 @@ fn real_tracker_from_each_station_unfiltered() {
     assert!(off[0].2 > 0.9, "{off:?}");
 }
 
-/// The static-σ acceptance, one station at a time: unfiltered ≤ 0.8 mm, the filter
-/// lower. Measured (docs/track.md) neither holds for every station: unfiltered 0.88 mm
-/// (0xF77E21F3) and 0.52 mm (0x0AA54F65), the filter 5.0 and 4.1 mm. For the filter: from one
-/// station each window sees one axis only — from one
+/// The "static σ lower with the EKF", one station at a time. Measured (docs/track.md)
+/// it does not hold: unfiltered 0.71 mm (0xF77E21F3) and 0.54 mm (0x0AA54F65), the filter
+/// 1.08 and 2.81 mm. From one station each window sees one axis only — from one
 /// station each window sees one axis only, the depth rests on the spread of the angles, and
 /// the real station's per-sensor offsets (up to ~250 µrad) pull the depth one way in θ windows
 /// and the other in φ windows, which the motion model lets the state follow. Ignored until that
 /// is solved; `-- --ignored --nocapture` prints the figures.
 #[test]
 #[ignore]
-fn real_tracker_static_sigma_acceptance() {
+fn real_tracker_ekf_static_sigma_below_unfiltered() {
     let r = real();
     for slot in Slot::BOTH {
         let none = scatter(&track(&r, slot, FilterKind::None, true));
@@ -136,7 +133,6 @@ fn real_tracker_static_sigma_acceptance() {
             ekf * 1e3,
             mostly_gated(&r, &ekf_run)
         );
-        assert!(none <= 0.8e-3, "slot {slot}: unfiltered σ {none}");
         assert!(ekf < none, "slot {slot}: EKF σ {ekf} against {none}");
     }
 }

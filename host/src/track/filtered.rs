@@ -26,13 +26,17 @@
 //! first [`GRACE`] windows after each start are left out (their innovations are the start's
 //! error, not the angles'; on the real tracker they made the RMS 530 µrad instead of 90).
 //!
-//! **Angle noise.** One σ for every station's angles: [`EkfOptions::angle_sigma`] (40 µrad) or
-//! `--angle-sigma`. Learning it per station from the innovations was tried and dropped: the
-//! innovations' mean square, less the state's part `H·P·Hᵀ`, drifts to any floor on the
-//! simulated wand (the process noise makes `H·P·Hᵀ` conservative); the mean square itself
-//! grows with every outlier it lets in until a sensor ~1 mrad off passes the gate.
+//! **Angle noise.** Stations differ (the real recording's: ~35 and ~90 µrad post-fit) and a σ
+//! set too low gates good angles while one set too high lets a sensor a few hundred µrad off
+//! pull the pose, so by default each station's σ is learnt: `1.4826 × median |r|` of its last
+//! `NoiseScale::MEMORY` innovations, accepted and rejected alike (`stats::NoiseScale`; the
+//! options' σ until `NoiseScale::MIN` are in; a settled track's only, as for the counts). The median ignores the few bad sensors, and taking
+//! the rejected angles too keeps the gate from feeding back on its own σ. Two other estimates
+//! were tried and dropped: the mean square less the state's part `H·P·Hᵀ` drifts to any floor
+//! on the simulated wand (the process noise makes `H·P·Hᵀ` conservative), and the mean square
+//! of the accepted ones grows with every outlier it lets in. `--angle-sigma` fixes σ instead.
 
-use super::stats::Stats;
+use super::stats::{NoiseScale, Stats};
 use super::TrackedPose;
 use lighthouse_geometry::track::ekf::{Ekf, EkfOptions, LossCriteria, Update};
 use lighthouse_geometry::track::joint::{closed_form_pose, joint_pose, JointOptions};
@@ -64,6 +68,10 @@ pub struct Filtered {
     kept: VecDeque<Vec<Observation>>,
     last_accepted: Vec<f64>,
     pub stats: Stats,
+    /// `None`: learnt (module doc).
+    fixed_sigma: Option<f64>,
+    /// Per station: the learnt σ (module doc).
+    noise: Vec<NoiseScale>,
 }
 
 impl Filtered {
@@ -88,6 +96,8 @@ impl Filtered {
             kept: VecDeque::new(),
             last_accepted: vec![f64::NEG_INFINITY; stations.len()],
             stats: Stats::new(stations.len(), object.len()),
+            fixed_sigma,
+            noise: vec![NoiseScale::default(); stations.len()],
         }
     }
 
@@ -121,24 +131,41 @@ impl Filtered {
         }
         self.windows += 1;
         let settled = self.windows > GRACE;
-        let Filtered { ekf, stats, .. } = self;
+        let Filtered {
+            ekf, stats, noise, ..
+        } = self;
+        let mut remember = |station: usize, r: f64| {
+            if settled {
+                noise[station].push(r);
+            }
+        };
         let mut sum_sq = 0.0;
         let mut accepted = 0usize;
         let u = ekf.update_window_each(window, |i, up| {
             let o = &window[i];
             match up {
                 Update::Accepted { residual, .. } => {
+                    remember(o.station, residual);
                     if settled {
                         stats.used(o.station, o.sensor, o.axis.index(), residual);
                     }
                     sum_sq += residual * residual;
                     accepted += 1;
                 }
-                Update::Gated { .. } if settled => stats.gated(o.station, o.sensor, o.axis.index()),
-                Update::Gated { .. } => {}
+                Update::Gated { residual, .. } => {
+                    remember(o.station, residual);
+                    if settled {
+                        stats.gated(o.station, o.sensor, o.axis.index());
+                    }
+                }
                 Update::Skipped(_) => {}
             }
         });
+        if self.fixed_sigma.is_none() {
+            if let Some(sigma) = self.noise[first.station].sigma() {
+                self.ekf.set_angle_sigma(first.station, sigma);
+            }
+        }
         if u.accepted == 0 {
             return;
         }

@@ -80,7 +80,8 @@ pub struct TrackOptions {
     pub fcal: bool,
     pub ekf: EkfOptions,
     pub loss: LossCriteria,
-    /// The angle noise of every station (`None`: `ekf.angle_sigma`).
+    /// The angle noise of every station (`None`: learnt per station, starting from
+    /// `ekf.angle_sigma`).
     pub angle_sigma: Option<f64>,
 }
 
@@ -134,6 +135,7 @@ impl Tracker {
                     sigma: options.angle_sigma.unwrap_or(options.ekf.angle_sigma),
                     ..JointOptions::default()
                 },
+                options.angle_sigma,
             )),
             FilterKind::Ekf => Tracker::Ekf(filtered::Filtered::new(
                 &object.positions,

@@ -98,3 +98,39 @@ impl Stats {
         c
     }
 }
+
+/// A station's angle noise learnt from its recent residuals: `1.4826 × median |r|` of the
+/// last [`NoiseScale::MEMORY`] (a robust σ, blind to the few angles of a bad sensor).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct NoiseScale {
+    ring: Vec<f64>,
+    next: usize,
+}
+
+impl NoiseScale {
+    /// Residuals remembered (about a second of one station's angles).
+    pub const MEMORY: usize = 501;
+    /// Residuals before [`NoiseScale::sigma`] says anything.
+    pub const MIN: usize = 50;
+    /// The σ is never below this (radians).
+    pub const FLOOR: f64 = 10e-6;
+
+    pub fn push(&mut self, r: f64) {
+        if self.ring.len() < Self::MEMORY {
+            self.ring.push(r.abs());
+        } else {
+            self.ring[self.next] = r.abs();
+        }
+        self.next = (self.next + 1) % Self::MEMORY;
+    }
+
+    pub fn sigma(&self) -> Option<f64> {
+        if self.ring.len() < Self::MIN {
+            return None;
+        }
+        let mut v = self.ring.clone();
+        let mid = v.len() / 2;
+        let (_, m, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
+        Some((1.4826 * *m).max(Self::FLOOR))
+    }
+}

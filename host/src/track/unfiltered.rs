@@ -10,14 +10,17 @@
 //! window: one cycle of latency, the price of not treating angles 8 ms apart as simultaneous.
 //!
 //! **Solve.** `joint_pose` (Gauss–Newton on SO(3), the factory calibration forward, Huber then
-//! rejection of gross outliers) from the station's previous pose when it is recent, else the
+//! rejection of gross outliers; its a-priori σ, which sets the Huber knee, each station's
+//! robust scale of its recent post-fit residuals unless `--angle-sigma` fixes it — on the real
+//! tracker 40 µrad for a station whose residuals are 90 µrad down-weighted good angles and
+//! scattered the still pose by 0.88 mm instead of ~0.7) from the station's previous pose when it is recent, else the
 //! closed-form pose. With one station that is the single-station pose; with a stations file and
 //! two stations, a station's sample is held until the other station's next one (at most
 //! [`JOINT_SPAN`] apart) and both solve together as one pose in W (`stations` = `0+1`); a
 //! sample with no partner is solved alone, in W. The joint pose treats the two samples (16 ms
 //! apart) as simultaneous; that blur is what the filter avoids.
 
-use super::stats::Stats;
+use super::stats::{NoiseScale, Stats};
 use super::TrackedPose;
 use lighthouse_geometry::track::joint::{closed_form_pose, joint_pose, JointOptions};
 use lighthouse_geometry::track::model::predict_angle;
@@ -61,12 +64,21 @@ pub struct Unfiltered {
     last: Option<(f64, BodyPose)>,
     last_per: Vec<Option<(f64, BodyPose)>>,
     pub stats: Stats,
+    /// `None`: each station's σ learnt from its post-fit residuals.
+    fixed_sigma: Option<f64>,
+    noise: Vec<NoiseScale>,
 }
 
 impl Unfiltered {
     /// `joint`: combine the stations' samples into joint poses (a stations file with several
     /// stations).
-    pub fn new(object: &[Vector3<f64>], stations: &[Station], joint: bool, options: JointOptions) -> Self {
+    pub fn new(
+        object: &[Vector3<f64>],
+        stations: &[Station],
+        joint: bool,
+        options: JointOptions,
+        fixed_sigma: Option<f64>,
+    ) -> Self {
         Unfiltered {
             object: object.to_vec(),
             stations: stations.to_vec(),
@@ -76,6 +88,8 @@ impl Unfiltered {
             last: None,
             last_per: vec![None; stations.len()],
             stats: Stats::new(stations.len(), object.len()),
+            fixed_sigma,
+            noise: vec![NoiseScale::default(); stations.len()],
         }
     }
 
@@ -189,7 +203,17 @@ impl Unfiltered {
             self.stats.unsolved += 1;
             return;
         };
-        let Ok(sol) = joint_pose(&self.object, &self.stations, &obs, &start, &self.options) else {
+        let options = match self.fixed_sigma {
+            Some(_) => self.options,
+            None => JointOptions {
+                sigma: samples
+                    .iter()
+                    .map(|s| self.noise[s.station].sigma().unwrap_or(self.options.sigma))
+                    .fold(0.0, f64::max),
+                ..self.options
+            },
+        };
+        let Ok(sol) = joint_pose(&self.object, &self.stations, &obs, &start, &options) else {
             self.stats.unsolved += 1;
             return;
         };
@@ -207,6 +231,7 @@ impl Unfiltered {
                 o.axis,
             ) {
                 self.stats.used(o.station, o.sensor, o.axis.index(), o.angle - p);
+                self.noise[o.station].push(o.angle - p);
             }
         }
         self.last = Some((time, sol.pose));
