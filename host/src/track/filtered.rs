@@ -26,17 +26,20 @@
 //! first [`GRACE`] windows after each start are left out (their innovations are the start's
 //! error, not the angles'; on the real tracker they made the RMS 530 µrad instead of 90).
 //!
-//! **Angle noise.** Stations differ (the real recording's: ~35 and ~90 µrad post-fit) and a σ
-//! set too low gates good angles while one set too high lets a sensor a few hundred µrad off
-//! pull the pose, so by default each station's σ is learnt: `1.4826 × median |r|` of its last
-//! `NoiseScale::MEMORY` innovations, accepted and rejected alike (`stats::NoiseScale`; the
-//! options' σ until `NoiseScale::MIN` are in; a settled track's only, as for the counts). The median ignores the few bad sensors, and taking
-//! the rejected angles too keeps the gate from feeding back on its own σ. Two other estimates
-//! were tried and dropped: the mean square less the state's part `H·P·Hᵀ` drifts to any floor
-//! on the simulated wand (the process noise makes `H·P·Hᵀ` conservative), and the mean square
-//! of the accepted ones grows with every outlier it lets in. `--angle-sigma` fixes σ instead.
+//! **Angle noise.** Stations differ (the real recording's: ~35 and ~90 µrad post-fit), and a
+//! σ set too low gates good angles while one set too high lets a sensor a few hundred µrad off
+//! pull the pose. So by default each station's σ is learnt from post-fit residuals: the
+//! unfiltered single-station solver ([`Unfiltered`]) runs alongside on the same windows, and
+//! its robust scale of each station's recent residuals (`stats::NoiseScale`: `1.4826 × median
+//! |r|`, blind to the few angles of a bad sensor) is the filter's σ for that station (the
+//! options' σ until 50 residuals are in). It costs one small least-squares solve per θ/φ pair.
+//! The filter's own innovations were tried and dropped: sequential innovations shrink within
+//! a window as the state fits it (their scale drifts to any floor on the simulated wand), and
+//! on the real still tracker they carry the state's wander (twice the post-fit residual).
+//! `--angle-sigma` fixes σ instead.
 
-use super::stats::{NoiseScale, Stats};
+use super::stats::Stats;
+use super::unfiltered::Unfiltered;
 use super::TrackedPose;
 use lighthouse_geometry::track::ekf::{Ekf, EkfOptions, LossCriteria, Update};
 use lighthouse_geometry::track::joint::{closed_form_pose, joint_pose, JointOptions};
@@ -68,10 +71,9 @@ pub struct Filtered {
     kept: VecDeque<Vec<Observation>>,
     last_accepted: Vec<f64>,
     pub stats: Stats,
-    /// `None`: learnt (module doc).
-    fixed_sigma: Option<f64>,
-    /// Per station: the learnt σ (module doc).
-    noise: Vec<NoiseScale>,
+    /// The unfiltered single-station solver run alongside, for its post-fit residuals: the
+    /// learnt σ (module doc).
+    noise: Option<Box<Unfiltered>>,
 }
 
 impl Filtered {
@@ -96,8 +98,18 @@ impl Filtered {
             kept: VecDeque::new(),
             last_accepted: vec![f64::NEG_INFINITY; stations.len()],
             stats: Stats::new(stations.len(), object.len()),
-            fixed_sigma,
-            noise: vec![NoiseScale::default(); stations.len()],
+            noise: fixed_sigma.is_none().then(|| {
+                Box::new(Unfiltered::new(
+                    object,
+                    stations,
+                    false,
+                    JointOptions {
+                        sigma: options.angle_sigma,
+                        ..JointOptions::default()
+                    },
+                    None,
+                ))
+            }),
         }
     }
 
@@ -113,6 +125,13 @@ impl Filtered {
         let Some(first) = window.first() else { return };
         if first.station >= self.stations.len() {
             return;
+        }
+        if let Some(n) = self.noise.as_mut() {
+            let mut discard = Vec::new();
+            n.push(window, &mut discard);
+            if let Some(sigma) = n.sigma(first.station) {
+                self.ekf.set_angle_sigma(first.station, sigma);
+            }
         }
         let now = window.iter().map(|o| o.time).fold(f64::INFINITY, f64::min);
         if self.tracking && self.windows > GRACE && self.ekf.loss(now, &self.criteria).is_some() {
@@ -131,29 +150,20 @@ impl Filtered {
         }
         self.windows += 1;
         let settled = self.windows > GRACE;
-        let Filtered {
-            ekf, stats, noise, ..
-        } = self;
-        let mut remember = |station: usize, r: f64| {
-            if settled {
-                noise[station].push(r);
-            }
-        };
+        let Filtered { ekf, stats, .. } = self;
         let mut sum_sq = 0.0;
         let mut accepted = 0usize;
         let u = ekf.update_window_each(window, |i, up| {
             let o = &window[i];
             match up {
                 Update::Accepted { residual, .. } => {
-                    remember(o.station, residual);
                     if settled {
                         stats.used(o.station, o.sensor, o.axis.index(), residual);
                     }
                     sum_sq += residual * residual;
                     accepted += 1;
                 }
-                Update::Gated { residual, .. } => {
-                    remember(o.station, residual);
+                Update::Gated { .. } => {
                     if settled {
                         stats.gated(o.station, o.sensor, o.axis.index());
                     }
@@ -161,11 +171,6 @@ impl Filtered {
                 Update::Skipped(_) => {}
             }
         });
-        if self.fixed_sigma.is_none() {
-            if let Some(sigma) = self.noise[first.station].sigma() {
-                self.ekf.set_angle_sigma(first.station, sigma);
-            }
-        }
         if u.accepted == 0 {
             return;
         }

@@ -93,6 +93,12 @@ impl Unfiltered {
         }
     }
 
+    /// The station's learnt angle σ (robust scale of its recent post-fit residuals), once
+    /// enough residuals are in.
+    pub fn sigma(&self, station: usize) -> Option<f64> {
+        self.noise.get(station).and_then(NoiseScale::sigma)
+    }
+
     /// One station's window (one axis), in arrival order.
     pub fn push(&mut self, window: &[Observation], out: &mut Vec<TrackedPose>) {
         let Some(first) = window.first() else { return };
@@ -221,6 +227,9 @@ impl Unfiltered {
         for &i in &sol.rejected {
             rejected[i] = true;
         }
+        // Post-fit residuals, not scaled up for the six degrees of freedom the pose took: the
+        // σ sets the Huber knee, and a larger one let the real tracker's sensor that is
+        // 0.3 mrad off in θ back in (static σ 0.65 mm instead of 0.54).
         for (o, &r) in obs.iter().zip(&rejected) {
             if r {
                 self.stats.gated(o.station, o.sensor, o.axis.index());
