@@ -114,7 +114,7 @@ fn real_tracker_from_each_station_unfiltered() {
 
 /// The "static σ lower with the EKF", one station at a time. Measured (docs/track.md)
 /// it does not hold: unfiltered 0.71 mm (0xF77E21F3) and 0.54 mm (0x0AA54F65), the filter
-/// 1.08 and 2.81 mm. From one station each window sees one axis only — from one
+/// 1.32 and 2.01 mm. From one station each window sees one axis only — from one
 /// station each window sees one axis only, the depth rests on the spread of the angles, and
 /// the real station's per-sensor offsets (up to ~250 µrad) pull the depth one way in θ windows
 /// and the other in φ windows, which the motion model lets the state follow. Ignored until that
