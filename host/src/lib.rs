@@ -16,4 +16,5 @@ pub mod io;
 pub mod kappa_map;
 pub mod plot;
 pub mod stations;
+pub mod track;
 pub mod validate;

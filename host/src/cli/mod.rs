@@ -13,6 +13,7 @@ pub mod legs;
 pub mod record;
 pub mod simulate;
 pub mod stations;
+pub mod track;
 pub mod validate;
 
 /// Measure where the light sensors sit on a lighthouse-tracked object, and track it.
@@ -45,6 +46,8 @@ pub enum Command {
     Kappa(kappa::Args),
     /// Convert another tool's recording (libsurvive) into recordings, frame and stations files.
     Import(import::Args),
+    /// Track the 6-DoF pose of an object with known sensor positions from one or two base stations.
+    Track(track::Args),
     /// Write a frame's sensors in another tool's format (a libsurvive device configuration).
     Export(export::Args),
     /// Solve the base stations' poses in one world frame from recordings of a known object both see.
@@ -64,6 +67,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Validate(a) => validate::run(a),
         Command::Kappa(a) => kappa::run(a),
         Command::Import(a) => import::run(a),
+        Command::Track(a) => track::run(a),
         Command::Export(a) => export::run(a),
         Command::Stations(a) => stations::run(a),
     }
