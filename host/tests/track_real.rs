@@ -136,3 +136,67 @@ fn real_tracker_ekf_static_sigma_below_unfiltered() {
         assert!(ekf < none, "slot {slot}: EKF σ {ekf} against {none}");
     }
 }
+
+/// Issue 13: the two-station pose with the stations solved by `lighthouse stations` from the
+/// same recording stays within 1 mm of each single-station pose's mean, once each station's
+/// mean is moved into W by the solved stations.
+///
+/// Not met today, so ignored: with both estimators the two-station mean is 0.27–0.34 mm from
+/// station 0x0AA54F65's own mean but 4.3–4.4 mm from 0xF77E21F3's, along that station's line of
+/// sight (2.3 m away). The survey's static object pose, which fixes W's station 1, is itself
+/// 4.3 mm from 0xF77E21F3's own per-sample mean and leaves that station a 111 µrad residual
+/// (88 µrad alone): from one station the depth rests on the tracker's ~0.1 m spread of
+/// sensors, where per-sensor offsets of up to ~250 µrad weigh differently in the two solvers.
+#[test]
+#[ignore = "not met: 4.4 mm from 0xF77E21F3's own mean (0.27 mm from 0x0AA54F65's); see the doc comment"]
+fn real_tracker_two_station_pose_agrees_with_each_station() {
+    let rec = libsurvive::read(Path::new(REC)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let summary = libsurvive::import(&rec, Path::new(REC), dir.path(), None).unwrap();
+    let dev = summary.devices.iter().find(|d| d.pulses > 0).unwrap();
+    let frame = frame_file::read_object(&dir.path().join(format!("{}.frame.toml", dev.name))).unwrap();
+    let lhs = dir.path().join(format!("{}.lhs", dev.name));
+    let channels: Vec<u8> = frame.sensors.iter().map(|s| s.channel).collect();
+    let segment = lighthouse::stations::input::read(&lhs, &channels).unwrap();
+    let outcome = lighthouse::stations::solve(&frame, &[segment], &Default::default()).unwrap();
+    println!(
+        "stations: residual RMS {:.1} / {:.1} µrad, {} angles rejected",
+        outcome.solution.rms[0] * 1e6,
+        outcome.solution.rms[1] * 1e6,
+        outcome.solution.rejected.len()
+    );
+    let solved = outcome.stations;
+    let r = Real {
+        object: Object::from_frame(&frame, "frame").unwrap(),
+        angles: input::from_recording(&lhs).unwrap(),
+    };
+    let mean = |run: &TrackRun| {
+        let p: Vec<Vector3<f64>> = run
+            .poses
+            .iter()
+            .filter(|p| p.time > 1.0)
+            .map(|p| p.pose.position)
+            .collect();
+        assert!(p.len() > 100, "{} poses", p.len());
+        p.iter().sum::<Vector3<f64>>() / p.len() as f64
+    };
+    for filter in [FilterKind::None, FilterKind::Ekf] {
+        let options = TrackOptions {
+            filter,
+            ..TrackOptions::default()
+        };
+        let setup = setup_for(&r.angles, &r.object, Some((&solved, "stations.toml")), &options).unwrap();
+        let joint = mean(&track_angles(&r.angles, &r.object, &setup, &options));
+        for slot in Slot::BOTH {
+            let single = mean(&track(&r, slot, FilterKind::None, true));
+            let st = solved.station(slot).unwrap();
+            let in_w = st.rotation.matrix() * single + st.origin.coords;
+            let d = (joint - in_w).norm();
+            println!(
+                "{filter:?} with both stations: {:.3} mm from station {slot}'s own mean (unfiltered), in W",
+                d * 1e3
+            );
+            assert!(d <= 1e-3, "{filter:?}, slot {slot}: {:.3} mm", d * 1e3);
+        }
+    }
+}

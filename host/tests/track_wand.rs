@@ -162,3 +162,55 @@ fn wand_30s_acceptance() {
     assert!(a <= 0.1f64.to_radians(), "EKF rotation error {}°", a.to_degrees());
     assert!(p <= 0.7 * pn && a <= 0.7 * an);
 }
+
+/// The third wand bound: the filter with the stations solved by `lighthouse stations`
+/// from the same recording (slot 0 kept where the scene's file has it, so the poses are in the
+/// same W as the truth) within 1.5× of its error with the scene's own stations.
+#[test]
+fn wand_30s_with_stations_from_the_stations_command() {
+    let dir = tempfile::tempdir().unwrap();
+    simulate(dir.path(), None);
+    let frame = true_frame(dir.path());
+    let object = Object::from_frame(&frame, "frame").unwrap();
+    let scene_stations = stations_file::read(&dir.path().join("stations.toml")).unwrap();
+    let channels: Vec<u8> = frame.sensors.iter().map(|s| s.channel).collect();
+    let segment = lighthouse::stations::input::read(&dir.path().join("wand.lhs"), &channels).unwrap();
+    let slot0 = scene_stations
+        .station(lighthouse_lh1::Slot::First)
+        .unwrap()
+        .clone();
+    let options = lighthouse::stations::Options {
+        world: lighthouse::stations::World::Slot0Of(slot0, "stations.toml".into()),
+        ..Default::default()
+    };
+    let solved = lighthouse::stations::solve(&frame, &[segment], &options)
+        .unwrap()
+        .stations;
+    let angles = input::from_recording(&dir.path().join("wand.lhs")).unwrap();
+    let truth = truth(dir.path());
+    let ekf = TrackOptions::default();
+    let mut errors = Vec::new();
+    for (name, stations) in [
+        ("scene's stations", &scene_stations),
+        ("solved stations", &solved),
+    ] {
+        let setup = setup_for(&angles, &object, Some((stations, "stations.toml")), &ekf).unwrap();
+        let r = track_angles(&angles, &object, &setup, &ekf);
+        let (p, a, n) = truth.errors(&r.poses, 0.5);
+        println!(
+            "EKF with the {name}: {n} poses scored, position error RMS {:.3} mm, rotation {:.4}°",
+            p * 1e3,
+            a.to_degrees()
+        );
+        errors.push((p, a));
+    }
+    let ((p, a), (ps, as_)) = (errors[0], errors[1]);
+    assert!(
+        ps <= 1.5 * p,
+        "position error with solved stations {ps} against {p}"
+    );
+    assert!(
+        as_ <= 1.5 * a,
+        "rotation error with solved stations {as_} against {a}"
+    );
+}
