@@ -69,37 +69,19 @@ pub enum LegsError {
 /// The gauge: leg 0 fixed at `origin`, leg 1 at `origin + t·bearing`, the others free in x, y.
 #[derive(Debug, Clone)]
 struct LegProblem {
-    origin: [f64; 2],
-    bearing: [f64; 2],
+    gauge: Gauge,
     /// (leg a, leg b, measured length)
     pairs: Vec<(usize, usize, f64)>,
-    legs: usize,
     params: DVector<f64>,
 }
 
 impl LegProblem {
     fn positions(&self, p: &DVector<f64>) -> Vec<[f64; 2]> {
-        let mut out = Vec::with_capacity(self.legs);
-        out.push(self.origin);
-        out.push([
-            self.origin[0] + p[0] * self.bearing[0],
-            self.origin[1] + p[0] * self.bearing[1],
-        ]);
-        for k in 2..self.legs {
-            out.push([p[2 * k - 3], p[2 * k - 2]]);
-        }
-        out
+        self.gauge.positions(p.as_slice())
     }
 
     fn params_of(&self, pos: &[[f64; 2]]) -> DVector<f64> {
-        let mut p = DVector::zeros(2 * self.legs - 3);
-        p[0] =
-            (pos[1][0] - self.origin[0]) * self.bearing[0] + (pos[1][1] - self.origin[1]) * self.bearing[1];
-        for k in 2..self.legs {
-            p[2 * k - 3] = pos[k][0];
-            p[2 * k - 2] = pos[k][1];
-        }
-        p
+        DVector::from_vec(self.gauge.params_of(pos))
     }
 }
 
@@ -140,7 +122,7 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for LegProblem {
             for (leg, sign) in [(a, 1.0), (b, -1.0)] {
                 match leg {
                     0 => {}
-                    1 => j[(row, 0)] += sign * (g[0] * self.bearing[0] + g[1] * self.bearing[1]),
+                    1 => j[(row, 0)] += sign * (g[0] * self.gauge.bearing[0] + g[1] * self.gauge.bearing[1]),
                     k => {
                         j[(row, 2 * k - 3)] += sign * g[0];
                         j[(row, 2 * k - 2)] += sign * g[1];
@@ -275,10 +257,12 @@ pub fn solve_legs(frame: &FrameSpec) -> Result<LegSolution, LegsError> {
         ));
     }
     let mut problem = LegProblem {
-        origin: o,
-        bearing: [(p1[0] - o[0]) / len01, (p1[1] - o[1]) / len01],
+        gauge: Gauge {
+            origin: o,
+            bearing: [(p1[0] - o[0]) / len01, (p1[1] - o[1]) / len01],
+            legs: m,
+        },
         pairs: pairs.clone(),
-        legs: m,
         params: DVector::zeros(unknowns),
     };
     let start: Vec<[f64; 2]> = design.iter().map(Point::xy).collect();
@@ -474,8 +458,11 @@ mod tests {
     fn analytic_jacobian_matches_finite_differences() {
         let truth = [[0.0, 0.0], [-0.0015, 0.3159], [0.3151, 0.3130], [0.3140, -0.0012]];
         let mut p = LegProblem {
-            origin: [0.01, -0.02],
-            bearing: [0.6, 0.8],
+            gauge: Gauge {
+                origin: [0.01, -0.02],
+                bearing: [0.6, 0.8],
+                legs: 4,
+            },
             pairs: vec![
                 (0, 1, 0.3),
                 (0, 2, 0.44),
@@ -484,7 +471,6 @@ mod tests {
                 (1, 3, 0.45),
                 (2, 3, 0.32),
             ],
-            legs: 4,
             params: DVector::zeros(5),
         };
         p.params = p.params_of(&truth);

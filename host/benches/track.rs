@@ -47,7 +47,12 @@ fn bench(c: &mut Criterion) {
     g.sample_size(20);
     g.measurement_time(Duration::from_secs(5));
     g.bench_function("decode (baseline)", |b| {
-        b.iter(|| input::from_decoded(&lighthouse_decode::decode_recording(black_box(&bytes)), String::new()))
+        b.iter(|| {
+            input::from_decoded(
+                &lighthouse_decode::decode_recording(black_box(&bytes)),
+                String::new(),
+            )
+        })
     });
     for (name, filter) in [("track ekf", FilterKind::Ekf), ("track none", FilterKind::None)] {
         let options = TrackOptions {
@@ -56,13 +61,20 @@ fn bench(c: &mut Criterion) {
         };
         let setup = setup_for(&angles, &object, Some((&stations, "stations.toml")), &options).unwrap();
         g.bench_function(name, |b| {
-            b.iter(|| track_angles(black_box(&angles), &object, &setup, &options).poses.len())
+            b.iter(|| {
+                track_angles(black_box(&angles), &object, &setup, &options)
+                    .poses
+                    .len()
+            })
         });
     }
     let options = TrackOptions::default();
     g.bench_function("decode + track ekf", |b| {
         b.iter(|| {
-            let a = input::from_decoded(&lighthouse_decode::decode_recording(black_box(&bytes)), String::new());
+            let a = input::from_decoded(
+                &lighthouse_decode::decode_recording(black_box(&bytes)),
+                String::new(),
+            );
             let setup = setup_for(&a, &object, Some((&stations, "stations.toml")), &options).unwrap();
             track_angles(&a, &object, &setup, &options).poses.len()
         })

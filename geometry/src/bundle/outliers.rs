@@ -8,7 +8,10 @@
 //! norm), so the outliers being looked for do not inflate it.
 
 use super::solver::solve;
-use super::{point_jacobian, BundleError, BundleInput, BundleSolution, PointInputs, SwivelRun, SwivelSample};
+use super::{
+    point_jacobian, BundleError, BundleInput, BundleSolution, Observation, PointInputs, SwivelRun,
+    SwivelSample,
+};
 
 /// Passes of outlier rejection at most.
 pub const MAX_REJECT_PASSES: usize = 4;
@@ -102,26 +105,29 @@ fn inliers(
             let m = smp.observations.len();
             let stale = kept.is_some_and(|f| f[flag..flag + m].iter().all(|&x| !x));
             flag += m;
+            // One point's residual and Jacobian at a heading.
+            let at = |o: &Observation, heading: f64| {
+                point_jacobian(&PointInputs {
+                    sensor: &sol.sensors[o.sensor].coords,
+                    leg: &p,
+                    frame: sol.frame_tilt.matrix(),
+                    tilt: rs.tilt.matrix(),
+                    anchor: &rs.anchor.coords,
+                    heading,
+                    rate: smp.rate,
+                    obs: o,
+                })
+                .ok_or(BundleError::Behind)
+            };
             let mut psi = psi0;
             if stale {
                 // The heading from each point alone (Gauss–Newton), then their median: one
                 // outlier among the sample's points does not move it.
                 let mut each = Vec::with_capacity(m);
                 for o in &smp.observations {
-                    let s = sol.sensors[o.sensor].coords;
                     let mut a = psi0;
                     for _ in 0..10 {
-                        let pj = point_jacobian(&PointInputs {
-                            sensor: &s,
-                            leg: &p,
-                            frame: sol.frame_tilt.matrix(),
-                            tilt: rs.tilt.matrix(),
-                            anchor: &rs.anchor.coords,
-                            heading: a,
-                            rate: smp.rate,
-                            obs: o,
-                        })
-                        .ok_or(BundleError::Behind)?;
+                        let pj = at(o, a)?;
                         let jj = pj.d_heading[0].powi(2) + pj.d_heading[1].powi(2);
                         if jj > 0.0 {
                             a -= (pj.d_heading[0] * pj.residual[0] + pj.d_heading[1] * pj.residual[1]) / jj;
@@ -135,18 +141,7 @@ fn inliers(
                 }
             }
             for o in &smp.observations {
-                let s = sol.sensors[o.sensor].coords;
-                let pj = point_jacobian(&PointInputs {
-                    sensor: &s,
-                    leg: &p,
-                    frame: sol.frame_tilt.matrix(),
-                    tilt: rs.tilt.matrix(),
-                    anchor: &rs.anchor.coords,
-                    heading: psi,
-                    rate: smp.rate,
-                    obs: o,
-                })
-                .ok_or(BundleError::Behind)?;
+                let pj = at(o, psi)?;
                 norms.push(pj.residual[0].hypot(pj.residual[1]));
             }
         }

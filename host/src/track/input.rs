@@ -29,6 +29,19 @@ pub struct AngleHit {
     pub angle: f64,
 }
 
+impl From<&lighthouse_decode::Hit> for AngleHit {
+    fn from(h: &lighthouse_decode::Hit) -> Self {
+        AngleHit {
+            time: h.time,
+            window: h.window,
+            slot: h.slot,
+            channel: h.channel,
+            axis: h.axis,
+            angle: h.angle,
+        }
+    }
+}
+
 /// A base station's OOTX identity, as the input says it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ootx {
@@ -70,18 +83,7 @@ pub fn from_decoded(d: &Decoded, source: String) -> Angles {
         }
     }
     Angles {
-        hits: d
-            .hits
-            .iter()
-            .map(|h| AngleHit {
-                time: h.time,
-                window: h.window,
-                slot: h.slot,
-                channel: h.channel,
-                axis: h.axis,
-                angle: h.angle,
-            })
-            .collect(),
+        hits: d.hits.iter().map(AngleHit::from).collect(),
         ootx,
         source,
     }

@@ -218,17 +218,7 @@ pub fn run_from(
                 }
                 LiveEvent::Status(_) => {}
                 LiveEvent::Window { hits, .. } => {
-                    let angles: Vec<AngleHit> = hits
-                        .iter()
-                        .map(|h| AngleHit {
-                            time: h.time,
-                            window: h.window,
-                            slot: h.slot,
-                            channel: h.channel,
-                            axis: h.axis,
-                            angle: h.angle,
-                        })
-                        .collect();
+                    let angles: Vec<AngleHit> = hits.iter().map(AngleHit::from).collect();
                     if let Some(h) = angles
                         .iter()
                         .find(|h| setup.frame_of.is_none() && setup.index(h.slot).is_none())
