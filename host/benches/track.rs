@@ -5,6 +5,7 @@
 //! Rows, all on the same recording in the same run:
 //! * `decode` — bytes → hits (the named baseline: what any tracker of this file must pay);
 //! * `track ekf` / `track none` — from decoded angles to poses, per estimator;
+//! * `track ekf, fixed angle σ` — the filter alone (`--angle-sigma`: no σ learnt alongside);
 //! * `decode + track ekf` — the whole file path.
 //!
 //! Real-time factor = the recording's span (printed) ÷ the row's time.
@@ -68,6 +69,18 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    let fixed = TrackOptions {
+        angle_sigma: Some(60e-6),
+        ..TrackOptions::default()
+    };
+    let setup = setup_for(&angles, &object, Some((&stations, "stations.toml")), &fixed).unwrap();
+    g.bench_function("track ekf, fixed angle σ", |b| {
+        b.iter(|| {
+            track_angles(black_box(&angles), &object, &setup, &fixed)
+                .poses
+                .len()
+        })
+    });
     let options = TrackOptions::default();
     g.bench_function("decode + track ekf", |b| {
         b.iter(|| {
