@@ -151,15 +151,36 @@ fn single_station_disagreement(
     obs: &[Observation],
     stations: &[Station; 2],
 ) -> (f64, f64) {
+    // As the survey takes them: angles whose sensor the station saw on both axes, the Huber
+    // knee at the station's own residual scale.
+    let paired = lighthouse_geometry::track::paired(obs);
     let mut poses = Vec::new();
     for k in 0..2 {
-        let only: Vec<Observation> = obs.iter().filter(|o| o.station == k).copied().collect();
+        let only: Vec<Observation> = obs
+            .iter()
+            .zip(&paired)
+            .filter(|(o, &p)| o.station == k && p)
+            .map(|(o, _)| *o)
+            .collect();
         let start = closed_form_pose(object, stations, k, &only[..200]).unwrap();
-        poses.push(
-            joint_pose(object, stations, &only, &start, &JointOptions::default())
-                .unwrap()
-                .pose,
-        );
+        let mut options = JointOptions::default();
+        let mut pose = start;
+        for _ in 0..3 {
+            let j = joint_pose(object, stations, &only, &pose, &options).unwrap();
+            pose = j.pose;
+            let r = only.iter().map(|o| {
+                o.angle
+                    - lighthouse_geometry::track::model::predict_angle(
+                        &stations[k],
+                        &pose,
+                        &object[o.sensor],
+                        o.axis,
+                    )
+                    .unwrap()
+            });
+            options.sigma = lighthouse_geometry::track::robust::scale(r, JointOptions::default().sigma);
+        }
+        poses.push(pose);
     }
     poses[0].error_to(&poses[1])
 }
@@ -233,7 +254,8 @@ fn real_still_tracker_stations() {
         dr.to_degrees()
     );
     // One still pose and station 1's six unknowns: the static solve makes the two views agree
-    // nearly by construction (what is left is the robust weighting and the rejected angles).
+    // nearly by construction (what is left is the robust weighting and the rejected angles;
+    // the survey's last knee is that of its previous pass).
     assert!(ours.0 < 1e-3 && ours.1 < 0.05f64.to_radians(), "{ours:?}");
     assert!(dp < 0.15 && dr < 3f64.to_radians());
 

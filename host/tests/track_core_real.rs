@@ -75,22 +75,38 @@ fn real() -> Real {
 
 /// The device's pose from each station alone, moved into W by `stations`: how far apart
 /// (m, rad). The sensor station 1 sees ~1 mrad off is left out (the joint pose would reject it
-/// anyway).
+/// anyway). The angles as the survey takes them: a sensor's only when the station saw it on
+/// both axes, the Huber knee at the station's own residual scale.
 fn single_station_disagreement(r: &Real, stations: &[Station; 2]) -> (f64, f64) {
+    let paired = lighthouse_geometry::track::paired(&r.observations);
     let mut poses = Vec::new();
     for k in 0..2 {
         let only: Vec<Observation> = r
             .observations
             .iter()
-            .filter(|o| o.station == k)
-            .copied()
+            .zip(&paired)
+            .filter(|(o, &p)| o.station == k && p)
+            .map(|(o, _)| *o)
             .collect();
-        let start = closed_form_pose(&r.object, stations, k, &only[..200]).unwrap();
-        poses.push(
-            joint_pose(&r.object, stations, &only, &start, &JointOptions::default())
+        let mut pose = closed_form_pose(&r.object, stations, k, &only[..200]).unwrap();
+        let mut options = JointOptions::default();
+        for _ in 0..3 {
+            pose = joint_pose(&r.object, stations, &only, &pose, &options)
                 .unwrap()
-                .pose,
-        );
+                .pose;
+            let res = only.iter().map(|o| {
+                o.angle
+                    - lighthouse_geometry::track::model::predict_angle(
+                        &stations[k],
+                        &pose,
+                        &r.object[o.sensor],
+                        o.axis,
+                    )
+                    .unwrap()
+            });
+            options.sigma = lighthouse_geometry::track::robust::scale(res, JointOptions::default().sigma);
+        }
+        poses.push(pose);
     }
     poses[0].error_to(&poses[1])
 }

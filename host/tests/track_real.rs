@@ -112,15 +112,13 @@ fn real_tracker_from_each_station_unfiltered() {
     assert!(off[0].2 > 0.9, "{off:?}");
 }
 
-/// The issue's "static σ lower with the EKF", one station at a time. Measured (docs/track.md)
-/// it does not hold: unfiltered 0.71 mm (0xF77E21F3) and 0.54 mm (0x0AA54F65), the filter
-/// 1.32 and 2.01 mm. From one station each window sees one axis only — from one
-/// station each window sees one axis only, the depth rests on the spread of the angles, and
-/// the real station's per-sensor offsets (up to ~250 µrad) pull the depth one way in θ windows
-/// and the other in φ windows, which the motion model lets the state follow. Ignored until that
-/// is solved; `-- --ignored --nocapture` prints the figures.
+/// The issue's "static σ lower with the EKF", one station at a time (measured, docs/track.md:
+/// unfiltered 0.71 mm for 0xF77E21F3 and 0.54 mm for 0x0AA54F65, the filter 0.24 and 0.22 mm).
+/// It rests on the tracker's pairing rule (an angle used only when its sensor's other axis was
+/// seen and not rejected) and on its near-still model being selected by the evidence of the
+/// innovations (`host/src/track/filtered.rs`); before either the filter scattered 1.32 and
+/// 2.01 mm.
 #[test]
-#[ignore]
 fn real_tracker_ekf_static_sigma_below_unfiltered() {
     let r = real();
     for slot in Slot::BOTH {
@@ -139,16 +137,12 @@ fn real_tracker_ekf_static_sigma_below_unfiltered() {
 
 /// Issue 13: the two-station pose with the stations solved by `lighthouse stations` from the
 /// same recording stays within 1 mm of each single-station pose's mean, once each station's
-/// mean is moved into W by the solved stations.
-///
-/// Not met today, so ignored: with both estimators the two-station mean is 0.27–0.34 mm from
-/// station 0x0AA54F65's own mean but 4.3–4.4 mm from 0xF77E21F3's, along that station's line of
-/// sight (2.3 m away). The survey's static object pose, which fixes W's station 1, is itself
-/// 4.3 mm from 0xF77E21F3's own per-sample mean and leaves that station a 111 µrad residual
-/// (88 µrad alone): from one station the depth rests on the tracker's ~0.1 m spread of
-/// sensors, where per-sensor offsets of up to ~250 µrad weigh differently in the two solvers.
+/// mean is moved into W by the solved stations. Measured: 0.10 / 0.24 mm unfiltered, 0.00 /
+/// 0.19 mm with the filter (0xF77E21F3 / 0x0AA54F65). It was 4.4 mm from 0xF77E21F3's: the
+/// survey used a sensor that station sees in θ only (220 µrad off, which no θ/φ sample can use)
+/// and a Huber knee at the a-priori 40 µrad against the station's ~100 µrad of honest
+/// residuals; it now keeps paired angles only and each station's knee at its own scale.
 #[test]
-#[ignore = "not met: 4.4 mm from 0xF77E21F3's own mean (0.27 mm from 0x0AA54F65's); see the doc comment"]
 fn real_tracker_two_station_pose_agrees_with_each_station() {
     let rec = libsurvive::read(Path::new(REC)).unwrap();
     let dir = tempfile::tempdir().unwrap();

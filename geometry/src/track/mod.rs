@@ -178,3 +178,35 @@ pub(crate) fn about_origin(rotation: &Rotation3<f64>, c: &Vector3<f64>) -> nalge
     t.fixed_view_mut::<3, 3>(0, 3).copy_from(&rc);
     t
 }
+
+/// Windows of one station at most this far apart (in window numbers) are adjacent: a θ window
+/// and the φ window after it (1), or a φ window and the next cycle's θ (3 with two stations in
+/// A/B, 1 with one). The unfiltered pairing of `lighthouse track` uses the same span.
+pub const PAIR_SPAN: u64 = 3;
+
+/// Per observation, whether the same station saw the same sensor on the other axis in an
+/// adjacent window (at most [`PAIR_SPAN`] window numbers away, either side).
+///
+/// A sensor that one rotor's sweep reaches and the other's never does is at the edge of what
+/// the station sees (shadowed for one rotor by the housing or the object), and its angle is
+/// biased: on the real Vive tracker of `data/real/libsurvive-lh1` each station has such a
+/// sensor, seen in θ only, its angles 220 and 320 µrad off the still pose (2σ and 9σ). A pose
+/// per θ/φ pair cannot use it; an estimator that takes single angles (the filter, the survey)
+/// must leave it out too, or its depth from one station — which rests on the sensors' angular
+/// spread — moves by millimetres (1.7 mm at 2.3 m there) and disagrees with the per-pair poses.
+pub fn paired(observations: &[Observation]) -> Vec<bool> {
+    let seen: std::collections::HashSet<(usize, usize, usize, u64)> = observations
+        .iter()
+        .map(|o| (o.station, o.sensor, o.axis.index(), o.window))
+        .collect();
+    observations
+        .iter()
+        .map(|o| {
+            let other = 1 - o.axis.index();
+            (1..=PAIR_SPAN).any(|d| {
+                seen.contains(&(o.station, o.sensor, other, o.window + d))
+                    || (o.window >= d && seen.contains(&(o.station, o.sensor, other, o.window - d)))
+            })
+        })
+        .collect()
+}

@@ -7,6 +7,31 @@
 //! order), then each angle predicted to its own time and used alone. Nothing is paired, so
 //! motion needs no compensation.
 //!
+//! **Pairing rule.** A sensor's angle is used only when the station's last window of the other
+//! axis (within [`PAIR_SPAN`] window numbers) saw that sensor and did not reject it; without
+//! such a window (the first, after a loss) every angle is used. It is the single-angle form
+//! of what a θ/φ sample needs (`lighthouse_geometry::track::paired`): a sensor one rotor's
+//! sweep reaches and the other's never does is at the edge of the station's view and its
+//! angle is biased (on the real tracker one such sensor per station, 220 and 320 µrad off),
+//! and a sensor rejected on one axis is suspect on the other (the real tracker's sensor that
+//! is 1 mrad off in φ is 0.23 mrad off in θ, which passes the gate). From one station each
+//! window sees one axis, so such an angle moves the depth in every θ window and not in the φ
+//! windows: the state saw-toothed between the two (static σ 1.3 and 2.0 mm).
+//!
+//! **Two motion models, selected by their evidence.** The options' model (for a hand-held
+//! object) forgets within a cycle or two, so a still object's pose is about as noisy as one
+//! window's, whose depth from one station rests on one axis' spread of the sensors. A copy of
+//! the filter with [`STILL_NOISE`] times the process noise (a near-still object) runs on the
+//! same angles. Each window adds to the evidence `E` the log-likelihood of its innovations
+//! under the still copy minus that under the hand-held filter (`−½d² − ln √S` per angle, `d`
+//! capped at the gate for an angle not used), `E` forgotten over [`EVIDENCE_TIME`]. When `E`
+//! falls to 0 the still copy restarts from the hand-held filter's state (`E = 0`); the still
+//! copy's pose is given while `E` exceeds [`STILL_EVIDENCE`] nats (a likelihood ratio of e³⁰,
+//! decisive by any standard). Measured: a still tracker's `E` settles at 90–130 (one or two
+//! stations), a hand-held object's stays below 16 (the simulated wand, 30 s), so a still
+//! object gets the long memory and a moving one never pays for it. Loss is judged on the
+//! hand-held filter; the counts and the pairing rule follow the model whose pose is given.
+//!
 //! **Poses.** One per window that had an accepted angle, at the time of the window's last angle
 //! (the filter's time), with the filter's 6×6 covariance; `sensors` counts the window's
 //! accepted angles, `rms` is their innovations' RMS, `stations` the slots with an accepted
@@ -43,7 +68,7 @@ use super::unfiltered::Unfiltered;
 use super::TrackedPose;
 use lighthouse_geometry::track::ekf::{Ekf, EkfOptions, LossCriteria, Update};
 use lighthouse_geometry::track::joint::{closed_form_pose, joint_pose, JointOptions};
-use lighthouse_geometry::track::{Observation, Station};
+use lighthouse_geometry::track::{Observation, Station, PAIR_SPAN};
 use lighthouse_lh1::WINDOW_S;
 use nalgebra::Vector3;
 use std::collections::VecDeque;
@@ -57,11 +82,29 @@ pub const START_WINDOWS: usize = 2;
 pub const GRACE: usize = 8;
 /// One A/B cycle (four windows), for the `stations` column.
 pub const CYCLE: f64 = 4.0 * WINDOW_S;
+/// The near-still model's process noise densities relative to the options' (module doc).
+pub const STILL_NOISE: f64 = 1e-6;
+/// Seconds over which the two models' evidence is remembered (module doc).
+pub const EVIDENCE_TIME: f64 = 0.5;
+/// The evidence (natural log of the likelihood ratio) above which the near-still model's pose
+/// is given (module doc).
+pub const STILL_EVIDENCE: f64 = 30.0;
 
 /// The filtered estimator (module doc).
 #[derive(Debug, Clone)]
 pub struct Filtered {
+    /// The options' (hand-held) motion model.
     ekf: Ekf,
+    /// The same filter with [`STILL_NOISE`] times its process noise (module doc).
+    still: Ekf,
+    /// Log-likelihood of the recent angles under the near-still model minus that under the
+    /// hand-held one, forgotten over [`EVIDENCE_TIME`]; never negative (the still model is
+    /// restarted from the hand-held one when it falls behind).
+    evidence: f64,
+    evidence_time: f64,
+    /// Per station and axis: the last window's number and, per sensor, whether it was seen and
+    /// not rejected (the pairing rule, module doc).
+    last_window: Vec<[Option<(u64, Vec<bool>)>; 2]>,
     object: Vec<Vector3<f64>>,
     stations: Vec<Station>,
     criteria: LossCriteria,
@@ -88,8 +131,13 @@ impl Filtered {
             angle_sigma: fixed_sigma.unwrap_or(options.angle_sigma),
             ..options
         };
+        let ekf = Ekf::new(object, stations, options);
         Filtered {
-            ekf: Ekf::new(object, stations, options),
+            still: still_copy(&ekf),
+            ekf,
+            evidence: 0.0,
+            evidence_time: f64::NEG_INFINITY,
+            last_window: vec![[None, None]; stations.len()],
             object: object.to_vec(),
             stations: stations.to_vec(),
             criteria,
@@ -131,6 +179,7 @@ impl Filtered {
             n.push(window, &mut discard);
             if let Some(sigma) = n.sigma(first.station) {
                 self.ekf.set_angle_sigma(first.station, sigma);
+                self.still.set_angle_sigma(first.station, sigma);
             }
         }
         let now = window.iter().map(|o| o.time).fold(f64::INFINITY, f64::min);
@@ -139,7 +188,24 @@ impl Filtered {
             self.stats.restarts += 1;
             self.kept.clear();
         }
+        // The pairing rule (module doc): keep a sensor's angle only when the station's last
+        // window of the other axis, within a cycle, saw that sensor and did not reject it.
+        let (station, axis) = (first.station, first.axis.index());
+        let keep: Vec<bool> = match &self.last_window[station][1 - axis] {
+            Some((w, ok)) if first.window > *w && first.window - w <= PAIR_SPAN => window
+                .iter()
+                .map(|o| ok.get(o.sensor).copied().unwrap_or(false))
+                .collect(),
+            _ => vec![true; window.len()],
+        };
+        let mut seen_ok = vec![false; self.object.len()];
+        for o in window {
+            if let Some(x) = seen_ok.get_mut(o.sensor) {
+                *x = true;
+            }
+        }
         if !self.tracking {
+            self.last_window[station][axis] = Some((first.window, seen_ok));
             self.kept.push_back(window.to_vec());
             let per_station = START_WINDOWS * self.stations.len();
             while self.kept.len() > per_station {
@@ -148,13 +214,35 @@ impl Filtered {
             self.start();
             return;
         }
+        let used: Vec<Observation> = window
+            .iter()
+            .zip(&keep)
+            .filter(|(_, &k)| k)
+            .map(|(o, _)| *o)
+            .collect();
         self.windows += 1;
         let settled = self.windows > GRACE;
-        let Filtered { ekf, stats, .. } = self;
+        let gate = self.ekf.options().gate;
+        let mut outcomes: [Vec<(usize, Update)>; 2] = [Vec::new(), Vec::new()];
+        let mut ll = [0.0; 2];
+        for (m, f) in [&mut self.ekf, &mut self.still].into_iter().enumerate() {
+            let (out_m, ll_m) = (&mut outcomes[m], &mut ll[m]);
+            f.update_window_each(&used, |i, up| {
+                *ll_m += log_likelihood(&up, gate);
+                out_m.push((i, up));
+            });
+        }
+        // Model selection (module doc).
+        let t_now = self.ekf.time();
+        let forget = (-(t_now - self.evidence_time).max(0.0) / EVIDENCE_TIME).exp();
+        self.evidence = self.evidence * forget + (ll[1] - ll[0]);
+        self.evidence_time = t_now;
+        let selected = usize::from(self.evidence > STILL_EVIDENCE);
+        let Filtered { stats, .. } = self;
         let mut sum_sq = 0.0;
         let mut accepted = 0usize;
-        let u = ekf.update_window_each(window, |i, up| {
-            let o = &window[i];
+        for &(i, up) in &outcomes[selected] {
+            let o = &used[i];
             match up {
                 Update::Accepted { residual, .. } => {
                     if settled {
@@ -167,26 +255,42 @@ impl Filtered {
                     if settled {
                         stats.gated(o.station, o.sensor, o.axis.index());
                     }
+                    if let Some(x) = seen_ok.get_mut(o.sensor) {
+                        *x = false;
+                    }
                 }
                 Update::Skipped(_) => {}
             }
-        });
-        if u.accepted == 0 {
+        }
+        self.last_window[station][axis] = Some((first.window, seen_ok));
+        let (pose, covariance, t) = {
+            let f = if selected == 1 { &self.still } else { &self.ekf };
+            (f.pose(), f.pose_covariance(), f.time())
+        };
+        if self.evidence <= 0.0 {
+            self.still = still_copy(&self.ekf);
+            self.evidence = 0.0;
+        }
+        if accepted == 0 {
             return;
         }
-        let t = self.ekf.time();
         self.last_accepted[first.station] = t;
         let stations: Vec<usize> = (0..self.stations.len())
             .filter(|&s| t - self.last_accepted[s] < CYCLE)
             .collect();
         out.push(TrackedPose {
             time: t,
-            pose: self.ekf.pose(),
-            covariance: self.ekf.pose_covariance(),
+            pose,
+            covariance,
             stations,
             sensors: accepted,
             rms: (sum_sq / accepted as f64).sqrt(),
         });
+    }
+
+    /// Whether the near-still model's pose is the one given now.
+    pub fn still_selected(&self) -> bool {
+        self.evidence > STILL_EVIDENCE
     }
 
     /// Nothing is held back.
@@ -223,8 +327,34 @@ impl Filtered {
         let (p, r) = (o.initial_position_sigma.powi(2), o.initial_rotation_sigma.powi(2));
         let cov = j.covariance + nalgebra::Matrix6::from_diagonal(&nalgebra::Vector6::new(p, p, p, r, r, r));
         self.ekf.initialise(t, &j.pose, Some(&cov));
+        self.still = still_copy(&self.ekf);
+        self.evidence = 0.0;
+        self.evidence_time = t;
         self.tracking = true;
         self.windows = 0;
         self.kept.clear();
     }
+}
+
+/// The near-still copy of a filter: its state, with [`STILL_NOISE`] times its process noise.
+fn still_copy(ekf: &Ekf) -> Ekf {
+    let mut s = ekf.clone();
+    s.scale_process_noise(STILL_NOISE);
+    s
+}
+
+/// The log-likelihood of one angle's innovation, `−½·d² − ln √S` (`d = |r|/√S`), with `d`
+/// capped at the gate for an angle not used (an outlier costs both models the same).
+fn log_likelihood(up: &Update, gate: f64) -> f64 {
+    let (r, d, used) = match *up {
+        Update::Accepted { residual, distance } => (residual, distance, true),
+        Update::Gated { residual, distance } => (residual, distance, false),
+        Update::Skipped(_) => return 0.0,
+    };
+    if !(r != 0.0 && d > 0.0 && r.is_finite() && d.is_finite()) {
+        return 0.0;
+    }
+    let sqrt_s = r.abs() / d;
+    let d = if used { d } else { gate };
+    -0.5 * d * d - sqrt_s.ln()
 }

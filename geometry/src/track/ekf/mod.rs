@@ -422,6 +422,19 @@ impl Ekf {
         each!(&mut self.0, f => f.update_window(window, gate, each))
     }
 
+    /// Multiplies the motion model's process noise densities (both models' translational
+    /// and rotational ones) by `factor` from now on: a copy of a hand-held track made a
+    /// near-still one (the tracker's multiple-model selection, `lighthouse track`).
+    pub fn scale_process_noise(&mut self, factor: f64) {
+        each!(&mut self.0, f => {
+            let o = &mut f.options;
+            o.acceleration_psd *= factor;
+            o.angular_acceleration_psd *= factor;
+            o.jerk_psd *= factor;
+            o.angular_jerk_psd *= factor;
+        })
+    }
+
     /// The current angle noise of one station's angles (radians).
     pub fn angle_sigma(&self, station: usize) -> Option<f64> {
         each!(&self.0, f => f.variance.get(station).map(|v| v.sqrt()))

@@ -34,9 +34,18 @@
 //! band and solves a 6×6 Schur complement for the station: O(samples) per step, hundreds of
 //! samples in well under a second.
 //!
-//! **Robustness and covariance.** As in [`super::joint`]: Huber weights while iterating, then
-//! angles beyond [`SurveyOptions::reject`] robust scales (per station) dropped and the problem
-//! solved again. The station's covariance is `s²·S⁻¹`, `S` the undamped Schur complement of the
+//! **Angles used.** Only those of a sensor that the same station also saw on the other axis in
+//! an adjacent window ([`super::paired`]), as a θ/φ sample of `lighthouse track` needs them. A
+//! sensor one sweep reaches and the other never does sits at the edge of what the station sees
+//! (shadowed by the housing for one rotor), and its angle is biased: on the real tracker such a
+//! sensor's θ is 220 µrad off for 0xF77E21F3 (2σ of that station's angles, every window), and
+//! with it the still pose moved 1.7 mm in depth from the mean of the per-sample poses, which
+//! cannot use it.
+//!
+//! **Robustness and covariance.** As in [`super::joint`]: Huber weights while iterating (the
+//! knee at each station's own robust residual scale once a pass has given it, never below
+//! [`SurveyOptions::sigma`]), then angles beyond [`SurveyOptions::reject`] robust scales (per
+//! station) dropped and the problem solved again. The station's covariance is `s²·S⁻¹`, `S` the undamped Schur complement of the
 //! inliers' normal equations (the marginal covariance: the object poses' uncertainty is in it),
 //! `s` the larger of the a-priori σ and the residuals' standard deviation. Common-mode window
 //! errors (shared by a window's angles) are not modelled here: over hundreds of windows they
@@ -131,6 +140,9 @@ pub struct SurveySolution {
     /// Angles used, and those dropped as outliers (indices into the observations).
     pub used: usize,
     pub rejected: Vec<usize>,
+    /// Angles not used because their sensor's other axis was not seen by that station in an
+    /// adjacent window ([`super::paired`]).
+    pub unpaired: usize,
     pub samples: Vec<SurveySample>,
     pub iterations: usize,
 }
@@ -182,31 +194,35 @@ pub fn solve_stations(
     if options.motion == Motion::Moving {
         start::rates(&samples, &mut states, options);
     }
-    let problem = Problem {
+    let mut problem = Problem {
         lever: &lever,
         observations,
         options,
         fcal,
         samples,
+        sigma: [options.sigma; 2],
     };
     let mut state = State {
         samples: states,
         station,
     };
     let mut active = vec![false; observations.len()];
+    let paired = super::paired(observations);
     for s in &problem.samples {
         for &i in &s.members {
-            active[i] = true;
+            active[i] = paired[i];
         }
     }
+    let unpaired = active.len() - paired.iter().filter(|&&p| p).count();
     let mut iterations = 0;
     let mut rejected = Vec::new();
-    for _pass in 0..5 {
+    for _pass in 0..6 {
         let (s, it) = problem.minimise(state, &active).ok_or(SurveyError::Behind)?;
         state = s;
         iterations += it;
         let residuals = problem.residuals(&state, &active).ok_or(SurveyError::Behind)?;
         let mut worst = Vec::new();
+        let mut knee_moved = false;
         for st in 0..2 {
             let mine = || residuals.iter().filter(|(i, _)| observations[*i].station == st);
             let robust = super::robust::scale(mine().map(|(_, r)| *r), options.sigma);
@@ -215,8 +231,13 @@ pub fn solve_stations(
                     .filter(|(_, r)| r.abs() > options.reject * robust)
                     .map(|(i, _)| *i),
             );
+            // The Huber knee follows the station's own scale: with the a-priori 40 µrad on a
+            // station whose honest residuals are ~100 µrad (real 0xF77E21F3) most good angles
+            // were down-weighted and the still pose moved 2.7 mm in depth.
+            knee_moved |= (robust / problem.sigma[st] - 1.0).abs() > 0.05;
+            problem.sigma[st] = robust;
         }
-        if worst.is_empty() {
+        if worst.is_empty() && !knee_moved {
             break;
         }
         for &i in &worst {
@@ -247,6 +268,7 @@ pub fn solve_stations(
         rms: per.map(|(s, n)| if n > 0 { (s / n as f64).sqrt() } else { f64::NAN }),
         used,
         rejected,
+        unpaired,
         samples: problem
             .samples
             .iter()

@@ -49,6 +49,9 @@ pub(super) struct Problem<'a> {
     pub options: &'a SurveyOptions,
     pub fcal: [Option<Fcal>; 2],
     pub samples: Vec<Sample>,
+    /// Each station's Huber knee scale (radians): the larger of the a-priori σ and the
+    /// station's robust residual scale of the previous pass.
+    pub sigma: [f64; 2],
 }
 
 /// The normal equations by blocks.
@@ -141,10 +144,11 @@ impl Problem<'_> {
     }
 
     pub fn cost(&self, state: &State, active: &[bool]) -> Option<f64> {
-        let (sigma, h) = (self.options.sigma, self.options.huber);
+        let h = self.options.huber;
         let mut cost = 0.0;
         for (k, s) in self.samples.iter().enumerate() {
             for &i in s.members.iter().filter(|&&i| active[i]) {
+                let sigma = self.sigma[self.observations[i].station];
                 cost += huber_cost(self.row(state, k, i)?.0, sigma, h);
             }
         }
@@ -159,7 +163,7 @@ impl Problem<'_> {
 
     /// The normal equations at `state`: Huber-weighted (`weighted`) or plain (covariance).
     pub fn normal(&self, state: &State, active: &[bool], weighted: bool) -> Option<Normal> {
-        let (sigma, h) = (self.options.sigma, self.options.huber);
+        let h = self.options.huber;
         let n = self.samples.len();
         let mut ne = Normal {
             cost: 0.0,
@@ -173,6 +177,7 @@ impl Problem<'_> {
         for (k, s) in self.samples.iter().enumerate() {
             for &i in s.members.iter().filter(|&&i| active[i]) {
                 let (r, jk, js) = self.row(state, k, i)?;
+                let sigma = self.sigma[self.observations[i].station];
                 let w = if weighted { huber_weight(r, sigma, h) } else { 1.0 };
                 ne.cost += huber_cost(r, sigma, h);
                 ne.diag[k].ger(w, &jk, &jk, 1.0);

@@ -284,3 +284,49 @@ fn the_station_covariance_is_consistent() {
     println!("8 static 5-s recordings: mean squared Mahalanobis distance of station 1 {m:.2} (6 expected)");
     assert!((3.0..10.0).contains(&m), "{m}");
 }
+
+/// `paired`: an angle counts when its sensor's other axis from the same station is in an
+/// adjacent window; and a still object's survey leaves out a sensor one station sees on one
+/// axis only (its angles biased, as at the edge of a real station's view), so the object's
+/// pose stays where the θ/φ pairs put it.
+#[test]
+fn one_axis_sensors_are_left_out() {
+    use crate::track::paired;
+    use lighthouse_lh1::Axis;
+    let o = |window, station, sensor, axis| Observation {
+        time: 0.0,
+        window,
+        station,
+        sensor,
+        axis,
+        angle: 0.0,
+    };
+    let obs = [
+        o(10, 0, 1, Axis::Theta),
+        o(11, 0, 1, Axis::Phi),
+        o(10, 0, 2, Axis::Theta), // φ only from station 1
+        o(11, 1, 2, Axis::Phi),
+        o(14, 0, 3, Axis::Theta), // its φ 4 windows on: not adjacent
+        o(18, 0, 3, Axis::Phi),
+        o(14, 0, 1, Axis::Theta), // the φ of window 11, 3 before
+    ];
+    assert_eq!(paired(&obs), [true, true, false, false, false, false, true]);
+
+    let scene = synthetic::static_scene();
+    let mut obs = synthetic::sweep(&scene, &Noise::plain(7), 0, 1200);
+    // Sensor 2 seen by station 0 in θ only, 200 µrad off.
+    obs.retain(|o| !(o.station == 0 && o.sensor == 2 && o.axis == Axis::Phi));
+    for o in obs.iter_mut().filter(|o| o.station == 0 && o.sensor == 2) {
+        o.angle += 200e-6;
+    }
+    let options = SurveyOptions {
+        motion: Motion::Static,
+        sigma: 30e-6,
+        ..SurveyOptions::default()
+    };
+    let (s, _) = solve(&scene, &obs, &options);
+    let one_axis = obs.iter().filter(|o| o.station == 0 && o.sensor == 2).count();
+    assert!(s.unpaired >= one_axis, "{} {one_axis}", s.unpaired);
+    let (dp, dr) = s.samples[0].pose.error_to(&scene.path.centre);
+    assert!(dp < 0.2e-3 && dr < 1e-3, "{dp} {dr}");
+}
