@@ -90,6 +90,10 @@ pub const EVIDENCE_TIME: f64 = 0.5;
 /// is given (module doc).
 pub const STILL_EVIDENCE: f64 = 30.0;
 
+/// A station's last window of one axis: its number and, per sensor, whether it was seen and
+/// not rejected.
+type SeenWindow = Option<(u64, Vec<bool>)>;
+
 /// The filtered estimator (module doc).
 #[derive(Debug, Clone)]
 pub struct Filtered {
@@ -104,7 +108,7 @@ pub struct Filtered {
     evidence_time: f64,
     /// Per station and axis: the last window's number and, per sensor, whether it was seen and
     /// not rejected (the pairing rule, module doc).
-    last_window: Vec<[Option<(u64, Vec<bool>)>; 2]>,
+    last_window: Vec<[SeenWindow; 2]>,
     object: Vec<Vector3<f64>>,
     stations: Vec<Station>,
     criteria: LossCriteria,
