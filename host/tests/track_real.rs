@@ -125,6 +125,13 @@ fn real_tracker_ekf_static_sigma_below_unfiltered() {
         let none = scatter(&track(&r, slot, FilterKind::None, true));
         let ekf_run = track(&r, slot, FilterKind::Ekf, true);
         let ekf = scatter(&ekf_run);
+        // The still tracker gets the near-still model's pose once its evidence is in.
+        let (still, windows) = match &ekf_run.tracker {
+            lighthouse::track::Tracker::Ekf(f) => (f.still_windows, f.model_windows),
+            _ => unreachable!(),
+        };
+        println!("slot {slot}: near-still model's pose in {still} of {windows} windows");
+        assert!(still as f64 > 0.9 * windows as f64, "{still} of {windows}");
         println!(
             "slot {slot}: static σ {:.3} mm unfiltered, {:.3} mm filtered; filter gated {:?}",
             none * 1e3,

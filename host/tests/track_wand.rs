@@ -135,6 +135,14 @@ fn run(seconds: Option<f64>) -> ((f64, f64), (f64, f64)) {
                 .collect();
             println!("sensors gated over half the time (station, sensor): {bad:?}");
             assert_eq!(bad.len(), 1, "{bad:?}");
+            // A hand-held object never gets the near-still model's pose.
+            if let lighthouse::track::Tracker::Ekf(f) = &r.tracker {
+                println!(
+                    "near-still model's pose in {} of {} windows",
+                    f.still_windows, f.model_windows
+                );
+                assert!(f.model_windows > 0 && f.still_windows * 100 <= f.model_windows);
+            }
             assert!(r
                 .poses
                 .iter()

@@ -118,6 +118,9 @@ pub struct Filtered {
     kept: VecDeque<Vec<Observation>>,
     last_accepted: Vec<f64>,
     pub stats: Stats,
+    /// Tracked windows, and those whose pose was the near-still model's.
+    pub model_windows: u64,
+    pub still_windows: u64,
     /// The unfiltered single-station solver run alongside, for its post-fit residuals: the
     /// learnt σ (module doc).
     noise: Option<Box<Unfiltered>>,
@@ -150,6 +153,8 @@ impl Filtered {
             kept: VecDeque::new(),
             last_accepted: vec![f64::NEG_INFINITY; stations.len()],
             stats: Stats::new(stations.len(), object.len()),
+            model_windows: 0,
+            still_windows: 0,
             noise: fixed_sigma.is_none().then(|| {
                 Box::new(Unfiltered::new(
                     object,
@@ -242,6 +247,8 @@ impl Filtered {
         self.evidence = self.evidence * forget + (ll[1] - ll[0]);
         self.evidence_time = t_now;
         let selected = usize::from(self.evidence > STILL_EVIDENCE);
+        self.model_windows += 1;
+        self.still_windows += selected as u64;
         let Filtered { stats, .. } = self;
         let mut sum_sq = 0.0;
         let mut accepted = 0usize;
