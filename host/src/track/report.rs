@@ -112,6 +112,9 @@ pub struct Summary {
     pub restarts: u64,
     /// Samples or windows that gave no pose.
     pub unsolved: u64,
+    /// The filter: the fraction of its tracked windows whose pose was the near-still model's
+    /// (`track::filtered`); `None` unfiltered.
+    pub still_fraction: Option<f64>,
 }
 
 impl Summary {
@@ -191,6 +194,12 @@ impl Summary {
             gaps,
             restarts: st.restarts,
             unsolved: st.unsolved,
+            still_fraction: match tracker {
+                Tracker::Ekf(f) if f.model_windows > 0 => {
+                    Some(f.still_windows as f64 / f.model_windows as f64)
+                }
+                _ => None,
+            },
         }
     }
 
@@ -273,6 +282,9 @@ impl Summary {
             self.restarts,
             self.unsolved
         );
+        if let Some(f) = self.still_fraction {
+            let _ = writeln!(s, "near-still motion model's pose: {:.0} % of windows", f * 100.0);
+        }
         s
     }
 }
