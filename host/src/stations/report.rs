@@ -33,6 +33,9 @@ pub struct Report {
     pub angles: usize,
     pub used: usize,
     pub rejected: Vec<Rejected>,
+    /// Angles left out because the station never saw their sensor on the other axis in an
+    /// adjacent window (`lighthouse_geometry::track::paired`).
+    pub unpaired: usize,
     pub samples: Vec<SampleOut>,
     pub iterations: usize,
 }
@@ -176,6 +179,7 @@ impl Report {
             rms: s.rms,
             angles: p.observations.len(),
             used: s.used,
+            unpaired: s.unpaired,
             rejected: s
                 .rejected
                 .iter()
@@ -280,11 +284,12 @@ impl Report {
         }
         let _ = writeln!(
             t,
-            "stations {:.4} m apart; {} of {} angles used, {} rejected as outliers (rotation as roll, pitch, yaw about x, y, z)",
+            "stations {:.4} m apart; {} of {} angles used, {} rejected as outliers, {} of sensors not seen on both axes (rotation as roll, pitch, yaw about x, y, z)",
             self.relative.distance,
             self.used,
             self.angles,
-            self.rejected.len()
+            self.rejected.len(),
+            self.unpaired
         );
         t
     }
