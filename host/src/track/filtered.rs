@@ -57,13 +57,21 @@
 //! unfiltered single-station solver ([`Unfiltered`]) runs alongside on the same windows, and
 //! its robust scale of each station's recent residuals (`stats::NoiseScale`: `1.4826 × median
 //! |r|`, blind to the few angles of a bad sensor) is the filter's σ for that station (the
-//! options' σ until 50 residuals are in). It costs one small least-squares solve per θ/φ pair.
+//! options' σ until 50 residuals are in). The solver sees the windows of one block of
+//! [`NOISE_BLOCK`] windows in [`NOISE_EVERY`] (two whole A/B cycles, so its θ/φ pairs and
+//! their θ interpolation are intact): a station's noise changes over seconds, not windows, and
+//! the solves cost four times the filter itself when run on every pair.
 //! The filter's own innovations were tried and dropped: sequential innovations shrink within
 //! a window as the state fits it (their scale drifts to any floor on the simulated wand), and
 //! on the real still tracker they carry the state's wander (twice the post-fit residual).
 //! `--angle-sigma` fixes σ instead.
 
 use super::stats::Stats;
+
+/// The σ-learning solver sees blocks of this many consecutive windows (module doc) …
+const NOISE_BLOCK: u64 = 8;
+/// … one block in this many.
+const NOISE_EVERY: u64 = 4;
 use super::unfiltered::Unfiltered;
 use super::TrackedPose;
 use lighthouse_geometry::track::ekf::{Ekf, EkfOptions, LossCriteria, Update};
@@ -183,7 +191,8 @@ impl Filtered {
         if first.station >= self.stations.len() {
             return;
         }
-        if let Some(n) = self.noise.as_mut() {
+        let sampled = (first.window / NOISE_BLOCK) % NOISE_EVERY == 0;
+        if let Some(n) = self.noise.as_mut().filter(|_| sampled) {
             let mut discard = Vec::new();
             n.push(window, &mut discard);
             if let Some(sigma) = n.sigma(first.station) {
