@@ -191,7 +191,7 @@ impl Filtered {
         if first.station >= self.stations.len() {
             return;
         }
-        let sampled = (first.window / NOISE_BLOCK) % NOISE_EVERY == 0;
+        let sampled = (first.window / NOISE_BLOCK).is_multiple_of(NOISE_EVERY);
         if let Some(n) = self.noise.as_mut().filter(|_| sampled) {
             let mut discard = Vec::new();
             n.push(window, &mut discard);
