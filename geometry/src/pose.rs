@@ -177,6 +177,11 @@ pub fn solve_from(
 /// The pose nearest to `reference` among the closed-form solutions (P3P for three sensors, the
 /// [`solve`] candidates otherwise), refined by LM. This is how a triplet, whose up to four
 /// exact poses cannot be told apart by their images, is resolved.
+///
+/// For three sensors the solution is first sought by Newton from the reference
+/// ([`p3p::nearest_from`], which proves it is the nearest), and by the closed form
+/// ([`p3p::solve_nearest`]) only when that proof fails: the same solution either way, to
+/// rounding.
 pub fn solve_near(
     object: &[Point<B>],
     image: &[ImagePoint],
@@ -188,9 +193,25 @@ pub fn solve_near(
     }
     let o = [object[0], object[1], object[2]];
     let m = [image[0], image[1], image[2]];
-    // The candidate nearest to the reference, polishing only it when that is unambiguous.
-    let best = p3p::solve_nearest(&o, &m, reference).ok_or(PoseError::NoSolution)?;
+    let best = p3p::nearest_from(&o, &m, reference)
+        .or_else(|| p3p::solve_nearest(&o, &m, reference))
+        .ok_or(PoseError::NoSolution)?;
     Ok(refine(object, image, &best, &LmOptions::default()))
+}
+
+/// The triplet's pose nearest to `reference`, as [`solve_near`] gives it but without its LM
+/// polish when [`p3p::nearest_from`] succeeds: that pose images the three sensors exactly to
+/// rounding already (its side equations hold to ~1e-16), and LM on a square system whose
+/// residual is zero only costs a pass with the Jacobian, a 6×6 solve and a pass without. With
+/// the closed-form fallback the polish is kept, as before. `None` where [`solve_near`] gives no
+/// pose with a finite residual.
+pub(crate) fn triplet_near(o: &[Point<B>; 3], m: &[ImagePoint; 3], reference: &BToC) -> Option<BToC> {
+    if let Some(p) = p3p::nearest_from(o, m, reference) {
+        return Some(p);
+    }
+    let best = p3p::solve_nearest(o, m, reference)?;
+    let sol = refine(o, m, &best, &LmOptions::default());
+    sol.rms.is_finite().then_some(sol.pose)
 }
 
 fn best_refined(

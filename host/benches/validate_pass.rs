@@ -2,7 +2,8 @@
 //! runs through the per-sample pose path (all-sensor pose, the paper's triplet estimate), with
 //! the calibrated frame's measured and design positions as `lighthouse validate` does, against
 //! the previous implementation of that path (`benches/previous/`, kept verbatim) in the same
-//! run on the same samples. Before timing, both are checked to give the same bits.
+//! run on the same samples. Before timing, both are checked to give the same all-sensor poses
+//! (bits) and the same triplet points to rounding (1e-12 m).
 //!
 //! `cargo bench -p lighthouse --bench validate_pass` (criterion reports time per sample as
 //! throughput: elements are samples).
@@ -80,13 +81,31 @@ fn bench(c: &mut Criterion) {
         })
         .collect();
     let samples: usize = legs.iter().map(|l| l.images.len()).sum();
-    // The same bits, or the comparison means nothing.
+    // The same results, or the comparison means nothing. The all-sensor poses are the same
+    // code in both: times, points, residuals and skips the same bits. The triplet poses now
+    // come from Newton started at the all-sensor pose (`p3p::nearest_from`), the previous ones
+    // from the closed form and LM: the same solutions to rounding, so the triplet points may
+    // differ by rounding only (~1e-15 m; 1e-12 m allowed).
     let now = all_paths(&legs, swivel_path);
-    assert_eq!(
-        now,
-        all_paths(&legs, previous::swivel_path),
-        "the previous path differs"
+    let before = all_paths(&legs, previous::swivel_path);
+    assert_eq!(now.len(), before.len());
+    let mut worst = 0.0f64;
+    for (a, b) in now.iter().zip(&before) {
+        assert_eq!(
+            (&a.times, &a.points, &a.rms, a.skipped),
+            (&b.times, &b.points, &b.rms, b.skipped),
+            "the all-sensor poses differ from the previous path's"
+        );
+        assert_eq!(a.triplet_points.len(), b.triplet_points.len());
+        for (p, q) in a.triplet_points.iter().zip(&b.triplet_points) {
+            worst = worst.max(p.distance(q));
+        }
+    }
+    assert!(
+        worst < 1e-12,
+        "triplet points {worst:e} m from the previous path's"
     );
+    eprintln!("largest difference of a triplet point from the previous path's: {worst:e} m");
     let poses: usize = now.iter().map(|p| p.points.len()).sum();
     eprintln!("paper scene: {samples} samples, {poses} poses (measured and design positions)");
 

@@ -397,6 +397,226 @@ pub fn solve_nearest(object: &[Point<B>; 3], image: &[ImagePoint; 3], reference:
         .min_by(|a, b| a.distance_to(reference).total_cmp(&b.distance_to(reference)))
 }
 
+/// Largest number of Newton steps [`nearest_from`] takes before it gives up (from a start
+/// within a degree of the solution it needs three or four).
+pub const NEWTON_STEPS: usize = 8;
+
+/// How much nearer to the reference the pose of [`nearest_from`] must be, in
+/// [`BToC::distance_to`]'s units, than the bound on every other P3P solution for it to be taken
+/// for the nearest: far above the rounding (~1e-15) by which it and the closed form's copy of
+/// the same solution differ.
+pub const CERTIFY_MARGIN: f64 = 1e-9;
+
+/// Residuals `Fₖ = λₚ² + λ_q² − 2cₖλₚλ_q − aₖ` of the three side equations (pairs (0,1), (0,2),
+/// (1,2)), their Jacobian, and a bound on the rounding of each residual.
+#[inline]
+fn sides(l: &[f64; 3], c: &[f64; 3], a: &[f64; 3]) -> ([f64; 3], Matrix3<f64>, [f64; 3]) {
+    const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+    let mut f = [0.0; 3];
+    let mut round = [0.0; 3];
+    let mut j = Matrix3::zeros();
+    for (k, &(p, q)) in PAIRS.iter().enumerate() {
+        let (lp, lq) = (l[p], l[q]);
+        let cross = 2.0 * c[k] * lp * lq;
+        f[k] = lp * lp + lq * lq - cross - a[k];
+        round[k] = 8.0 * f64::EPSILON * (lp * lp + lq * lq + cross.abs() + a[k]);
+        j[(k, p)] = 2.0 * (lp - c[k] * lq);
+        j[(k, q)] = 2.0 * (lq - c[k] * lp);
+    }
+    (f, j, round)
+}
+
+/// The inverse of a 3×3 matrix by its adjugate, `None` when it is singular to rounding.
+#[inline]
+fn inverse3(j: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let c0 = j.column(1).cross(&j.column(2));
+    let c1 = j.column(2).cross(&j.column(0));
+    let c2 = j.column(0).cross(&j.column(1));
+    let det = j.column(0).dot(&c0);
+    let size = j.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if !(det.abs() > 1e-12 * size * size * size) {
+        return None;
+    }
+    // The rows of the inverse are the cross products over the determinant.
+    Some(Matrix3::from_rows(&[c0.transpose(), c1.transpose(), c2.transpose()]) / det)
+}
+
+/// Largest absolute row sum: the ∞-norm of a matrix.
+#[inline]
+fn norm_inf(m: &Matrix3<f64>) -> f64 {
+    (0..3)
+        .map(|i| m[(i, 0)].abs() + m[(i, 1)].abs() + m[(i, 2)].abs())
+        .fold(0.0, f64::max)
+}
+
+/// The P3P solution nearest to `reference`, found without the closed form: Newton's method on
+/// the three side equations, started from the depths of the reference pose, and kept only when
+/// it is *proven* to be the solution [`solve_nearest`] would pick. `None` when that cannot be
+/// shown (no convergence, a depth not positive, a near-double root, or a reference that is not
+/// clearly nearer to this solution than to any other): the caller then falls back to
+/// [`solve_nearest`].
+///
+/// Why: the triplet estimate asks for the nearest solution to a reference that is the
+/// all-sensor pose of the same sample, a fraction of a degree from it, so finding all four
+/// solutions (the quartic's roots, most of the cost) to throw three away is wasted work. Newton
+/// from the reference lands on *a* solution, not necessarily the nearest; the certificate makes
+/// the answer the same:
+///
+/// * The side equations `F(λ) = 0` are quadratic, so their Taylor series at a computed root `λ`
+///   is exact: `F(λ + e) = r + J e + q(e)` with `r = F(λ)` and
+///   `qₖ(e) = eₚ² + e_q² − 2cₖeₚe_q`, `‖q(e)‖∞ ≤ M‖e‖∞²`, `M = 2(1 + maxₖ|cₖ|)`. Another
+///   solution `λ + e` therefore has `‖e‖∞ ≤ β(‖r‖ + M‖e‖²)` with `β = ‖J⁻¹‖∞`: either
+///   `‖e‖ ≤ e₋` (this solution, to rounding) or `‖e‖ ≥ ρ = (1 + √(1 − 4β²M‖r‖)) / (2βM)`.
+/// * Two solutions' sensor `i` lie on the same ray, so one depth differing by `ρ` (in metres
+///   `ρ d₁₃`) moves that sensor by as much, and any other solution `Y` puts some sensor at
+///   least `G = ρ d₁₃ − maxᵢ‖λᵢ yᵢ d₁₃ − ref(sᵢ)‖` from where the reference puts it.
+/// * A sensor moved by `G` bounds [`BToC::distance_to`]: `G ≤ θ‖sᵢ‖ + ‖ΔT‖` gives
+///   `distance(ref, Y) ≥ G / max(S, G + ‖T_ref‖)` with `S = maxᵢ‖sᵢ‖` (whatever `‖T_Y‖` is).
+///
+/// The solution is returned when that bound exceeds its own distance from the reference by
+/// [`CERTIFY_MARGIN`]. It is exact to rounding (the triangle's sides hold to ~1e-16), so no
+/// polish by LM follows; it differs from [`solve_nearest`]'s pose by rounding, not bit for bit.
+pub fn nearest_from(object: &[Point<B>; 3], image: &[ImagePoint; 3], reference: &BToC) -> Option<BToC> {
+    let y = image.map(|m| m.ray().coords);
+    let s = object.map(|p| p.coords);
+    let d2 = |i: usize, j: usize| (s[i] - s[j]).norm_squared();
+    // Depths in units of d₁₃, as in `Setup`, so that the equations are O(1).
+    let scale = d2(0, 2);
+    if !(scale > 0.0 && scale.is_finite()) {
+        return None;
+    }
+    let sc = scale.sqrt();
+    let a = [d2(0, 1) / scale, 1.0, d2(1, 2) / scale];
+    let c = [y[0].dot(&y[1]), y[0].dot(&y[2]), y[1].dot(&y[2])];
+    let m = 2.0 * (1.0 + c[0].abs().max(c[1].abs()).max(c[2].abs()));
+    let (r0, t0) = (reference.matrix(), reference.translation);
+    let at_ref = s.map(|p| r0 * p + t0);
+    // The reference's sensors projected onto the rays: the start.
+    let mut l = [0, 1, 2].map(|i| at_ref[i].dot(&y[i]) / sc);
+    let mut converged = false;
+    for _ in 0..NEWTON_STEPS {
+        if !l.iter().all(|x| *x > 0.0 && x.is_finite()) {
+            return None;
+        }
+        let (f, j, _) = sides(&l, &c, &a);
+        let inv = inverse3(&j)?;
+        let step = inv * Vector3::from(f);
+        l = [l[0] - step[0], l[1] - step[1], l[2] - step[2]];
+        // Newton's error after a step `e` is about βM‖e‖²/2: stop when that is at rounding.
+        let e = step.amax();
+        if norm_inf(&inv) * m * e * e <= 1e-14 * l[0].abs().max(l[1].abs()).max(l[2].abs()) {
+            converged = true;
+            break;
+        }
+    }
+    if !converged || !l.iter().all(|x| *x > 0.0 && x.is_finite()) {
+        return None;
+    }
+    let pts = [0, 1, 2].map(|i| y[i] * (l[i] * sc));
+    let pose = align(&s, &pts).filter(|p| p.matrix().iter().all(|x| x.is_finite()))?;
+    let near = pose.distance_to(reference) + CERTIFY_MARGIN;
+    let reach = s.iter().map(|p| p.norm()).fold(0.0, f64::max);
+    let tau = t0.norm().max(1e-12);
+    // A solution that puts some sensor `g` from where the reference puts it is at least this
+    // far from the reference (see above).
+    let far = |g: f64| g / reach.max(g + tau);
+    // The separation bound at the final depths: cheap, and enough when the reference is near.
+    let (f, j, round) = sides(&l, &c, &a);
+    let inv = inverse3(&j)?;
+    let beta = norm_inf(&inv);
+    let r = (0..3).map(|k| f[k].abs() + round[k]).fold(0.0, f64::max);
+    let disc = 1.0 - 4.0 * beta * beta * m * r;
+    if disc > 0.0 {
+        // 1 % below the bound for the rounding of β itself.
+        let rho = 0.99 * (1.0 + disc.sqrt()) / (2.0 * beta * m) * sc;
+        let moved = (0..3).map(|i| (pts[i] - at_ref[i]).norm()).fold(0.0, f64::max);
+        if rho - moved > 0.0 && far(rho - moved) > near {
+            return Some(pose);
+        }
+    }
+    // Otherwise the other solutions themselves: the quartic's other roots (the closed form's
+    // candidates, and more), from the cubic left by dividing out this one.
+    let setup = Setup::new(object, image)?;
+    let others = other_roots(&setup.quartic, l[2] / l[0])?;
+    for &v in others.iter().flatten() {
+        if v <= 0.0 {
+            continue; // no candidate: a depth ratio is positive
+        }
+        let dv = setup.den[0] + setup.den[1] * v;
+        if dv.abs() < 1e-12 {
+            return None;
+        }
+        let u = (setup.num[0] + setup.num[1] * v + setup.num[2] * v * v) / dv;
+        if u <= 0.0 {
+            continue;
+        }
+        let l1 = (1.0 / (1.0 + v * v - 2.0 * c[1] * v)).sqrt();
+        let depth = [l1, u * l1, v * l1];
+        let g = (0..3)
+            .map(|i| (y[i] * (depth[i] * sc) - at_ref[i]).norm())
+            .fold(0.0, f64::max);
+        // 1e-6 relative for the rounding of the cubic's roots.
+        if !(far(g * (1.0 - 1e-6)) > near) {
+            return None;
+        }
+    }
+    Some(pose)
+}
+
+/// The real roots of `quartic / (v − root)` (ascending coefficients), from the cubic's closed
+/// form, each polished by Newton on the cubic. A complex pair whose imaginary part is below
+/// 1e-6 (relative) is taken for a double real root (a root the quartic might have: taking it
+/// can only refuse a certificate, never give a wrong one). `None` when the quartic's degree is
+/// in doubt.
+fn other_roots(quartic: &Poly, root: f64) -> Option<[Option<f64>; 3]> {
+    let scale = quartic.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if !(quartic[4].abs() > 1e-9 * scale) {
+        return None;
+    }
+    // Synthetic division by (v − root), leading coefficient 1.
+    let q = quartic.map(|x| x / quartic[4]);
+    let c2 = q[3] + root;
+    let c1 = q[2] + root * c2;
+    let c0 = q[1] + root * c1;
+    // v³ + c2 v² + c1 v + c0, depressed by v = t − c2/3: t³ + p t + r.
+    let shift = c2 / 3.0;
+    let p = c1 - c2 * shift;
+    let r = 2.0 * shift * shift * shift - c1 * shift + c0;
+    let disc = 0.25 * r * r + p * p * p / 27.0;
+    let mut out = [None; 3];
+    if disc > 0.0 {
+        let a = -(0.5 * r).signum() * (0.5 * r.abs() + disc.sqrt()).cbrt();
+        let b = if a != 0.0 { -p / (3.0 * a) } else { 0.0 };
+        out[0] = Some(a + b - shift);
+        let (re, im) = (-0.5 * (a + b) - shift, 0.75f64.sqrt() * (a - b));
+        if im.abs() <= 1e-6 * (1.0 + re.abs()) {
+            out[1] = Some(re);
+        }
+    } else {
+        let rad = (-p / 3.0).max(0.0).sqrt();
+        let cos3 = if rad > 0.0 {
+            (-0.5 * r / (rad * rad * rad)).clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        let phi = cos3.acos() / 3.0;
+        for (k, slot) in out.iter_mut().enumerate() {
+            let t = 2.0 * rad * (phi - 2.0 * std::f64::consts::PI * k as f64 / 3.0).cos();
+            *slot = Some(t - shift);
+        }
+    }
+    for x in out.iter_mut().flatten() {
+        for _ in 0..2 {
+            let f = ((*x + c2) * *x + c1) * *x + c0;
+            let d = (3.0 * *x + 2.0 * c2) * *x + c1;
+            if d != 0.0 && (f / d).is_finite() {
+                *x -= f / d;
+            }
+        }
+    }
+    Some(out)
+}
+
 /// Indices of three sensors spanning a large triangle (largest area among the first few
 /// candidates), the best-conditioned P3P start.
 pub fn spread_triplet(object: &[Point<B>]) -> [usize; 3] {
@@ -553,6 +773,142 @@ mod tests {
             shortcut += usize::from(all.len() > 1 && i % 3 == 0);
         }
         assert!(shortcut > 50);
+    }
+
+    /// What `pose::solve_near` gave for a triplet before [`nearest_from`]: the closed form's
+    /// nearest solution, polished by LM.
+    fn closed_form_near(obj: &[Point<B>; 3], img: &[ImagePoint; 3], reference: &BToC) -> Option<BToC> {
+        let p = solve_nearest(obj, img, reference)?;
+        let sol = crate::pose::refine(obj, img, &p, &crate::pose::LmOptions::default());
+        sol.rms.is_finite().then_some(sol.pose)
+    }
+
+    /// The index of the candidate nearest to `p` (the first of equal distances).
+    fn nearest_index(all: &[BToC], p: &BToC) -> Option<usize> {
+        (0..all.len()).min_by(|&a, &b| all[a].distance_to(p).total_cmp(&all[b].distance_to(p)))
+    }
+
+    /// Newton from the reference against the closed form on thousands of triplets, exact and
+    /// with 10 µrad of image noise, referenced as the validation references them (by the
+    /// all-sensor least-squares pose of the same sample) and from up to a degree and a
+    /// centimetre away: whenever it gives a pose, that pose is the closed form's nearest
+    /// solution polished by LM to 1e-9 and the same candidate (branch); and it gives one for
+    /// nearly every triplet.
+    #[test]
+    fn newton_from_the_reference_is_the_closed_forms_nearest_solution() {
+        let mut rng = Lcg(23);
+        // Per kind of reference (the all-sensor pose, up to 3 mrad and 2 mm off the truth, up to
+        // 17 mrad and 1 cm off): triplets tried and certified.
+        let (mut tried, mut certified, mut worst) = ([0usize; 3], [0usize; 3], 0.0f64);
+        let mut lost = 0usize;
+        for k in 0..2400 {
+            let object = if k % 2 == 0 {
+                square_frame()
+            } else {
+                cube_frame()[..5].to_vec()
+            };
+            let truth = random_pose(&mut rng);
+            let noise = if k % 4 < 2 { 0.0 } else { 1.7e-5 };
+            let image: Vec<ImagePoint> = images(&truth, &object)
+                .into_iter()
+                .map(|m| m + nalgebra::Vector2::new(rng.range(-noise, noise), rng.range(-noise, noise)))
+                .collect();
+            let kind = (k / 4) % 3;
+            let reference = if kind == 0 {
+                crate::pose::solve(&object, &image).unwrap().pose
+            } else {
+                let (w, t) = [(0.0, 0.0), (0.003, 0.002), (0.017, 0.01)][kind];
+                let axis = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+                nudged(
+                    &truth,
+                    axis.normalize() * w * rng.range(0.0, 1.0),
+                    Vector3::new(rng.range(-t, t), rng.range(-t, t), rng.range(-t, t)),
+                )
+            };
+            for t in crate::pose::triplets::combinations(object.len()) {
+                let obj = [object[t[0]], object[t[1]], object[t[2]]];
+                let img = [image[t[0]], image[t[1]], image[t[2]]];
+                tried[kind] += 1;
+                let Some(got) = nearest_from(&obj, &img, &reference) else {
+                    continue;
+                };
+                certified[kind] += 1;
+                let want = closed_form_near(&obj, &img, &reference).expect("the closed form has a pose");
+                let err = pose_error(&got, &want);
+                for (o, m) in obj.iter().zip(&img) {
+                    assert!((got.project(o) - *m).norm() < 1e-12, "case {k} {t:?}");
+                }
+                let all = solve(&obj, &img);
+                if err > 1e-9 {
+                    // The closed form lost this solution (roots of its quartic clustered to
+                    // ~1e-6, where root isolation merges or rejects them): Newton's is an exact
+                    // solution, nearer to the reference than anything the closed form found.
+                    assert!(
+                        all.iter().all(|p| p.distance_to(&got) > 1e-6),
+                        "case {k} {t:?}: {err:e}"
+                    );
+                    assert!(got.distance_to(&reference) < want.distance_to(&reference));
+                    lost += 1;
+                    continue;
+                }
+                worst = worst.max(err);
+                assert_eq!(
+                    nearest_index(&all, &got),
+                    nearest_index(&all, &reference),
+                    "case {k} {t:?}: another branch"
+                );
+            }
+        }
+        eprintln!("certified {certified:?} of {tried:?}; worst difference {worst:e}; lost by the closed form {lost}");
+        assert!(lost * 1000 <= tried.iter().sum::<usize>(), "{lost}");
+        assert!(
+            certified[0] as f64 >= 0.99 * tried[0] as f64,
+            "{certified:?} of {tried:?}"
+        );
+    }
+
+    /// A reference halfway between two solutions, or at a candidate other than the truth: no
+    /// certificate where the nearest is in doubt, and the right one where it is given.
+    #[test]
+    fn an_ambiguous_reference_is_left_to_the_closed_form() {
+        let mut rng = Lcg(41);
+        let frame = cube_frame();
+        let (mut between, mut refused) = (0, 0);
+        for i in 0..400 {
+            let truth = random_pose(&mut rng);
+            let obj = [frame[0], frame[3], frame[6]];
+            let img = obj.map(|o| truth.project(&o));
+            let all = solve(&obj, &img);
+            if all.len() < 2 {
+                continue;
+            }
+            let reference = if i % 2 == 0 {
+                between += 1;
+                BToC::from_matrix_unchecked(
+                    so3_mid(all[0].matrix(), all[1].matrix()),
+                    (all[0].translation + all[1].translation) / 2.0,
+                )
+            } else {
+                all[1]
+            };
+            match nearest_from(&obj, &img, &reference) {
+                None => refused += usize::from(i % 2 == 0),
+                Some(got) => {
+                    let want = closed_form_near(&obj, &img, &reference).unwrap();
+                    assert!(pose_error(&got, &want) < 1e-9, "case {i}");
+                    assert_eq!(nearest_index(&all, &got), nearest_index(&all, &reference));
+                }
+            }
+        }
+        assert!(
+            between > 50 && refused * 10 >= between * 9,
+            "{refused} of {between}"
+        );
+    }
+
+    /// The rotation halfway along the geodesic from `a` to `b`.
+    fn so3_mid(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
+        crate::so3::exp(&(crate::so3::log(&(b * a.transpose())) * 0.5)) * a
     }
 
     #[test]

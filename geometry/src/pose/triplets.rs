@@ -2,7 +2,7 @@
 //! of frame B (the swivel point) mapped by each, and the mean of those points after dropping the
 //! worst 25 % (the ones farthest from the plain mean).
 
-use super::{solve_near, BToC, PoseError};
+use super::{triplet_near, BToC, PoseError};
 use crate::frames::{Point, B, C};
 use crate::image::ImagePoint;
 
@@ -41,6 +41,10 @@ pub fn trimmed_mean<F>(points: &[Point<F>], fraction: f64) -> Option<Point<F>> {
 
 /// One pose per sensor triplet, each chosen nearest to `reference` (normally the all-sensor pose
 /// of the same sample). Triplets without a pose are left out.
+///
+/// Each is found by Newton from the reference when that can be proven to give the nearest
+/// solution ([`super::p3p::nearest_from`]), by the closed form and LM otherwise: the poses are
+/// those of [`super::solve_near`] to rounding (~1e-15), not bit for bit.
 pub fn triplet_poses(
     object: &[Point<B>],
     image: &[ImagePoint],
@@ -51,10 +55,8 @@ pub fn triplet_poses(
     for t in combinations(object.len()) {
         let o = [object[t[0]], object[t[1]], object[t[2]]];
         let m = [image[t[0]], image[t[1]], image[t[2]]];
-        if let Ok(sol) = solve_near(&o, &m, reference) {
-            if sol.rms.is_finite() {
-                out.push((t, sol.pose));
-            }
+        if let Some(pose) = triplet_near(&o, &m, reference) {
+            out.push((t, pose));
         }
     }
     Ok(out)
@@ -78,10 +80,8 @@ pub fn triplet_point(
             for k in j + 1..n {
                 let o = [object[i], object[j], object[k]];
                 let m = [image[i], image[j], image[k]];
-                if let Ok(sol) = solve_near(&o, &m, reference) {
-                    if sol.rms.is_finite() {
-                        pts.push(sol.pose.transform(point));
-                    }
+                if let Some(pose) = triplet_near(&o, &m, reference) {
+                    pts.push(pose.transform(point));
                 }
             }
         }
