@@ -474,8 +474,18 @@ fn norm_inf(m: &Matrix3<f64>) -> f64 {
 ///   `distance(ref, Y) ≥ G / max(S, G + ‖T_ref‖)` with `S = maxᵢ‖sᵢ‖` (whatever `‖T_Y‖` is).
 ///
 /// The solution is returned when that bound exceeds its own distance from the reference by
-/// [`CERTIFY_MARGIN`]. It is exact to rounding (the triangle's sides hold to ~1e-16), so no
-/// polish by LM follows; it differs from [`solve_nearest`]'s pose by rounding, not bit for bit.
+/// [`CERTIFY_MARGIN`]. The bound is loose (a worst case over directions, ~1 cm of depth for a
+/// 30 cm triangle at 1 m) and fails when the reference is millimetres off the solution (the
+/// triplets of the *design* positions, which the images do not fit). Then the other solutions
+/// are bounded one by one instead: the quartic of [`solve`], divided by this solution's root
+/// `v = λ₃/λ₁`, leaves a cubic whose roots (closed form) give every other candidate's depths,
+/// hence `G` exactly for each, at the cost of the quartic's coefficients and one cubic.
+///
+/// The pose is exact to rounding (the triangle's sides hold to ~1e-16), so no polish by LM
+/// follows; it differs from [`solve_nearest`]'s pose by rounding, not bit for bit. Where the
+/// closed form loses a solution (quartic roots clustered to ~1e-6, which its root isolation
+/// merges), the two differ: this one is then an exact solution nearer to the reference than
+/// any the closed form found (the test counts such cases; none in the paper scene).
 pub fn nearest_from(object: &[Point<B>; 3], image: &[ImagePoint; 3], reference: &BToC) -> Option<BToC> {
     let y = image.map(|m| m.ray().coords);
     let s = object.map(|p| p.coords);
@@ -514,7 +524,14 @@ pub fn nearest_from(object: &[Point<B>; 3], image: &[ImagePoint; 3], reference: 
     }
     let pts = [0, 1, 2].map(|i| y[i] * (l[i] * sc));
     let pose = align(&s, &pts).filter(|p| p.matrix().iter().all(|x| x.is_finite()))?;
-    let near = pose.distance_to(reference) + CERTIFY_MARGIN;
+    // `pose.distance_to(reference)` without the logarithm of SO(3) it takes the angle from:
+    // ‖R − R_ref‖_F = 2√2 sin(θ/2) gives the same angle (to rounding, which the margin covers).
+    let rotation = 2.0
+        * (0.5 * (pose.matrix() - r0).norm() / std::f64::consts::SQRT_2)
+            .min(1.0)
+            .asin();
+    let span = t0.norm().max(pose.translation.norm()).max(1e-12);
+    let near = rotation + (pose.translation - t0).norm() / span + CERTIFY_MARGIN;
     let reach = s.iter().map(|p| p.norm()).fold(0.0, f64::max);
     let tau = t0.norm().max(1e-12);
     // A solution that puts some sensor `g` from where the reference puts it is at least this
