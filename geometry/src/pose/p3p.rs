@@ -434,7 +434,9 @@ fn inverse3(j: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     let c2 = j.column(0).cross(&j.column(1));
     let det = j.column(0).dot(&c0);
     let size = j.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    if !(det.abs() > 1e-12 * size * size * size) {
+    // (NaN compares false: not invertible.)
+    let invertible = det.abs() > 1e-12 * size * size * size;
+    if !invertible {
         return None;
     }
     // The rows of the inverse are the cross products over the determinant.
@@ -573,7 +575,8 @@ pub fn nearest_from(object: &[Point<B>; 3], image: &[ImagePoint; 3], reference: 
             .map(|i| (y[i] * (depth[i] * sc) - at_ref[i]).norm())
             .fold(0.0, f64::max);
         // 1e-6 relative for the rounding of the cubic's roots.
-        if !(far(g * (1.0 - 1e-6)) > near) {
+        let farther = far(g * (1.0 - 1e-6)) > near;
+        if !farther {
             return None;
         }
     }
@@ -587,7 +590,8 @@ pub fn nearest_from(object: &[Point<B>; 3], image: &[ImagePoint; 3], reference: 
 /// in doubt.
 fn other_roots(quartic: &Poly, root: f64) -> Option<[Option<f64>; 3]> {
     let scale = quartic.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    if !(quartic[4].abs() > 1e-9 * scale) {
+    let quartic_degree = quartic[4].abs() > 1e-9 * scale;
+    if !quartic_degree {
         return None;
     }
     // Synthetic division by (v − root), leading coefficient 1.
