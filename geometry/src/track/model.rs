@@ -91,15 +91,20 @@ pub fn predict_angle_with_jacobian(
     sensor: &Vector3<f64>,
     axis: Axis,
 ) -> Option<AngleJacobian> {
-    jacobian_at(
-        station,
-        &pose.rotation,
-        &(pose.rotation * sensor),
-        &pose.position,
-        sensor,
-        axis,
-    )
-    .map(|(j, _, _)| j)
+    jacobian_of_pose(station, pose, sensor, axis).map(|(j, _, _)| j)
+}
+
+/// [`jacobian_at`] for an object at `pose`, with the sensor's point in C and the angle's
+/// gradient there (what the station's Jacobian is made of).
+#[inline]
+fn jacobian_of_pose(
+    station: &Station,
+    pose: &BodyPose,
+    sensor: &Vector3<f64>,
+    axis: Axis,
+) -> Option<(AngleJacobian, Vector3<f64>, Vector3<f64>)> {
+    let lever_w = pose.rotation * sensor;
+    jacobian_at(station, &pose.rotation, &lever_w, &pose.position, sensor, axis)
 }
 
 /// The same with `R_WB·s_B` already computed (`lever_w`): the filter's hot path.
@@ -135,14 +140,7 @@ pub fn predict_angle_with_station_jacobian(
     sensor: &Vector3<f64>,
     axis: Axis,
 ) -> Option<StationJacobian> {
-    let (object, x_c, g_c) = jacobian_at(
-        station,
-        &pose.rotation,
-        &(pose.rotation * sensor),
-        &pose.position,
-        sensor,
-        axis,
-    )?;
+    let (object, x_c, g_c) = jacobian_of_pose(station, pose, sensor, axis)?;
     Some(StationJacobian {
         d_origin: -object.d_position,
         d_station_rotation: g_c.cross(&x_c),
