@@ -8,15 +8,15 @@
 
 use lighthouse::io::recording::{sidecar_path, Sidecar};
 use lighthouse::io::serial::{self, End, RecordOptions};
-use nix::fcntl::OFlag;
-use nix::pty::{grantpt, posix_openpt, ptsname_r, unlockpt};
+#[path = "common/pty.rs"]
+mod pty;
+
 use nix::sys::signal::{kill, Signal};
-use nix::sys::termios::{cfmakeraw, tcgetattr, tcsetattr, SetArg};
 use nix::unistd::Pid;
+use pty::pty;
 use std::fs::File;
 use std::io::{ErrorKind, Write};
-use std::os::fd::{FromRawFd, IntoRawFd};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -32,41 +32,6 @@ const VECTOR_PULSES: &str = concat!(
 
 /// Generous bound for anything the recorder must do; the tests normally take well under it.
 const PATIENCE: Duration = Duration::from_secs(20);
-
-struct Pty {
-    /// The board's end (non-blocking, so a stuck recorder cannot hang the test).
-    master: File,
-    /// Held open so the slave tty keeps its raw settings and buffered bytes.
-    _slave: File,
-    path: PathBuf,
-}
-
-/// Both ends are close-on-exec from the start: `openpty` would hand out inheritable descriptors,
-/// and a recorder (of this or a parallel test) that inherited a master would keep the "board"
-/// alive after the test closed it.
-fn pty() -> Pty {
-    let master = posix_openpt(OFlag::O_RDWR | OFlag::O_NOCTTY | OFlag::O_CLOEXEC | OFlag::O_NONBLOCK)
-        .expect("posix_openpt");
-    grantpt(&master).unwrap();
-    unlockpt(&master).unwrap();
-    let path = PathBuf::from(ptsname_r(&master).unwrap());
-    // std opens with O_CLOEXEC.
-    let slave = std::fs::OpenOptions::new()
-        .read(true)
-        .write(true)
-        .open(&path)
-        .unwrap();
-    let mut t = tcgetattr(&slave).unwrap();
-    cfmakeraw(&mut t);
-    tcsetattr(&slave, SetArg::TCSANOW, &t).unwrap();
-    // SAFETY: the descriptor comes straight from posix_openpt and has no other owner.
-    let master = unsafe { File::from_raw_fd(master.into_raw_fd()) };
-    Pty {
-        master,
-        _slave: slave,
-        path,
-    }
-}
 
 fn vector() -> Vec<u8> {
     std::fs::read(VECTOR).expect("the shared test vector")

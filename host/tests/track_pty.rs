@@ -6,49 +6,19 @@
 #![cfg(unix)]
 
 use lighthouse::io::track_csv;
-use nix::fcntl::OFlag;
-use nix::pty::{grantpt, posix_openpt, ptsname_r, unlockpt};
+#[path = "common/pty.rs"]
+mod pty;
+
 use nix::sys::signal::{kill, Signal};
-use nix::sys::termios::{cfmakeraw, tcgetattr, tcsetattr, SetArg};
 use nix::unistd::Pid;
+use pty::pty;
 use std::fs::File;
 use std::io::{ErrorKind, Write};
-use std::os::fd::{FromRawFd, IntoRawFd};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 const PATIENCE: Duration = Duration::from_secs(30);
-
-struct Pty {
-    master: File,
-    _slave: File,
-    path: PathBuf,
-}
-
-/// Close-on-exec from the start, the slave raw (see record_pty.rs).
-fn pty() -> Pty {
-    let master = posix_openpt(OFlag::O_RDWR | OFlag::O_NOCTTY | OFlag::O_CLOEXEC | OFlag::O_NONBLOCK)
-        .expect("posix_openpt");
-    grantpt(&master).unwrap();
-    unlockpt(&master).unwrap();
-    let path = PathBuf::from(ptsname_r(&master).unwrap());
-    let slave = std::fs::OpenOptions::new()
-        .read(true)
-        .write(true)
-        .open(&path)
-        .unwrap();
-    let mut t = tcgetattr(&slave).unwrap();
-    cfmakeraw(&mut t);
-    tcsetattr(&slave, SetArg::TCSANOW, &t).unwrap();
-    // SAFETY: the descriptor comes straight from posix_openpt and has no other owner.
-    let master = unsafe { File::from_raw_fd(master.into_raw_fd()) };
-    Pty {
-        master,
-        _slave: slave,
-        path,
-    }
-}
 
 fn feed(master: &mut File, bytes: &[u8]) {
     let deadline = Instant::now() + PATIENCE;
