@@ -26,8 +26,9 @@ const LEAVE_OUT_FACTOR: f64 = 4.0;
 /// constraining the rest).
 const MIN_SENSORS: usize = 5;
 
-/// One sensor's agreement with the others, over a recording.
-#[derive(Debug, Clone, PartialEq)]
+/// One sensor's agreement with the others, over a recording (serialised as `decode --frame`
+/// reports it).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SensorAgreement {
     pub channel: u8,
     /// Samples in which the sensor was seen with enough others.

@@ -129,7 +129,7 @@ fn main() {
             time(repeats, || {
                 decoded
                     .iter()
-                    .map(|(_, d)| d.station_samples(&vopts.samples(), &[]))
+                    .map(|(_, d)| d.station_samples(&vopts.samples, &[]))
                     .collect::<Vec<_>>()
             }),
         ),

@@ -64,7 +64,7 @@ fn bench(c: &mut Criterion) {
     let legs: Vec<Leg> = runs
         .iter()
         .map(|(name, d)| {
-            let st = d.station_samples(&opts.samples(), &runs);
+            let st = d.station_samples(&opts.samples, &runs);
             let l = &frame.legs[frame.leg_index(name).unwrap()];
             Leg {
                 images: image_samples(&st.samples),

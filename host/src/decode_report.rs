@@ -2,6 +2,7 @@
 //! CSV of hits and the CSV of pulses.
 
 use lighthouse_decode::{Decoded, Mode, Pairing, SyncSource};
+use lighthouse_geometry::consistency::SensorAgreement;
 use lighthouse_lh1::{Fcal, Slot};
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -43,13 +44,8 @@ pub struct DecodeReport {
 #[derive(Debug, Clone, Serialize)]
 pub struct AgreementReport {
     pub slot: Slot,
-    pub channel: u8,
-    pub samples: usize,
-    /// Median image residual per coordinate, ≈ rad.
-    pub median_offset: [f64; 2],
-    pub rms: f64,
-    pub left_out: usize,
-    pub flagged: bool,
+    #[serde(flatten)]
+    pub sensor: SensorAgreement,
 }
 
 /// One base station of a recording: its OOTX identity and what it contributed.
@@ -162,12 +158,7 @@ impl DecodeReport {
             for a in lighthouse_geometry::consistency::sensor_agreement(&object, &images) {
                 self.sensor_agreement.push(AgreementReport {
                     slot: b.slot,
-                    channel: a.channel,
-                    samples: a.samples,
-                    median_offset: a.median_offset,
-                    rms: a.rms,
-                    left_out: a.left_out,
-                    flagged: a.flagged,
+                    sensor: a,
                 });
             }
         }
@@ -252,7 +243,11 @@ impl DecodeReport {
             );
         }
         if !self.sensor_agreement.is_empty() {
-            let flagged: Vec<&AgreementReport> = self.sensor_agreement.iter().filter(|a| a.flagged).collect();
+            let flagged: Vec<&AgreementReport> = self
+                .sensor_agreement
+                .iter()
+                .filter(|a| a.sensor.flagged)
+                .collect();
             let checked = self.sensor_agreement.len();
             if flagged.is_empty() {
                 let _ = writeln!(
@@ -265,12 +260,12 @@ impl DecodeReport {
                     t,
                     "sensor OFF     channel {} seen from slot {}: its angles stay ({:.0}, {:.0}) µrad from the \
                      others' pose (left out of {} of {} poses): damaged, shadowed or misplaced",
-                    a.channel,
+                    a.sensor.channel,
                     a.slot,
-                    a.median_offset[0] * 1e6,
-                    a.median_offset[1] * 1e6,
-                    a.left_out,
-                    a.samples
+                    a.sensor.median_offset[0] * 1e6,
+                    a.sensor.median_offset[1] * 1e6,
+                    a.sensor.left_out,
+                    a.sensor.samples
                 );
             }
         }

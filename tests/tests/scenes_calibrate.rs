@@ -169,15 +169,11 @@ fn one_station_at_a_time(scene: &Scene) -> PerStation {
     let vruns: Vec<(&str, &Decoded)> = decoded.iter().map(|(l, d)| (l.as_str(), d)).collect();
     let mut out = Vec::new();
     for slot in lighthouse_lh1::Slot::BOTH {
-        let opts = Options {
-            station: Some(slot),
-            ..Options::default()
-        };
+        let mut opts = Options::default();
+        opts.samples.slot = Some(slot);
         let cal = calibrate_decoded(&ex.frame, &runs, &opts, &mut |_| {}).unwrap();
-        let vopts = validate::Options {
-            station: Some(slot),
-            ..validate::Options::default()
-        };
+        let mut vopts = validate::Options::default();
+        vopts.samples.slot = Some(slot);
         let v_cal = validate_decoded(&cal.frame, &vruns, &vopts).unwrap();
         let v_true = validate_decoded(&truth, &vruns, &vopts).unwrap();
         let worst = worst_distance_error(&cal.frame, &truth);

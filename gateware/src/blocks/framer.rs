@@ -90,21 +90,12 @@ pub struct Framer {
     version: Constant<Bits<8>>,
     sensors: Constant<Bits<8>>,
     /// The STATUS `clock_hz` field, little-endian.
-    clock0: Constant<Bits<8>>,
-    clock1: Constant<Bits<8>>,
-    clock2: Constant<Bits<8>>,
-    clock3: Constant<Bits<8>>,
+    clock_hz: Constant<Bits<32>>,
     pulse_block: Constant<Bits<5>>,
     status_block: Constant<Bits<5>>,
     crc_last: Constant<Bits<5>>,
-    crc_m0: Constant<Bits<8>>,
-    crc_m1: Constant<Bits<8>>,
-    crc_m2: Constant<Bits<8>>,
-    crc_m3: Constant<Bits<8>>,
-    crc_m4: Constant<Bits<8>>,
-    crc_m5: Constant<Bits<8>>,
-    crc_m6: Constant<Bits<8>>,
-    crc_m7: Constant<Bits<8>>,
+    /// `crc_mask(b)` in bits `8b..8b + 8`.
+    crc_masks: Constant<Bits<64>>,
     ix_m0: Constant<Bits<FLAGS>>,
     ix_m1: Constant<Bits<FLAGS>>,
     ix_m2: Constant<Bits<FLAGS>>,
@@ -117,12 +108,8 @@ pub struct Framer {
     pub(crate) owe_delimiter: DFF<Bit>,
     is_status: DFF<Bit>,
     /// The popped pulse: rise stamp and width, little-endian, and its channel.
-    rise0: DFF<Bits<8>>,
-    rise1: DFF<Bits<8>>,
-    rise2: DFF<Bits<8>>,
-    rise3: DFF<Bits<8>>,
-    width0: DFF<Bits<8>>,
-    width1: DFF<Bits<8>>,
+    rise: DFF<Bits<32>>,
+    width: DFF<Bits<16>>,
     channel: DFF<Bits<8>>,
     /// Position of the CRC pass.
     crc_pos: DFF<Bits<5>>,
@@ -147,7 +134,6 @@ pub struct Framer {
 
 impl Framer {
     pub fn new(clock_hz: u32, sensors: u8) -> Self {
-        let crc = |b| byte(crc_mask(b));
         let ix = |b| Constant::new(index_mask(b).into());
         let hz = clock_hz as u64;
         Self {
@@ -168,21 +154,11 @@ impl Framer {
             type_status: byte(TYPE_STATUS as u64),
             version: byte(VERSION as u64),
             sensors: byte(sensors as u64),
-            clock0: byte(hz & 0xFF),
-            clock1: byte(hz >> 8 & 0xFF),
-            clock2: byte(hz >> 16 & 0xFF),
-            clock3: byte(hz >> 24),
+            clock_hz: Constant::new(hz.into()),
             pulse_block: position(PULSE_BLOCK),
             status_block: position(STATUS_BLOCK),
             crc_last: position(CRC_PASS_CYCLES as usize - 1),
-            crc_m0: crc(0),
-            crc_m1: crc(1),
-            crc_m2: crc(2),
-            crc_m3: crc(3),
-            crc_m4: crc(4),
-            crc_m5: crc(5),
-            crc_m6: crc(6),
-            crc_m7: crc(7),
+            crc_masks: Constant::new((0..8).map(|b| crc_mask(b) << (8 * b)).sum::<u64>().into()),
             ix_m0: ix(0),
             ix_m1: ix(1),
             ix_m2: ix(2),
@@ -193,12 +169,8 @@ impl Framer {
             state: Default::default(),
             owe_delimiter: Default::default(),
             is_status: Default::default(),
-            rise0: Default::default(),
-            rise1: Default::default(),
-            rise2: Default::default(),
-            rise3: Default::default(),
-            width0: Default::default(),
-            width1: Default::default(),
+            rise: Default::default(),
+            width: Default::default(),
             channel: Default::default(),
             crc_pos: Default::default(),
             crc: Default::default(),
@@ -226,12 +198,8 @@ impl Logic for Framer {
             state,
             is_status,
             owe_delimiter,
-            rise0,
-            rise1,
-            rise2,
-            rise3,
-            width0,
-            width1,
+            rise,
+            width,
             channel,
             crc_pos,
             crc,
@@ -264,10 +232,10 @@ impl Logic for Framer {
                 6 => self.payload_byte.next = self.status_dropped.val().get_bits::<8>(8),
                 7 => self.payload_byte.next = self.status_dropped.val().get_bits::<8>(16),
                 8 => self.payload_byte.next = self.status_dropped.val().get_bits::<8>(24),
-                9 => self.payload_byte.next = self.clock0.val(),
-                10 => self.payload_byte.next = self.clock1.val(),
-                11 => self.payload_byte.next = self.clock2.val(),
-                12 => self.payload_byte.next = self.clock3.val(),
+                9 => self.payload_byte.next = self.clock_hz.val().get_bits::<8>(0),
+                10 => self.payload_byte.next = self.clock_hz.val().get_bits::<8>(8),
+                11 => self.payload_byte.next = self.clock_hz.val().get_bits::<8>(16),
+                12 => self.payload_byte.next = self.clock_hz.val().get_bits::<8>(24),
                 13 => self.payload_byte.next = self.sensors.val(),
                 14 => self.payload_byte.next = self.version.val(),
                 _ => self.payload_byte.next = self.crc.q.val(),
@@ -276,12 +244,12 @@ impl Logic for Framer {
             match self.sel.val().index() {
                 0 => self.payload_byte.next = self.type_pulse.val(),
                 1 => self.payload_byte.next = self.channel.q.val(),
-                2 => self.payload_byte.next = self.rise0.q.val(),
-                3 => self.payload_byte.next = self.rise1.q.val(),
-                4 => self.payload_byte.next = self.rise2.q.val(),
-                5 => self.payload_byte.next = self.rise3.q.val(),
-                6 => self.payload_byte.next = self.width0.q.val(),
-                7 => self.payload_byte.next = self.width1.q.val(),
+                2 => self.payload_byte.next = self.rise.q.val().get_bits::<8>(0),
+                3 => self.payload_byte.next = self.rise.q.val().get_bits::<8>(8),
+                4 => self.payload_byte.next = self.rise.q.val().get_bits::<8>(16),
+                5 => self.payload_byte.next = self.rise.q.val().get_bits::<8>(24),
+                6 => self.payload_byte.next = self.width.q.val().get_bits::<8>(0),
+                7 => self.payload_byte.next = self.width.q.val().get_bits::<8>(8),
                 _ => self.payload_byte.next = self.crc.q.val(),
             }
         }
@@ -290,14 +258,38 @@ impl Logic for Framer {
         self.crc_next.next = self
             .zero8
             .val()
-            .replace_bit(0, (self.crc_in.val() & self.crc_m0.val()).xor())
-            .replace_bit(1, (self.crc_in.val() & self.crc_m1.val()).xor())
-            .replace_bit(2, (self.crc_in.val() & self.crc_m2.val()).xor())
-            .replace_bit(3, (self.crc_in.val() & self.crc_m3.val()).xor())
-            .replace_bit(4, (self.crc_in.val() & self.crc_m4.val()).xor())
-            .replace_bit(5, (self.crc_in.val() & self.crc_m5.val()).xor())
-            .replace_bit(6, (self.crc_in.val() & self.crc_m6.val()).xor())
-            .replace_bit(7, (self.crc_in.val() & self.crc_m7.val()).xor());
+            .replace_bit(
+                0,
+                (self.crc_in.val() & self.crc_masks.val().get_bits::<8>(0)).xor(),
+            )
+            .replace_bit(
+                1,
+                (self.crc_in.val() & self.crc_masks.val().get_bits::<8>(8)).xor(),
+            )
+            .replace_bit(
+                2,
+                (self.crc_in.val() & self.crc_masks.val().get_bits::<8>(16)).xor(),
+            )
+            .replace_bit(
+                3,
+                (self.crc_in.val() & self.crc_masks.val().get_bits::<8>(24)).xor(),
+            )
+            .replace_bit(
+                4,
+                (self.crc_in.val() & self.crc_masks.val().get_bits::<8>(32)).xor(),
+            )
+            .replace_bit(
+                5,
+                (self.crc_in.val() & self.crc_masks.val().get_bits::<8>(40)).xor(),
+            )
+            .replace_bit(
+                6,
+                (self.crc_in.val() & self.crc_masks.val().get_bits::<8>(48)).xor(),
+            )
+            .replace_bit(
+                7,
+                (self.crc_in.val() & self.crc_masks.val().get_bits::<8>(56)).xor(),
+            );
         // COBS code at output position p: distance from p to the first zero flag at or after p.
         self.next_zero_onehot.next = self.zeros_left.q.val() & (!self.zeros_left.q.val() + 1);
         self.next_zero.next = self
@@ -340,12 +332,8 @@ impl Logic for Framer {
                 } else if !self.fifo_empty.val() {
                     self.fifo_read.next = true;
                     self.is_status.d.next = false;
-                    self.rise0.d.next = self.fifo_rise.val().get_bits::<8>(0);
-                    self.rise1.d.next = self.fifo_rise.val().get_bits::<8>(8);
-                    self.rise2.d.next = self.fifo_rise.val().get_bits::<8>(16);
-                    self.rise3.d.next = self.fifo_rise.val().get_bits::<8>(24);
-                    self.width0.d.next = self.fifo_meta.val().get_bits::<8>(0);
-                    self.width1.d.next = self.fifo_meta.val().get_bits::<8>(8);
+                    self.rise.d.next = self.fifo_rise.val();
+                    self.width.d.next = self.fifo_meta.val().get_bits::<16>(0);
                     self.channel.d.next = self.fifo_meta.val().get_bits::<8>(16);
                     self.state.d.next = FramerState::Crc;
                 }

@@ -143,7 +143,7 @@ pub fn calibrate_decoded(
         if summaries.iter().any(|s| s.leg == *leg) {
             bail!("leg \"{leg}\" has two recordings");
         }
-        let station = decoded.station_samples(&opts.samples(), &session);
+        let station = decoded.station_samples(&opts.samples, &session);
         summaries.push(RunSummary::of(leg, *file, decoded, &station, &channels));
         tracks.extend(tracks::fit_tracks(frame, li, &station.samples, opts));
         run_samples.push((li, station.samples));
@@ -195,7 +195,7 @@ pub fn calibrate_decoded(
         sensors,
         runs: summaries,
         tracks,
-        pairing: opts.pairing,
+        pairing: opts.samples.pairing,
         frame: calibrated,
         bundle,
     })

@@ -1,19 +1,15 @@
 //! The settings of a calibration, with the defaults the figures in the README were made with.
 
-use lighthouse_decode::{Pairing, SampleOptions};
+use lighthouse_decode::SampleOptions;
 use lighthouse_geometry::conic::RobustOptions;
-use lighthouse_lh1::Slot;
 
 /// Settings of a calibration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
-    pub pairing: Pairing,
-    /// Apply the base station's factory calibration when its info block was received.
-    pub fcal: bool,
-    /// Base-station slot whose sweeps are used; `None`: the busiest of each run. In a
+    /// How the runs' samples are made. With `slot: None` each run uses its busiest station; in a
     /// two-station session the stations see the frame from different places, and one
     /// calibration uses one station's view throughout.
-    pub station: Option<Slot>,
+    pub samples: SampleOptions,
     pub robust: RobustOptions,
     /// A sensor needs at least this many samples on a leg for its ellipse to count.
     pub min_samples: usize,
@@ -47,9 +43,7 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Options {
-            pairing: Pairing::InterpolateTheta,
-            fcal: true,
-            station: None,
+            samples: SampleOptions::default(),
             robust: RobustOptions::default(),
             min_samples: 20,
             min_semi_axis: 2e-4,
@@ -61,17 +55,6 @@ impl Default for Options {
             sigma_image: 2e-5,
             bundle_max_rms: 1e-4,
             bundle_frame_tilt: false,
-        }
-    }
-}
-
-impl Options {
-    /// How the runs' samples are made: from `station`, or the busiest base station of each run.
-    pub fn samples(&self) -> SampleOptions {
-        SampleOptions {
-            pairing: self.pairing,
-            fcal: self.fcal,
-            slot: self.station,
         }
     }
 }

@@ -1,11 +1,11 @@
 //! `lighthouse calibrate --frame F --swivel LEG=FILE … --out DIR`: measure the sensor positions
 //! (the seed paper, sections 5–6) and write the calibrated frame, a report and the figures.
 
+use super::sample_args::SampleArgs;
 use crate::calibrate::{calibrate_recordings, Options, Stage};
 use crate::io::{atomic, frame_file, swivel_args};
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
-use lighthouse_decode::Pairing;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -19,15 +19,8 @@ pub struct Args {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
-    /// Pair θ and φ as measured (8.33 ms apart) instead of interpolating θ to the φ time.
-    #[arg(long)]
-    pub as_measured: bool,
-    /// Do not apply the base station's factory calibration.
-    #[arg(long)]
-    pub no_fcal: bool,
-    /// Base-station slot whose sweeps are used (default: the busiest of each run).
-    #[arg(long)]
-    pub station: Option<u8>,
+    #[command(flatten)]
+    pub samples: SampleArgs,
     /// Outlier threshold, in robust standard deviations of the ellipse residuals.
     #[arg(long, default_value_t = 5.0)]
     pub sigmas: f64,
@@ -105,26 +98,18 @@ pub fn run(args: Args) -> Result<i32> {
             swivel_args::check_usable(&recs)?;
             swivel_args::check_seen(&frame, &recs)?;
         }
-        if let Some(s) = args.station {
-            swivel_args::check_station(&recs, s)?;
-        }
-        Ok::<(), swivel_args::SwivelArgError>(())
+        args.samples.options(&recs)
     })();
-    if let Err(e) = loaded {
-        // The error line must not land behind a half-drawn bar.
-        bar.finish_and_clear();
-        return Err(e.into());
-    }
+    let samples = match loaded {
+        Ok(samples) => samples,
+        Err(e) => {
+            // The error line must not land behind a half-drawn bar.
+            bar.finish_and_clear();
+            return Err(e.into());
+        }
+    };
     let mut opts = Options {
-        pairing: if args.as_measured {
-            Pairing::AsMeasured
-        } else {
-            Pairing::InterpolateTheta
-        },
-        fcal: !args.no_fcal,
-        station: args
-            .station
-            .and_then(|s| lighthouse_lh1::Slot::from_index(s as usize)),
+        samples,
         joint: !args.sequential,
         sigma_distance: args.distance_sigma * 1e-3,
         sigma_radius: args.radius_sigma * 1e-3,

@@ -11,6 +11,7 @@ pub mod import;
 pub mod kappa;
 pub mod legs;
 pub mod record;
+pub mod sample_args;
 pub mod simulate;
 pub mod stations;
 pub mod track;

@@ -1,9 +1,9 @@
 //! `lighthouse validate`: the swivel point's reconstructed path and its spread (the seed paper,
 //! section 7, Table 3 and Fig. 10).
 
+use super::sample_args::SampleArgs;
 use crate::io::{frame_file, swivel_args};
 use crate::validate::{self, Options};
-use lighthouse_decode::Pairing;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -22,15 +22,8 @@ pub struct Args {
     /// Write the plots into this directory (`validation.svg`).
     #[arg(long, value_name = "DIR")]
     pub plots: Option<std::path::PathBuf>,
-    /// Pair θ and φ as measured instead of interpolating θ to the φ time.
-    #[arg(long)]
-    pub as_measured: bool,
-    /// Do not apply the base station's factory calibration (from OOTX) to the angles.
-    #[arg(long)]
-    pub no_fcal: bool,
-    /// Base-station slot to use (default: the one with the most samples).
-    #[arg(long)]
-    pub station: Option<u8>,
+    #[command(flatten)]
+    pub samples: SampleArgs,
     /// Drop samples whose all-sensor pose leaves an RMS image residual above this (tan units).
     #[arg(long, default_value_t = 0.01)]
     pub max_rms: f64,
@@ -45,18 +38,8 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     }
     let frame = frame_file::read(&args.frame)?;
     let recs = swivel_args::load(&args.swivel, &frame)?;
-    let station = args
-        .station
-        .map(|s| swivel_args::check_station(&recs, s))
-        .transpose()?;
     let mut opts = Options {
-        pairing: if args.as_measured {
-            Pairing::AsMeasured
-        } else {
-            Pairing::InterpolateTheta
-        },
-        fcal: !args.no_fcal,
-        station,
+        samples: args.samples.options(&recs)?,
         ..Options::default()
     };
     opts.path.max_rms = args.max_rms;

@@ -7,8 +7,9 @@
 //!
 //! Text uses plotters' built-in font metrics and SVG `<text>`, so no font library is needed.
 
+use super::{err, legend, padded};
 use crate::calibrate::{Calibration, Track};
-use anyhow::{anyhow, Result};
+use anyhow::Result;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -49,18 +50,7 @@ fn sensor_index(cal: &Calibration, channel: u8) -> usize {
 }
 
 fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    if !lo.is_finite() {
-        return (-1.0, 1.0);
-    }
-    let pad = ((hi - lo) * 0.05).max(1e-6);
-    (lo - pad, hi + pad)
-}
-
-fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
-    anyhow!("cannot draw the figure: {e:?}")
+    padded(values, 1e-6, (-1.0, 1.0))
 }
 
 /// The legs that have a run, in run order.
@@ -133,12 +123,7 @@ pub fn ellipses_svg(cal: &Calibration) -> Result<String> {
                         .map_err(err)?;
                 }
             }
-            chart
-                .configure_series_labels()
-                .border_style(BLACK)
-                .background_style(WHITE.mix(0.8))
-                .draw()
-                .map_err(err)?;
+            legend(&mut chart)?;
         }
         root.present().map_err(err)?;
     }
@@ -192,12 +177,7 @@ pub fn angles_svg(cal: &Calibration, leg: usize) -> Result<String> {
                     .label(sensor_name(cal, t.channel))
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c));
             }
-            chart
-                .configure_series_labels()
-                .border_style(BLACK)
-                .background_style(WHITE.mix(0.8))
-                .draw()
-                .map_err(err)?;
+            legend(&mut chart)?;
         }
         root.present().map_err(err)?;
     }

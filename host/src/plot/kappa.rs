@@ -4,8 +4,9 @@
 //! The colour scale is a short hand-made viridis-like ramp: plotters' colormaps need a feature
 //! the workspace does not enable, and four anchor colours are plenty for a legend-read figure.
 
+use super::{err, extent};
 use crate::kappa_map::{Config, KappaMap};
-use anyhow::{anyhow, bail, Result};
+use anyhow::{bail, Result};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -39,9 +40,18 @@ pub fn map_svg(config: &Config, map: &KappaMap) -> Result<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (820, 700)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
+        root.fill(&WHITE).map_err(err)?;
         let (main, legend) = root.split_horizontally(700);
         let caption = format!("relative condition number κ (min {lo:.3}, max {hi:.3})");
+        let chart_on = |x: std::ops::Range<f64>, y: std::ops::Range<f64>| {
+            ChartBuilder::on(&main)
+                .caption(&caption, ("sans-serif", 18))
+                .margin(15)
+                .x_label_area_size(40)
+                .y_label_area_size(50)
+                .build_cartesian_2d(x, y)
+                .map_err(err)
+        };
         match varying.as_slice() {
             [a, b] => {
                 let (va, vb) = (axes[*a].1.values(), axes[*b].1.values());
@@ -53,33 +63,23 @@ pub fn map_svg(config: &Config, map: &KappaMap) -> Result<String> {
                     }
                 };
                 let (ha, hb) = (half(&va), half(&vb));
-                let ra = va.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(p, q), &x| {
-                    (p.min(x), q.max(x))
-                });
-                let rb = vb.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(p, q), &x| {
-                    (p.min(x), q.max(x))
-                });
-                let mut chart = ChartBuilder::on(&main)
-                    .caption(caption, ("sans-serif", 18))
-                    .margin(15)
-                    .x_label_area_size(40)
-                    .y_label_area_size(50)
-                    .build_cartesian_2d(ra.0 - ha..ra.1 + ha, rb.0 - hb..rb.1 + hb)
-                    .map_err(|e| anyhow!("plot: {e}"))?;
+                let ra = extent(va.iter().copied()).unwrap_or((0.0, 1.0));
+                let rb = extent(vb.iter().copied()).unwrap_or((0.0, 1.0));
+                let mut chart = chart_on(ra.0 - ha..ra.1 + ha, rb.0 - hb..rb.1 + hb)?;
                 chart
                     .configure_mesh()
                     .disable_mesh()
                     .x_desc(format!("{} of frame B's origin in frame C [m]", axes[*a].0))
                     .y_desc(format!("{} [m]", axes[*b].0))
                     .draw()
-                    .map_err(|e| anyhow!("plot: {e}"))?;
+                    .map_err(err)?;
                 chart
                     .draw_series(map.points.iter().map(|p| {
                         let (x, y) = (p.position.coords[*a], p.position.coords[*b]);
                         let c = p.kappa.map_or(RGBColor(190, 190, 190), |k| ramp((k - lo) / span));
                         Rectangle::new([(x - ha, y - hb), (x + ha, y + hb)], c.filled())
                     }))
-                    .map_err(|e| anyhow!("plot: {e}"))?;
+                    .map_err(err)?;
             }
             [a] => {
                 let pts: Vec<(f64, f64)> = map
@@ -87,27 +87,15 @@ pub fn map_svg(config: &Config, map: &KappaMap) -> Result<String> {
                     .iter()
                     .filter_map(|p| p.kappa.map(|k| (p.position.coords[*a], k)))
                     .collect();
-                let ra = pts
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(p, q), &(x, _)| {
-                        (p.min(x), q.max(x))
-                    });
-                let mut chart = ChartBuilder::on(&main)
-                    .caption(caption, ("sans-serif", 18))
-                    .margin(15)
-                    .x_label_area_size(40)
-                    .y_label_area_size(50)
-                    .build_cartesian_2d(ra.0..ra.1.max(ra.0 + 1e-9), lo - 0.05 * span..hi + 0.05 * span)
-                    .map_err(|e| anyhow!("plot: {e}"))?;
+                let ra = extent(pts.iter().map(|p| p.0)).unwrap_or((0.0, 1.0));
+                let mut chart = chart_on(ra.0..ra.1.max(ra.0 + 1e-9), lo - 0.05 * span..hi + 0.05 * span)?;
                 chart
                     .configure_mesh()
                     .x_desc(format!("{} of frame B's origin in frame C [m]", axes[*a].0))
                     .y_desc("κ")
                     .draw()
-                    .map_err(|e| anyhow!("plot: {e}"))?;
-                chart
-                    .draw_series(LineSeries::new(pts, &BLUE))
-                    .map_err(|e| anyhow!("plot: {e}"))?;
+                    .map_err(err)?;
+                chart.draw_series(LineSeries::new(pts, &BLUE)).map_err(err)?;
             }
             _ => bail!(
                 "the plot needs one or two varying grid axes; this config has {}",
@@ -121,13 +109,13 @@ pub fn map_svg(config: &Config, map: &KappaMap) -> Result<String> {
             .margin_right(10)
             .y_label_area_size(60)
             .build_cartesian_2d(0.0..1.0, lo..lo + span)
-            .map_err(|e| anyhow!("plot: {e}"))?;
+            .map_err(err)?;
         bar.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
             .y_desc("κ")
             .draw()
-            .map_err(|e| anyhow!("plot: {e}"))?;
+            .map_err(err)?;
         let steps = 64;
         bar.draw_series((0..steps).map(|i| {
             let (a, b) = (
@@ -139,8 +127,8 @@ pub fn map_svg(config: &Config, map: &KappaMap) -> Result<String> {
                 ramp((i as f64 + 0.5) / steps as f64).filled(),
             )
         }))
-        .map_err(|e| anyhow!("plot: {e}"))?;
-        root.present().map_err(|e| anyhow!("plot: {e}"))?;
+        .map_err(err)?;
+        root.present().map_err(err)?;
     }
     Ok(svg)
 }

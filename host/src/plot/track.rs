@@ -4,6 +4,7 @@
 //!
 //! Text uses plotters' built-in font metrics and SVG `<text>`, as the other figures.
 
+use super::{err, legend, padded};
 use crate::track::TrackedPose;
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
@@ -18,15 +19,8 @@ const COLOURS: [RGBColor; 3] = [
     RGBColor(44, 160, 44),
 ];
 
-fn range(v: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
-    let (a, b) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-        (a.min(x), b.max(x))
-    });
-    if !a.is_finite() || !b.is_finite() {
-        return (0.0, 1.0);
-    }
-    let pad = ((b - a) * 0.05).max(1e-3);
-    (a - pad, b + pad)
+fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    padded(v, 1e-3, (0.0, 1.0))
 }
 
 /// The figure as SVG text; `frame` names the output frame in the captions.
@@ -36,11 +30,10 @@ pub fn track_svg(poses: &[TrackedPose], frame: &str) -> Result<String> {
     }
     let step = poses.len().div_ceil(MAX_POINTS).max(1);
     let pts: Vec<&TrackedPose> = poses.iter().step_by(step).collect();
-    let e = |e: &dyn std::fmt::Display| anyhow!("plot: {e}");
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (1200, 500)).into_drawing_area();
-        root.fill(&WHITE).map_err(|x| e(&x))?;
+        root.fill(&WHITE).map_err(err)?;
         let (left, right) = root.split_horizontally(760);
         let (t0, t1) = range(pts.iter().map(|p| p.time));
         let (y0, y1) = range(
@@ -53,13 +46,13 @@ pub fn track_svg(poses: &[TrackedPose], frame: &str) -> Result<String> {
             .x_label_area_size(35)
             .y_label_area_size(60)
             .build_cartesian_2d(t0..t1, y0..y1)
-            .map_err(|x| e(&x))?;
+            .map_err(err)?;
         chart
             .configure_mesh()
             .x_desc("time [s]")
             .y_desc("position [m]")
             .draw()
-            .map_err(|x| e(&x))?;
+            .map_err(err)?;
         for (k, name) in ["x", "y", "z"].into_iter().enumerate() {
             let c = COLOURS[k];
             chart
@@ -67,16 +60,11 @@ pub fn track_svg(poses: &[TrackedPose], frame: &str) -> Result<String> {
                     pts.iter().map(|p| (p.time, p.pose.position[k])),
                     c.stroke_width(1),
                 ))
-                .map_err(|x| e(&x))?
+                .map_err(err)?
                 .label(name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|x| e(&x))?;
+        legend(&mut chart)?;
         let (x0, x1) = range(pts.iter().map(|p| p.pose.position.x));
         let (z0, z1) = range(pts.iter().map(|p| p.pose.position.z));
         // Equal scales on both axes: the path's shape as it is.
@@ -88,18 +76,18 @@ pub fn track_svg(poses: &[TrackedPose], frame: &str) -> Result<String> {
             .x_label_area_size(35)
             .y_label_area_size(60)
             .build_cartesian_2d(xc - half..xc + half, zc - half..zc + half)
-            .map_err(|x| e(&x))?;
+            .map_err(err)?;
         top.configure_mesh()
             .x_desc("x [m]")
             .y_desc("z [m]")
             .draw()
-            .map_err(|x| e(&x))?;
+            .map_err(err)?;
         top.draw_series(LineSeries::new(
             pts.iter().map(|p| (p.pose.position.x, p.pose.position.z)),
             COLOURS[0].stroke_width(1),
         ))
-        .map_err(|x| e(&x))?;
-        root.present().map_err(|x| e(&x))?;
+        .map_err(err)?;
+        root.present().map_err(err)?;
     }
     Ok(svg)
 }

@@ -5,6 +5,7 @@
 //!
 //! Text uses plotters' built-in font metrics and SVG `<text>`, so no font library is needed.
 
+use super::{err, extent, legend};
 use crate::validate::Validation;
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
@@ -33,7 +34,7 @@ pub fn deviation_svg(v: &Validation) -> Result<String> {
     {
         let height = 260 * v.legs.len() as u32 + 20;
         let root = SVGBackend::with_string(&mut svg, (900, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
+        root.fill(&WHITE).map_err(err)?;
         let panels = root.split_evenly((v.legs.len(), 1));
         for (area, leg) in panels.iter().zip(&v.legs) {
             let m = thinned(&leg.times, &leg.deviations);
@@ -43,14 +44,10 @@ pub fn deviation_svg(v: &Validation) -> Result<String> {
                 Vec::new()
             };
             let all = m.iter().chain(&d);
-            let (t0, t1) = all.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                (a.min(p.0), b.max(p.0))
-            });
-            let ymax = all.fold(0.0f64, |a, p| a.max(p.1)).max(1e-6) * 1.05;
-            let (t0, t1) = if t0.is_finite() && t1 > t0 {
-                (t0, t1)
-            } else {
-                (0.0, 1.0)
+            let ymax = all.clone().fold(0.0f64, |a, p| a.max(p.1)).max(1e-6) * 1.05;
+            let (t0, t1) = match extent(all.map(|p| p.0)) {
+                Some((t0, t1)) if t1 > t0 => (t0, t1),
+                _ => (0.0, 1.0),
             };
             let caption = format!(
                 "swivel leg {}: sigma {:.3} mm measured ({:.3}%), {:.3} mm design ({:.3}%)",
@@ -66,33 +63,28 @@ pub fn deviation_svg(v: &Validation) -> Result<String> {
                 .x_label_area_size(35)
                 .y_label_area_size(60)
                 .build_cartesian_2d(t0..t1, 0.0..ymax)
-                .map_err(|e| anyhow!("plot: {e}"))?;
+                .map_err(err)?;
             chart
                 .configure_mesh()
                 .x_desc("time [s]")
                 .y_desc("deviation [mm]")
                 .draw()
-                .map_err(|e| anyhow!("plot: {e}"))?;
+                .map_err(err)?;
             chart
                 .draw_series(LineSeries::new(m, MEASURED.stroke_width(1)))
-                .map_err(|e| anyhow!("plot: {e}"))?
+                .map_err(err)?
                 .label("measured positions")
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], MEASURED));
             if !d.is_empty() {
                 chart
                     .draw_series(LineSeries::new(d, DESIGN.stroke_width(1)))
-                    .map_err(|e| anyhow!("plot: {e}"))?
+                    .map_err(err)?
                     .label("design positions")
                     .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], DESIGN));
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|e| anyhow!("plot: {e}"))?;
+            legend(&mut chart)?;
         }
-        root.present().map_err(|e| anyhow!("plot: {e}"))?;
+        root.present().map_err(err)?;
     }
     Ok(svg)
 }

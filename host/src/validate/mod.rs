@@ -19,36 +19,11 @@ use lighthouse_lh1::Slot;
 use serde::Serialize;
 
 /// How recordings become samples and poses.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Options {
-    pub pairing: Pairing,
-    /// Apply the base station's factory calibration (from its OOTX block) when it was received.
-    pub fcal: bool,
-    /// Base-station slot to use; `None`: the one with the most samples.
-    pub station: Option<Slot>,
+    /// How the runs' samples are made (as `calibrate` makes them).
+    pub samples: SampleOptions,
     pub path: PathOptions,
-}
-
-impl Default for Options {
-    fn default() -> Self {
-        Options {
-            pairing: Pairing::InterpolateTheta,
-            fcal: true,
-            station: None,
-            path: PathOptions::default(),
-        }
-    }
-}
-
-impl Options {
-    /// How the runs' samples are made.
-    pub fn samples(&self) -> SampleOptions {
-        SampleOptions {
-            pairing: self.pairing,
-            fcal: self.fcal,
-            slot: self.station,
-        }
-    }
 }
 
 /// The figures of one swivel leg with one set of positions.
@@ -198,11 +173,11 @@ pub fn validate_leg(
 pub fn validate_decoded(frame: &FrameSpec, runs: &[(&str, &Decoded)], opts: &Options) -> Result<Validation> {
     let mut legs = Vec::with_capacity(runs.len());
     for (leg, decoded) in runs {
-        let station = decoded.station_samples(&opts.samples(), runs);
+        let station = decoded.station_samples(&opts.samples, runs);
         legs.push(validate_leg(frame, leg, &station, &opts.path)?);
     }
     Ok(Validation {
-        pairing: opts.pairing,
+        pairing: opts.samples.pairing,
         legs,
     })
 }
@@ -411,10 +386,8 @@ mod tests {
             l.measured.sigma
         );
         // As measured, the 8.33 ms between θ and φ shows as a larger spread.
-        let opts = Options {
-            pairing: Pairing::AsMeasured,
-            ..Options::default()
-        };
+        let mut opts = Options::default();
+        opts.samples.pairing = Pairing::AsMeasured;
         let raw = validate_decoded(&f, &[("l1", &decoded)], &opts).unwrap();
         assert!(raw.legs[0].measured.sigma > l.measured.sigma);
     }
