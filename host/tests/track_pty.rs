@@ -138,3 +138,47 @@ fn ctrl_c_ends_cleanly_with_the_poses_on_disk() {
     let poses = track_csv::parse(&std::fs::read_to_string(&out).unwrap(), "poses.csv").unwrap();
     assert!(poses.len() >= 20);
 }
+
+/// `--out -`: the poses are the CSV on standard output, flushed as they come (so a pipe sees
+/// them before the run ends), and the summary and the closing line go to standard error.
+#[test]
+fn poses_go_to_standard_output_with_out_dash() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = wand(dir.path());
+    let mut pty = pty();
+    let mut child = track(dir.path(), &pty.path, Path::new("-"));
+    let stdout = child.stdout.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        for line in std::io::BufRead::lines(std::io::BufReader::new(stdout)) {
+            let line = line.unwrap();
+            let _ = tx.send(());
+            text.push_str(&line);
+            text.push('\n');
+        }
+        text
+    });
+    feed(&mut pty.master, &bytes[..bytes.len() / 2]);
+    // Rows arrive while the run goes on: the header and twenty poses.
+    for _ in 0..21 {
+        rx.recv_timeout(PATIENCE)
+            .expect("pose rows on stdout before the end");
+    }
+    feed(&mut pty.master, &bytes[bytes.len() / 2..]);
+    drop(pty.master);
+    let o = finish(child);
+    let text = reader.join().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let poses = track_csv::parse(&text, "stdout").unwrap();
+    assert!(poses.len() >= 100, "{} poses", poses.len());
+    assert!(poses.windows(2).all(|w| w[1].time >= w[0].time));
+    assert!(err.contains("track (EKF)"), "{err}");
+    let last = err.lines().last().unwrap();
+    assert!(
+        last.starts_with("error: serial port ")
+            && last.ends_with(&format!("; {} poses written to standard output", poses.len())),
+        "{last}"
+    );
+}

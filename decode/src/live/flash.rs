@@ -1,9 +1,8 @@
 //! Closing a flash and the window it opens: the flash's code, slot, window number and OOTX
 //! bit, the window's sweeper, and windows whose flashes were lost.
 
-use super::{LiveDecoder, LiveEvent, Open, Placed, PAIRS_FOR_TWO_STATIONS};
+use super::{fresh_hits, LiveDecoder, LiveEvent, Open, Placed, PAIRS_FOR_TWO_STATIONS};
 use crate::flashes::{decide, median_of_sorted};
-use crate::hits::Hit;
 use crate::slots::{Mode, PAIR_MAX_S, PAIR_MIN_S, PHASE_TOLERANCE_S};
 use crate::windows::{SyncSource, Window};
 use lighthouse_lh1::{Slot, WINDOW_S};
@@ -161,6 +160,7 @@ impl LiveDecoder {
             start,
             decided: None,
             hits: Vec::new(),
+            emitted: 0,
         });
         open.present[slot.index()].get_or_insert(placed);
         // Everything a window's flashes can say is known after slot 1's, or at once with one.
@@ -250,9 +250,12 @@ impl LiveDecoder {
             if self.recent.len() > 8 {
                 self.recent.pop_front();
             }
-            let mut hits: Vec<Hit> = open.hits.into_iter().map(|h| h.0).collect();
-            hits.sort_by(|a, b| a.time.total_cmp(&b.time).then(a.channel.cmp(&b.channel)));
-            out(LiveEvent::Window { window: w, hits });
+            // A window flushed before gives only what came since (possibly nothing: then no
+            // event at all, as its hits are out).
+            if open.emitted == 0 || open.emitted < open.hits.len() {
+                let hits = fresh_hits(&open.hits[open.emitted..]);
+                out(LiveEvent::Window { window: w, hits });
+            }
         }
     }
 

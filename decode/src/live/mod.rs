@@ -13,8 +13,14 @@
 //! station's). The batch pipeline stays the reference for recordings.
 //!
 //! A window is closed — its hits handed out, longest pulse per sensor — when a flash of a later
-//! window arrives, or when the caller says the line has been quiet ([`LiveDecoder::close_window`]),
-//! which is what keeps the latency of a live tracker below a window.
+//! window arrives, or when the caller says the line has been quiet ([`LiveDecoder::close_window`]).
+//! A caller that knows which sensors to expect need not wait that long: it can look at the open
+//! window ([`LiveDecoder::open_window`]) and take its hits so far ([`LiveDecoder::flush_window`])
+//! the moment the last expected sensor is in. For that a sweep pulse must not wait either: a
+//! pulse normally waits until the stream has moved on by the longest sync pulse (so that a
+//! truncated sync pulse, which ends before its flash's long ones, is not taken for a hit), but a
+//! short pulse that rose where no flash can be — after the flashes under way have ended, and
+//! between the flashes each station's period predicts — is taken at once.
 
 use crate::flashes::{sync_range, Flash, Stretch};
 use crate::hits::{sweep_hit, Hit, Rejected};
@@ -33,6 +39,10 @@ mod trail;
 const PAIRS_FOR_TWO_STATIONS: usize = 3;
 /// Pulses held before the first STATUS frame says the tick rate.
 const MAX_HELD: usize = 100_000;
+/// How far, in seconds, a short pulse must stay from any flash under way or predicted to be
+/// taken at once: well above the period's error over a few windows (< 1 µs) and a flash
+/// pulse's spread of ends across sensors (a few µs).
+const EAGER_MARGIN_S: f64 = 50e-6;
 
 /// What the live decoder hands out.
 #[derive(Debug, Clone, PartialEq)]
@@ -62,6 +72,9 @@ struct Open {
     decided: Option<Window>,
     /// Hits so far, one per channel (the longest), with their widths in ticks.
     hits: Vec<(Hit, u16)>,
+    /// `hits[..emitted]` were handed out by [`LiveDecoder::flush_window`]: they stay as they
+    /// are (a later, longer pulse of the same sensor counts as a duplicate).
+    emitted: usize,
 }
 
 /// Bytes → closed windows and their hits, causally.
@@ -192,6 +205,31 @@ impl LiveDecoder {
         }
     }
 
+    /// The open window, once its flashes have said which station sweeps which axis, and the
+    /// channels it has hits of so far (handed out or not).
+    pub fn open_window(&self) -> Option<(&Window, impl Iterator<Item = u8> + '_)> {
+        let open = self.open.as_ref()?;
+        let w = open.decided.as_ref()?;
+        Some((w, open.hits.iter().map(|h| h.0.channel)))
+    }
+
+    /// Hands out the open window's hits not handed out yet, in time order, without closing it:
+    /// hits that come later in the window follow in another `Window` event of the same number
+    /// (at the next flush, or when the window closes). Nothing happens when there are none.
+    pub fn flush_window(&mut self, out: &mut impl FnMut(LiveEvent)) {
+        let Some(open) = self.open.as_mut() else { return };
+        let Some(w) = open.decided.as_ref() else { return };
+        if open.emitted == open.hits.len() {
+            return;
+        }
+        let hits = fresh_hits(&open.hits[open.emitted..]);
+        open.emitted = open.hits.len();
+        out(LiveEvent::Window {
+            window: w.clone(),
+            hits,
+        });
+    }
+
     /// The line has been quiet: take every waiting pulse, close the open flash and window now.
     pub fn close_window(&mut self, out: &mut impl FnMut(LiveEvent)) {
         if self.hz.is_none() {
@@ -231,6 +269,7 @@ impl LiveDecoder {
     /// longest sync pulse after it rose, by when every pulse that rose before it is in (a late,
     /// truncated sync pulse ends before the flash's long ones and would otherwise look like a hit).
     fn arrive(&mut self, q: Pulse, out: &mut impl FnMut(LiveEvent)) {
+        let eager = self.clear_of_flashes(&q);
         let k = self
             .waiting
             .partition_point(|w| (w.rise, w.channel) <= (q.rise, q.channel));
@@ -244,6 +283,55 @@ impl LiveDecoder {
             let p = self.waiting.pop_front().expect("front exists");
             self.pulse(p, out);
         }
+        if eager {
+            while self
+                .waiting
+                .front()
+                .is_some_and(|w| (w.rise, w.channel) <= (q.rise, q.channel))
+            {
+                let p = self.waiting.pop_front().expect("front exists");
+                self.pulse(p, out);
+            }
+        }
+    }
+
+    /// Whether `q` is a short pulse that no flash can take: it rose after every flash pulse
+    /// seen so far ended (by the longest sync pulse and a margin, so no unseen pulse of that
+    /// flash can be longer), and between the flashes each placed station's period predicts.
+    /// Before any flash is placed nothing is predicted, and pulses wait as usual.
+    fn clear_of_flashes(&self, q: &Pulse) -> bool {
+        let (min, max) = self.sync;
+        let Some(hz) = self.hz else { return false };
+        if q.width as u64 >= min {
+            return false;
+        }
+        let rise = q.rise as f64;
+        let margin = EAGER_MARGIN_S * hz;
+        let after_flash = |end: u64| rise > (end + max) as f64 + margin;
+        if !self.group.is_empty() && !after_flash(self.group_end) {
+            return false;
+        }
+        if self
+            .waiting
+            .iter()
+            .any(|p| p.width as u64 >= min && !after_flash(p.rise + p.width as u64))
+        {
+            return false;
+        }
+        let mut predicted = false;
+        for l in self.last_of.iter().flatten() {
+            let period = l.period * hz;
+            let k = ((rise - l.flash.rise) / period).floor();
+            if k < 0.0 {
+                return false;
+            }
+            let due = l.flash.rise + k * period;
+            if rise <= due + max as f64 + margin || rise >= due + period - margin {
+                return false;
+            }
+            predicted = true;
+        }
+        predicted
     }
 
     fn pulse(&mut self, q: Pulse, out: &mut impl FnMut(LiveEvent)) {
@@ -299,6 +387,7 @@ impl LiveDecoder {
                         start: w.rise,
                         decided: Some(w.clone()),
                         hits: Vec::new(),
+                        emitted: 0,
                     });
                     win = w;
                 }
@@ -314,16 +403,23 @@ impl LiveDecoder {
             return;
         };
         let Some(open) = self.open.as_mut() else { return };
-        match open.hits.iter_mut().find(|h| h.0.channel == q.channel) {
-            Some(h) => {
+        match open.hits.iter().position(|h| h.0.channel == q.channel) {
+            Some(i) => {
                 self.rejected.duplicate += 1;
-                if q.width > h.1 {
-                    *h = (hit, q.width);
+                if i >= open.emitted && q.width > open.hits[i].1 {
+                    open.hits[i] = (hit, q.width);
                 }
             }
             None => open.hits.push((hit, q.width)),
         }
     }
+}
+
+/// Hits in time order (channel order at equal times), as a window hands them out.
+fn fresh_hits(hits: &[(Hit, u16)]) -> Vec<Hit> {
+    let mut v: Vec<Hit> = hits.iter().map(|h| h.0).collect();
+    v.sort_by(|a, b| a.time.total_cmp(&b.time).then(a.channel.cmp(&b.channel)));
+    v
 }
 
 #[cfg(test)]
@@ -376,5 +472,66 @@ mod tests {
         let rms = (sum / n as f64).sqrt();
         assert!(rms < 1e-6 && worst < 5e-6, "RMS {rms:e}, worst {worst:e}");
         assert_eq!(d.stations()[0].frames, batch.base_stations[0].frames);
+    }
+
+    fn vector(name: &str) -> Vec<u8> {
+        let path = format!("{}/../data/vectors/{name}", env!("CARGO_MANIFEST_DIR"));
+        std::fs::read(path).unwrap()
+    }
+
+    /// The byte stream cut after every frame's delimiter, as a link delivers it at its slowest.
+    fn frames(bytes: &[u8]) -> impl Iterator<Item = &[u8]> {
+        bytes.split_inclusive(|&b| b == 0)
+    }
+
+    /// A sweep pulse is decoded when its own frame arrives, not when the stream has moved on by
+    /// the longest sync pulse: after each frame, the pulses still waiting are only those next to
+    /// a flash (on this one-station vector, none once the first flashes are placed).
+    #[test]
+    fn sweep_pulses_are_taken_when_their_frame_arrives() {
+        let bytes = vector("swivel-paper-noisy/swivel-l1.lhs");
+        let mut d = LiveDecoder::new();
+        let (mut pushes, mut held) = (0usize, 0usize);
+        for f in frames(&bytes) {
+            d.push(f, &mut |_| {});
+            if d.last_of[0].is_some() {
+                pushes += 1;
+                let min = d.sync.0;
+                held += d.waiting.iter().filter(|p| (p.width as u64) < min).count();
+            }
+        }
+        let total = crate::decode_recording(&bytes).hits.len();
+        eprintln!("{held} short pulses left waiting over {pushes} frames ({total} hits)");
+        assert!(pushes > total);
+        assert!(held * 1000 < total, "{held} of {total}");
+    }
+
+    /// Flushing the open window after every frame hands out the same hits as closing windows at
+    /// the next flash, window by window (a window flushed whole then gives no second event).
+    #[test]
+    fn flushing_after_every_frame_hands_out_the_same_hits() {
+        for name in ["swivel-paper-noisy/swivel-l1.lhs", "swivel-paper/swivel-l2.lhs"] {
+            let bytes = vector(name);
+            let (closed, _) = live_hits(&bytes, 777);
+            let mut d = LiveDecoder::new();
+            let (mut flushed, mut events) = (Vec::new(), 0usize);
+            let mut sink = |e: LiveEvent| {
+                if let LiveEvent::Window { hits, .. } = e {
+                    events += 1;
+                    flushed.extend(hits);
+                }
+            };
+            for f in frames(&bytes) {
+                d.push(f, &mut sink);
+                d.flush_window(&mut sink);
+            }
+            d.finish(&mut sink);
+            let key = |h: &Hit| (h.window, h.channel);
+            flushed.sort_by_key(key);
+            let mut closed = closed;
+            closed.sort_by_key(key);
+            assert_eq!(flushed, closed, "{name}");
+            assert!(events > closed.len() / 8, "{name}: {events} events");
+        }
     }
 }

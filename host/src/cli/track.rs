@@ -32,7 +32,8 @@ else in the frame C of one station (--station, or the one that hits the sensors 
 One CSV row per pose: time,x,y,z,qw,qx,qy,qz,stations,sensors,rms (shared/spec/cli-and-files.md). \
 The filter gives one pose per window (8.33 ms) with an accepted angle; --filter none one per θ/φ \
 window pair, or per A/B cycle (joint pose) with two stations in a stations file. \
-From a port, each pose is written and flushed as it comes; Ctrl-C ends the run (exit 0), a port that \
+From a port, each pose is written and flushed as it comes (a window is taken as soon as the sensors of \
+the last sweep of its kind are in, see --wait-for-flash); Ctrl-C ends the run (exit 0), a port that \
 closes ends it with exit 2, the poses so far kept. See docs/track.md."
 )]
 pub struct Args {
@@ -58,9 +59,15 @@ pub struct Args {
     /// With --port: stop after this many seconds (default: until Ctrl-C or the port closes).
     #[arg(long)]
     pub seconds: Option<f64>,
-    /// The poses, one CSV row each.
+    /// The poses, one CSV row each; `-` writes them to standard output (the summary then goes
+    /// to standard error).
     #[arg(long, value_name = "POSES.csv")]
     pub out: PathBuf,
+    /// With --port: give a window's pose only when the window closes (the next flash, or 20 ms
+    /// of quiet), not as soon as the sensors of the last sweep of its kind are in — up to a
+    /// window later (the latency benchmark's baseline).
+    #[arg(long)]
+    pub wait_for_flash: bool,
     /// Also write the poses with their 6×6 covariances and the run's summary as JSON.
     #[arg(long, value_name = "OUT")]
     pub json: Option<PathBuf>,
@@ -183,11 +190,16 @@ pub fn run(args: Args) -> Result<i32> {
         &run.unknown,
         run.span,
     );
-    print!("{}", summary.text());
+    let to_stdout = track_csv::is_stdout(&args.out);
+    summary_to(to_stdout, &summary.text());
     let mut w = RowWriter::default();
     let rows: Vec<track_csv::TrackRow> = run.poses.iter().map(|p| w.row(&setup, p)).collect();
+    let csv = track_csv::to_csv(&rows);
     // All outputs or none.
-    let mut files: Vec<(&PathBuf, String)> = vec![(&args.out, track_csv::to_csv(&rows))];
+    let mut files: Vec<(&PathBuf, String)> = Vec::new();
+    if !to_stdout {
+        files.push((&args.out, csv.clone()));
+    }
     if let Some(p) = &args.json {
         let j = JsonReport::of(&setup, &run.poses, summary.clone());
         files.push((p, format!("{}\n", serde_json::to_string_pretty(&j)?)));
@@ -197,7 +209,22 @@ pub fn run(args: Args) -> Result<i32> {
     }
     let staged: Vec<(&PathBuf, &[u8])> = files.iter().map(|(p, t)| (*p, t.as_bytes())).collect();
     atomic::write_set(&staged)?;
+    if to_stdout {
+        let mut out = std::io::stdout().lock();
+        out.write_all(csv.as_bytes())
+            .and_then(|_| out.flush())
+            .context("cannot write the poses to standard output")?;
+    }
     Ok(0)
+}
+
+/// The summary table goes where the poses do not.
+fn summary_to(stderr: bool, text: &str) {
+    if stderr {
+        eprint!("{text}");
+    } else {
+        print!("{text}");
+    }
 }
 
 fn run_live(
@@ -223,6 +250,7 @@ fn run_live(
         baud: args.baud,
         out: args.out.clone(),
         seconds,
+        early_windows: !args.wait_for_flash,
     };
     let live = std::io::stderr().is_terminal();
     let mut drawn = false;
@@ -237,7 +265,12 @@ fn run_live(
         eprintln!();
     }
     let input = format!("serial port {port}");
-    let saved = format!("{} poses saved to {}", run.poses.len(), args.out.display());
+    let to_stdout = track_csv::is_stdout(&args.out);
+    let saved = if to_stdout {
+        format!("{} poses written to standard output", run.poses.len())
+    } else {
+        format!("{} poses saved to {}", run.poses.len(), args.out.display())
+    };
     if let Some(tracker) = &run.tracker {
         let summary = Summary::of(
             &input,
@@ -248,7 +281,7 @@ fn run_live(
             &run.unknown,
             run.span,
         );
-        print!("{}", summary.text());
+        summary_to(to_stdout, &summary.text());
         let mut files: Vec<(&PathBuf, String)> = Vec::new();
         if let Some(p) = &args.json {
             let j = JsonReport::of(&run.setup, &run.poses, summary);

@@ -33,6 +33,11 @@ pub enum TrackCsvError {
 }
 
 /// One row of text, newline included.
+/// Whether an output path means standard output (`--out -`).
+pub fn is_stdout(path: &std::path::Path) -> bool {
+    path.as_os_str() == "-"
+}
+
 pub fn row(r: &TrackRow) -> String {
     let mut s = String::with_capacity(160);
     let [x, y, z] = r.position;

@@ -223,7 +223,7 @@ impl Filtered {
             }
         }
         if !self.tracking {
-            self.last_window[station][axis] = Some((first.window, seen_ok));
+            self.remember(station, axis, first.window, seen_ok);
             self.kept.push_back(window.to_vec());
             let per_station = START_WINDOWS * self.stations.len();
             while self.kept.len() > per_station {
@@ -282,7 +282,7 @@ impl Filtered {
                 Update::Skipped(_) => {}
             }
         }
-        self.last_window[station][axis] = Some((first.window, seen_ok));
+        self.remember(station, axis, first.window, seen_ok);
         let (pose, covariance, t) = {
             let f = if selected == 1 { &self.still } else { &self.ekf };
             (f.pose(), f.pose_covariance(), f.time())
@@ -306,6 +306,17 @@ impl Filtered {
             sensors: accepted,
             rms: (sum_sq / accepted as f64).sqrt(),
         });
+    }
+
+    /// The sensors a window saw and did not reject, for the pairing rule; a later part of the
+    /// same window (a live tracker takes a window early) adds to what its first part saw.
+    fn remember(&mut self, station: usize, axis: usize, window: u64, mut seen_ok: Vec<bool>) {
+        if let Some((w, before)) = &self.last_window[station][axis] {
+            if *w == window {
+                seen_ok.iter_mut().zip(before).for_each(|(x, &b)| *x |= b);
+            }
+        }
+        self.last_window[station][axis] = Some((window, seen_ok));
     }
 
     /// Whether the near-still model's pose is the one given now.

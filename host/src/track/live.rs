@@ -1,11 +1,19 @@
 //! `track --port`: poses from a serial port as the bytes come.
 //!
 //! A reader thread owns the port and hands chunks over a channel, so the decoder and the
-//! estimator never wait on a read and a quiet line is noticed (the open window is closed after
-//! [`QUIET`], which keeps a pose's latency below a window). `LiveDecoder` turns bytes into
-//! closed windows; each window's angles go to the same [`Tracker`] as a file's, and each pose is
-//! written to the CSV and flushed at once — whatever ends the run (Ctrl-C, the port vanishing,
-//! a stations-file id that does not match), the poses so far are on disk.
+//! estimator never wait on a read and a quiet line is noticed. `LiveDecoder` turns bytes into
+//! windows; each window's angles go to the same [`Tracker`] as a file's, and each pose is
+//! written to the CSV (or standard output, `--out -`) and flushed at once — whatever ends the
+//! run (Ctrl-C, the port vanishing, a stations-file id that does not match), the poses so far
+//! are on disk.
+//!
+//! **Latency.** A window's pose is due when its sweep is over, but nothing on the line says so:
+//! the next thing is the next window's flash, most of a window later. So a window is taken as
+//! soon as every sensor the same station's last sweep of the same axis hit is in
+//! ([`Expected`]): that is the moment the sweep's last pulse arrives, for an object that is
+//! not entering or leaving the view. Sensors that come later in the window are not lost: they
+//! follow when the window closes, at the next flash or after [`QUIET`] on the line, and join
+//! the set expected next time (a sensor that left the view leaves it the same way).
 //!
 //! Stations become known as their OOTX blocks arrive (a few seconds into a session). A station
 //! whose factory calibration is still unknown (none in the stations file, and not `--no-fcal`)
@@ -21,7 +29,7 @@ use super::{observations, TrackError, TrackOptions, TrackedPose, Tracker};
 use crate::io::serial::{open_port, TimedRead};
 use crate::io::track_csv;
 use anyhow::{Context, Result};
-use lighthouse_decode::{LiveDecoder, LiveEvent};
+use lighthouse_decode::{Hit, LiveDecoder, LiveEvent, Window};
 use lighthouse_geometry::stations::StationsSpec;
 use lighthouse_lh1::Slot;
 use std::io::{ErrorKind, Write};
@@ -32,6 +40,47 @@ use std::time::{Duration, Instant};
 
 /// A line quiet this long closes the open window.
 pub const QUIET: Duration = Duration::from_millis(20);
+
+/// One station's sweeps of one axis: the last handed out (its number and channels, added to
+/// while its parts come) and the one before it.
+#[derive(Debug, Default)]
+struct Sweeps {
+    number: Option<u64>,
+    now: Vec<u8>,
+    before: Vec<u8>,
+}
+
+/// Per station and axis, the channels of its last sweeps.
+#[derive(Debug, Default)]
+struct Expected {
+    /// `[slot][axis]`.
+    sweeps: [[Sweeps; 2]; 2],
+}
+
+impl Expected {
+    /// A window's hits handed out (a window may come in parts).
+    fn saw(&mut self, w: &Window, hits: &[Hit]) {
+        let Sweeps { number, now, before } = &mut self.sweeps[w.slot.index()][w.axis.index()];
+        if *number != Some(w.number) {
+            if number.is_some_and(|n| n < w.number) {
+                *before = std::mem::take(now);
+            }
+            now.clear();
+            *number = Some(w.number);
+        }
+        now.extend(hits.iter().map(|h| h.channel));
+    }
+
+    /// Whether the open window has hit every channel the last sweep of its kind did (the one
+    /// handed out last, unless that is this window's own first part).
+    fn complete(&self, w: &Window, mut channels: impl Iterator<Item = u8>) -> bool {
+        let Sweeps { number, now, before } = &self.sweeps[w.slot.index()][w.axis.index()];
+        let before = if *number == Some(w.number) { before } else { now };
+        let mut seen = [false; 256];
+        channels.by_ref().for_each(|c| seen[c as usize] = true);
+        !before.is_empty() && before.iter().all(|&c| seen[c as usize])
+    }
+}
 /// The status line is redrawn this often.
 pub const STATUS_PERIOD: Duration = Duration::from_millis(250);
 
@@ -40,8 +89,12 @@ pub const STATUS_PERIOD: Duration = Duration::from_millis(250);
 pub struct LiveOptions {
     pub port: String,
     pub baud: u32,
+    /// The poses' CSV; `-`: standard output.
     pub out: PathBuf,
     pub seconds: Option<Duration>,
+    /// Take a window as soon as the sensors of its kind's last sweep are in (module doc);
+    /// `false`: only when it closes, up to a window later.
+    pub early_windows: bool,
 }
 
 /// How a live run ended.
@@ -133,9 +186,19 @@ pub fn run_from(
         Some((spec, file)) => Setup::from_file(spec, &[None, None], options.fcal, file, &input)?,
         None => Setup::single(options.station.unwrap_or(Slot::First), None, options.fcal),
     };
-    let mut csv = std::io::BufWriter::new(
-        std::fs::File::create(&opts.out).with_context(|| format!("cannot create {}", opts.out.display()))?,
-    );
+    let to_stdout = track_csv::is_stdout(&opts.out);
+    // The file is synced at the end through a second handle: the writer owns the first.
+    let (sink, file): (Box<dyn Write>, Option<std::fs::File>) = if to_stdout {
+        (Box::new(std::io::stdout()), None)
+    } else {
+        let f = std::fs::File::create(&opts.out)
+            .with_context(|| format!("cannot create {}", opts.out.display()))?;
+        let handle = f
+            .try_clone()
+            .with_context(|| format!("cannot create {}", opts.out.display()))?;
+        (Box::new(f), Some(handle))
+    };
+    let mut csv = std::io::BufWriter::new(sink);
     writeln!(csv, "{}", track_csv::HEADER)
         .and_then(|_| csv.flush())
         .with_context(|| format!("cannot write {}", opts.out.display()))?;
@@ -182,6 +245,7 @@ pub fn run_from(
     let mut last_time = 0.0;
     let mut next_status = start;
     let mut events = Vec::new();
+    let mut expected = Expected::default();
     let end = 'run: loop {
         if stop.load(Ordering::SeqCst) {
             break LiveEnd::Interrupted;
@@ -194,6 +258,12 @@ pub fn run_from(
             Ok(Ok(b)) => {
                 bytes += b.len() as u64;
                 decoder.push(&b, &mut |e| events.push(e));
+                if decoder
+                    .open_window()
+                    .is_some_and(|(w, channels)| opts.early_windows && expected.complete(w, channels))
+                {
+                    decoder.flush_window(&mut |e| events.push(e));
+                }
             }
             Ok(Err(reason)) => closed = Some(reason),
             Err(mpsc::RecvTimeoutError::Timeout) => decoder.close_window(&mut |e| events.push(e)),
@@ -217,7 +287,8 @@ pub fn run_from(
                     }
                 }
                 LiveEvent::Status(_) => {}
-                LiveEvent::Window { hits, .. } => {
+                LiveEvent::Window { window, hits } => {
+                    expected.saw(&window, &hits);
                     let angles: Vec<AngleHit> = hits.iter().map(AngleHit::from).collect();
                     if let Some(h) = angles
                         .iter()
@@ -272,9 +343,8 @@ pub fn run_from(
         write_rows(&mut csv, &mut rows, &setup, &new, &opts.out)?;
         poses.extend(new);
     }
-    csv.into_inner()
-        .map_err(|e| e.into_error())
-        .and_then(|f| f.sync_all())
+    csv.flush()
+        .and_then(|_| file.map_or(Ok(()), |f| f.sync_all()))
         .with_context(|| format!("cannot flush {}", opts.out.display()))?;
     Ok(LiveRun {
         poses,
@@ -302,4 +372,64 @@ fn write_rows(
     }
     csv.flush()
         .with_context(|| format!("cannot write {}", out.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lighthouse_decode::SyncSource;
+    use lighthouse_lh1::Axis;
+
+    fn window(number: u64, slot: Slot, axis: Axis) -> Window {
+        Window {
+            number,
+            slot,
+            axis,
+            rise: 0.0,
+            t0: 0.0,
+            period: lighthouse_lh1::WINDOW_S,
+            sync: SyncSource::Flash,
+            flash: None,
+        }
+    }
+
+    fn hits(channels: &[u8]) -> Vec<Hit> {
+        channels
+            .iter()
+            .map(|&channel| Hit {
+                time: 0.0,
+                channel,
+                axis: Axis::Theta,
+                angle: 0.0,
+                width: 1e-6,
+                slot: Slot::First,
+                window: 0,
+            })
+            .collect()
+    }
+
+    /// A window is complete when it has every channel the last finished sweep of the same
+    /// station and axis had — parts of one window add up, other stations and axes do not count,
+    /// and nothing is complete before one sweep of its kind has finished.
+    #[test]
+    fn a_window_is_complete_with_the_channels_of_the_last_sweep_of_its_kind() {
+        let mut e = Expected::default();
+        let (a, b) = (Slot::First, Slot::Second);
+        let w = |n| window(n, a, Axis::Theta);
+        assert!(!e.complete(&w(0), [1, 2, 3].into_iter()));
+        // Window 0 in two parts.
+        e.saw(&w(0), &hits(&[1, 2]));
+        e.saw(&w(0), &hits(&[3]));
+        e.saw(&window(1, b, Axis::Theta), &hits(&[7, 8, 9]));
+        assert!(!e.complete(&w(4), [1, 2].into_iter()));
+        assert!(e.complete(&w(4), [3, 1, 2].into_iter()));
+        assert!(e.complete(&w(4), [1, 2, 3, 4].into_iter()));
+        assert!(!e.complete(&window(4, a, Axis::Phi), [1, 2, 3].into_iter()));
+        // Window 4's first part is out: the rest of it still answers to window 0.
+        e.saw(&w(4), &hits(&[1, 2]));
+        assert!(!e.complete(&w(4), [1, 2].into_iter()));
+        assert!(e.complete(&w(4), [1, 2, 3].into_iter()));
+        // Sensor 3 left the view: window 4 closed without it, and window 8 is complete without.
+        assert!(e.complete(&w(8), [1, 2].into_iter()));
+    }
 }

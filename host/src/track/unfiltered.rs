@@ -53,6 +53,27 @@ struct PerStation {
     held: Option<Sample>,
 }
 
+impl PerStation {
+    /// A later part of a window held here (a live tracker takes a window early, and hits that
+    /// come later follow as a part of their own) joins it; `false` if no held window is its.
+    fn join(&mut self, part: &[Observation]) -> bool {
+        let num = part[0].window;
+        let (theta, phi) = match self.pending.as_mut() {
+            Some((t, p)) => (Some(t), Some(p)),
+            None => (None, None),
+        };
+        let held = [self.last_theta.as_mut(), theta, phi];
+        match held.into_iter().flatten().find(|w| w.num == num) {
+            Some(w) => {
+                w.obs.extend_from_slice(part);
+                w.obs.sort_by(|a, b| a.time.total_cmp(&b.time));
+                true
+            }
+            None => false,
+        }
+    }
+}
+
 /// The unfiltered estimator (module doc).
 #[derive(Debug, Clone)]
 pub struct Unfiltered {
@@ -104,6 +125,9 @@ impl Unfiltered {
         let Some(first) = window.first() else { return };
         let s = first.station;
         if s >= self.per.len() {
+            return;
+        }
+        if self.per[s].join(window) {
             return;
         }
         let w = Win {
