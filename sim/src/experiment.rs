@@ -4,6 +4,7 @@
 use std::borrow::Cow;
 use std::path::Path;
 
+use lighthouse_geometry::frames::{Direction, Point, Rotation, Table, B, C, W};
 use lighthouse_geometry::rig::FrameSpec;
 use lighthouse_geometry::stations::{StationSpec as StationPose, StationsSpec};
 use lighthouse_lh1::{Fcal, Slot};
@@ -65,7 +66,7 @@ pub struct Truth {
     pub base_station_id: u32,
     pub stations: Vec<StationTruth>,
     /// Rotation of frame B relative to level when it stands on the table (rows).
-    pub frame_tilt: [[f64; 3]; 3],
+    pub frame_tilt: Rotation<B, Table>,
     pub gateware: GatewareTruth,
     pub distances: Vec<DistanceTruth>,
     pub runs: Vec<RunTruth>,
@@ -80,26 +81,26 @@ pub struct SensorTruth {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
     /// True optical centre.
-    pub position: [f64; 3],
-    pub design: [f64; 3],
-    pub normal: [f64; 3],
+    pub position: Point<B>,
+    pub design: Point<B>,
+    pub normal: Direction<B>,
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct LegTruth {
     pub name: String,
-    pub position: [f64; 3],
-    pub design: [f64; 3],
+    pub position: Point<B>,
+    pub design: Point<B>,
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct StationTruth {
     pub id: u32,
     pub fw_version: u16,
-    /// Origin of frame C in the table frame (table top z = 0, z up).
-    pub position: [f64; 3],
+    /// Origin of frame C in the world, the table frame (table top z = 0, z up).
+    pub position: Point<W>,
     /// Rows are the axes of frame C in the table frame: `p_C = R (p_W − position)`.
-    pub rotation: [[f64; 3]; 3],
+    pub rotation: Rotation<W, C>,
     /// As sent over OOTX (after half-precision rounding).
     pub fcal: Fcal,
     /// Window length (sync to sync), world seconds.
@@ -131,10 +132,10 @@ pub struct RunTruth {
     /// True swivel point (the anchor; the centre of its circle if the cap has play) in the
     /// master's frame C; none for a free object.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub anchor: Option<[f64; 3]>,
+    pub anchor: Option<Point<C>>,
     /// The anchor (centre of the swivel) in each station's frame C, index = station.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub anchor_by_station: Vec<[f64; 3]>,
+    pub anchor_by_station: Vec<Point<C>>,
     /// A free object's true trajectory file (`truth.csv`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub trajectory: Option<String>,
@@ -147,16 +148,12 @@ pub struct RunTruth {
     pub bytes: usize,
 }
 
-fn rows(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
-    [0, 1, 2].map(|r| [0, 1, 2].map(|c| m[(r, c)]))
-}
-
 fn station_truth(s: &Station) -> StationTruth {
     StationTruth {
         id: s.info.id,
         fw_version: s.info.fw_version,
         position: s.position.into(),
-        rotation: rows(&s.rotation),
+        rotation: Rotation::from_matrix_unchecked(s.rotation),
         fcal: s.info.fcal,
         window: s.window,
         delay: s.delay,
@@ -347,7 +344,7 @@ pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError
                 name: s.name.clone(),
                 position: s.position.into(),
                 design: s.design.into(),
-                normal: s.normal.into(),
+                normal: Direction::new_unchecked(s.normal),
             })
             .collect(),
         legs: body
@@ -362,7 +359,7 @@ pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError
         lighthouse: station_truth(&stations[0]),
         base_station_id: stations[0].info.id,
         stations: stations.iter().map(station_truth).collect(),
-        frame_tilt: rows(body.tilt.matrix()),
+        frame_tilt: Rotation::from_rotation3(body.tilt),
         gateware: GatewareTruth {
             clock_hz: params.clock_hz,
             clock_ppm: scene.gateware.clock_ppm,

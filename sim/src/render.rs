@@ -8,6 +8,7 @@
 //! sequence A-axis0, A-axis1, B-axis0, B-axis1 (A-axis0, A-axis1 with one station). A
 //! station's flashes and its sweeps move together (`crate::rotor`).
 
+use lighthouse_geometry::frames::{Point, C};
 use lighthouse_lh1::{sweep_time, Axis, Slot, SyncCode, FIELD_OF_VIEW};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -55,7 +56,7 @@ pub struct Hit {
     /// The angle a perfect decoder reads: `distorted + bias + jitter`.
     pub angle: f64,
     /// Optical centre in frame C at `time`.
-    pub position_c: [f64; 3],
+    pub position_c: Point<C>,
 }
 
 impl Hit {
@@ -90,7 +91,7 @@ pub struct WindowTruth {
     pub heading: f64,
     /// At mid-window, in the master station's frame C: the true swivel point (leg tip), or a
     /// free object's origin.
-    pub swivel_c: [f64; 3],
+    pub swivel_c: Point<C>,
 }
 
 /// World time → the recording's time, as a decoder reads it.
@@ -132,7 +133,7 @@ pub struct Run {
     pub until: u64,
     /// The anchor (centre of the swivel; the swivel point itself unless the cap has play) in
     /// the master station's frame C; `None` for a free object.
-    pub anchor_c: Option<[f64; 3]>,
+    pub anchor_c: Option<Point<C>>,
     pub motion: Motion,
     pub time_base: TimeBase,
 }

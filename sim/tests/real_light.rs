@@ -191,8 +191,8 @@ fn hit_truth_is_ideal_then_fcal_then_bias_and_jitter() {
     let (mut biased, mut jitter2, mut windows) = (0, 0.0, std::collections::BTreeSet::new());
     for h in &r.hits {
         let p = h.position_c;
-        assert!((h.ideal[0] - p[0].atan2(p[2])).abs() < 1e-12);
-        assert!((h.ideal[1] - p[1].atan2(p[2])).abs() < 1e-12);
+        assert!((h.ideal[0] - p.x().atan2(p.z())).abs() < 1e-12);
+        assert!((h.ideal[1] - p.y().atan2(p.z())).abs() < 1e-12);
         let fcal = ex.truth.stations[h.station].fcal;
         assert_eq!(h.distorted, fcal.distort(h.ideal)[h.axis.index()]);
         assert_eq!(h.angle, h.distorted + h.bias + h.jitter);

@@ -177,7 +177,7 @@ fn same_scene_and_seed_give_identical_files() {
     st.validate().unwrap();
     assert_eq!(st.stations.len(), 1);
     assert_eq!(st.stations[0].id, Some(a.truth.base_station_id));
-    let r_cw = nalgebra::Matrix3::from_fn(|i, j| a.truth.lighthouse.rotation[i][j]);
+    let r_cw = *a.truth.lighthouse.rotation.matrix();
     let r_wc = *st.stations[0].rotation.matrix();
     assert!((r_wc - r_cw.transpose()).norm() < 1e-15);
 }
@@ -217,7 +217,7 @@ fn sensors_circle_the_swivel_axis_at_their_true_radius() {
     scene.manufacturing.sensor_height_sigma = 0.001;
     let ex = run(&scene, 4.0, 8);
     let t = &ex.truth;
-    let r = nalgebra::Matrix3::from_fn(|i, j| t.lighthouse.rotation[i][j]);
+    let r = *t.lighthouse.rotation.matrix();
     let up_c = r * nalgebra::Vector3::z();
     for (run, rt) in ex.runs.iter().zip(&t.runs) {
         let leg = t.legs.iter().find(|l| l.name == run.leg).unwrap();
@@ -229,12 +229,12 @@ fn sensors_circle_the_swivel_axis_at_their_true_radius() {
             // Rigid motion about the anchor: the distance to the swivel point is kept …
             assert!((rel_c.norm() - rel_b.norm()).abs() < 1e-9);
             // … and so is the height above the table (rotation about the table's up axis).
-            let tilt = nalgebra::Matrix3::from_fn(|i, j| t.frame_tilt[i][j]);
+            let tilt = *t.frame_tilt.matrix();
             assert!((rel_c.dot(&up_c) - (tilt * rel_b).z).abs() < 1e-9);
             // The stored angles are those of the stored position.
             let p = h.position_c;
-            assert!((h.ideal[0] - p[0].atan2(p[2])).abs() < 1e-12);
-            assert!((h.ideal[1] - p[1].atan2(p[2])).abs() < 1e-12);
+            assert!((h.ideal[0] - p.x().atan2(p.z())).abs() < 1e-12);
+            assert!((h.ideal[1] - p.y().atan2(p.z())).abs() < 1e-12);
         }
     }
 }
@@ -242,7 +242,7 @@ fn sensors_circle_the_swivel_axis_at_their_true_radius() {
 #[test]
 fn a_sensor_facing_away_is_never_seen() {
     let mut scene = noise_free_paper();
-    scene.frame.sensors[2].normal = [0.0, 0.0, -1.0];
+    scene.frame.sensors[2].normal = [0.0, 0.0, -1.0].into();
     let ex = run(&scene, 0.5, 1);
     for run in &ex.runs {
         assert!(run.pulses.iter().all(|p| p.channel != 2));
@@ -386,10 +386,7 @@ fn the_swivel_point_stays_put_unless_the_cap_has_play() {
     let ex = run(&scene, 1.0, 2);
     for (run, rt) in ex.runs.iter().zip(&ex.truth.runs) {
         for w in &run.windows {
-            let d: f64 = (0..3)
-                .map(|i| (w.swivel_c[i] - rt.anchor.unwrap()[i]).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let d = w.swivel_c.distance(&rt.anchor.unwrap());
             assert!(d < 1e-12);
         }
         assert_eq!(rt.anchor, Some(rt.anchor_by_station[0]));
@@ -398,7 +395,7 @@ fn the_swivel_point_stays_put_unless_the_cap_has_play() {
     scene.swivel.rest = 0.0;
     let ex = run(&scene, 3.0, 2);
     let rt = &ex.truth.runs[0];
-    let r = nalgebra::Matrix3::from_fn(|i, j| ex.truth.lighthouse.rotation[i][j]);
+    let r = *ex.truth.lighthouse.rotation.matrix();
     let centre = nalgebra::Vector3::from(rt.anchor_by_station[0]);
     let mut spread: f64 = 0.0;
     for w in &ex.runs[0].windows {

@@ -99,13 +99,7 @@ fn the_paper_scene_makes_pulses_like_the_independent_generator() {
         .map(|v| v.as_f64().unwrap())
         .collect();
     let their_dist = their_anchor.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let our_dist = ex.truth.runs[0]
-        .anchor
-        .unwrap()
-        .iter()
-        .map(|x| x * x)
-        .sum::<f64>()
-        .sqrt();
+    let our_dist = ex.truth.runs[0].anchor.unwrap().coords.norm();
     assert!(
         (our_dist - their_dist).abs() < 0.1,
         "anchor distance {our_dist} vs {their_dist}"

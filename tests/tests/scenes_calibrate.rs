@@ -41,17 +41,10 @@ fn true_frame(frame: &FrameSpec, truth: &Truth) -> FrameSpec {
             .iter()
             .find(|t| t.channel == s.channel)
             .unwrap()
-            .position
-            .into();
+            .position;
     }
     for l in &mut f.legs {
-        l.position = truth
-            .legs
-            .iter()
-            .find(|t| t.name == l.name)
-            .unwrap()
-            .position
-            .into();
+        l.position = truth.legs.iter().find(|t| t.name == l.name).unwrap().position;
     }
     f
 }

@@ -173,13 +173,13 @@ fn true_frame(frame: &FrameSpec, truth: &Truth) -> FrameSpec {
     for s in &mut f.sensors {
         if let Some(t) = truth.sensors.iter().find(|t| t.channel == s.channel) {
             s.design = Some(s.design.unwrap_or(s.position));
-            s.position = t.position.into();
+            s.position = t.position;
         }
     }
     for l in &mut f.legs {
         if let Some(t) = truth.legs.iter().find(|t| t.name == l.name) {
             l.design = Some(l.design.unwrap_or(l.position));
-            l.position = t.position.into();
+            l.position = t.position;
         }
     }
     f
@@ -189,9 +189,6 @@ fn true_frame(frame: &FrameSpec, truth: &Truth) -> FrameSpec {
 fn accuracy_table(cal: &FrameSpec, truth: &Truth) -> String {
     let mut s =
         String::from("Against the simulator's truth (sensor-to-leg distances, worst per sensor, mm)\n");
-    let dist = |a: [f64; 3], b: [f64; 3]| {
-        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-    };
     for sensor in &cal.sensors {
         let Some(ts) = truth.sensors.iter().find(|t| t.channel == sensor.channel) else {
             continue;
@@ -201,11 +198,11 @@ fn accuracy_table(cal: &FrameSpec, truth: &Truth) -> String {
             let Some(tl) = truth.legs.iter().find(|t| t.name == leg.name) else {
                 continue;
             };
-            let true_d = dist(ts.position, tl.position);
-            worst_cal = worst_cal.max((dist(sensor.position.into(), leg.position.into()) - true_d).abs());
+            let true_d = ts.position.distance(&tl.position);
+            worst_cal = worst_cal.max((sensor.position.distance(&leg.position) - true_d).abs());
             let design = sensor.design.unwrap_or(sensor.position);
             let leg_design = leg.design.unwrap_or(leg.position);
-            worst_design = worst_design.max((dist(design.into(), leg_design.into()) - true_d).abs());
+            worst_design = worst_design.max((design.distance(&leg_design) - true_d).abs());
         }
         s.push_str(&format!(
             "  channel {:>2} {:<6} calibrated {:.3}   design {:.3}\n",

@@ -131,6 +131,7 @@
 //! flash by `sweep_jitter` (the common-mode noise of a window).
 //! `[[sensors.bias]]` makes one sensor's angles from one station off by a constant.
 
+use lighthouse_geometry::frames::{Direction, Point, B, W};
 use serde::{Deserialize, Serialize};
 
 use crate::bytes;
@@ -198,20 +199,16 @@ pub struct SensorDesign {
     pub channel: u8,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
-    pub position: [f64; 3],
-    #[serde(default = "up")]
-    pub normal: [f64; 3],
-}
-
-fn up() -> [f64; 3] {
-    [0.0, 0.0, 1.0]
+    pub position: Point<B>,
+    #[serde(default = "Direction::z_axis")]
+    pub normal: Direction<B>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LegDesign {
     pub name: String,
-    pub position: [f64; 3],
+    pub position: Point<B>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -310,7 +307,7 @@ pub struct StationSpec {
     #[serde(default)]
     pub azimuth_deg: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub look_at: Option<[f64; 3]>,
+    pub look_at: Option<Point<W>>,
     #[serde(default)]
     pub roll_deg: f64,
     #[serde(default)]
@@ -382,7 +379,7 @@ impl From<FcalSpec> for lighthouse_lh1::Fcal {
 pub struct Swivel {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub legs: Option<Vec<String>>,
-    pub anchor: [f64; 3],
+    pub anchor: Point<W>,
     pub turns: u32,
     pub seconds_per_turn: f64,
     pub turn_time_variation: f64,
@@ -398,7 +395,7 @@ impl Default for Swivel {
     fn default() -> Self {
         Swivel {
             legs: None,
-            anchor: [0.0; 3],
+            anchor: Point::origin(),
             turns: 10,
             seconds_per_turn: 16.7,
             turn_time_variation: 0.1,
@@ -419,10 +416,10 @@ pub struct FreeSpec {
     pub name: String,
     pub duration: f64,
     /// Mean position of frame B's origin in W.
-    pub center: [f64; 3],
+    pub center: Point<W>,
     /// The W point B's +z faces on average (default: the stations' mean position).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub face: Option<[f64; 3]>,
+    pub face: Option<Point<W>>,
     /// RMS speed of B's origin, m/s.
     pub speed: f64,
     /// RMS angular rate of B, degrees per second.
@@ -442,7 +439,7 @@ impl Default for FreeSpec {
         FreeSpec {
             name: "free".into(),
             duration: 30.0,
-            center: [0.0, 0.0, 1.0],
+            center: Point::new(0.0, 0.0, 1.0),
             face: None,
             speed: 0.5,
             angular_rate_deg: 90.0,
@@ -553,7 +550,7 @@ impl Scene {
     }
 
     /// The point the stations are placed about: the swivel anchor, or a free path's centre.
-    pub fn reference_point(&self) -> [f64; 3] {
+    pub fn reference_point(&self) -> Point<W> {
         match &self.free {
             Some(f) => f.center,
             None => self.swivel.anchor,
@@ -707,7 +704,7 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("legs; at least 3 are needed"));
-        assert_eq!(w.reference_point(), [0.0, 0.0, 1.0]);
+        assert_eq!(w.reference_point(), Point::new(0.0, 0.0, 1.0));
     }
 
     #[test]

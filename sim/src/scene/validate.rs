@@ -34,9 +34,9 @@ impl Scene {
                     return bad(format!("name \"{n}\" appears more than once"));
                 }
             }
-            finite3(&format!("sensor {} position", s.channel), &s.position)?;
-            finite3(&format!("sensor {} normal", s.channel), &s.normal)?;
-            if s.normal.iter().map(|x| x * x).sum::<f64>() < 1e-12 {
+            finite3(&format!("sensor {} position", s.channel), s.position)?;
+            finite3(&format!("sensor {} normal", s.channel), s.normal)?;
+            if s.normal.coords.norm_squared() < 1e-12 {
                 return bad(format!("sensor {} normal is zero", s.channel));
             }
         }
@@ -44,7 +44,7 @@ impl Scene {
             if !names.insert(l.name.clone()) {
                 return bad(format!("name \"{}\" appears more than once", l.name));
             }
-            finite3(&format!("leg {} position", l.name), &l.position)?;
+            finite3(&format!("leg {} position", l.name), l.position)?;
         }
         for leg in self.swivel_legs() {
             if !f.legs.iter().any(|l| l.name == leg) {
@@ -144,7 +144,7 @@ impl Scene {
             finite(&format!("station {i} azimuth_deg"), s.azimuth_deg)?;
             finite(&format!("station {i} roll_deg"), s.roll_deg)?;
             if let Some(p) = &s.look_at {
-                finite3(&format!("station {i} look_at"), p)?;
+                finite3(&format!("station {i} look_at"), *p)?;
             }
             if !s.clock_ppm.is_finite() || s.clock_ppm.abs() > 1000.0 {
                 return bad(format!("station {i} clock_ppm {} is beyond ±1000", s.clock_ppm));
@@ -208,7 +208,7 @@ impl Scene {
             fr.validate()?;
         }
         let w = &self.swivel;
-        finite3("swivel.anchor", &w.anchor)?;
+        finite3("swivel.anchor", w.anchor)?;
         positive("swivel.seconds_per_turn", w.seconds_per_turn)?;
         if w.turns == 0 {
             return bad("swivel.turns must be at least 1".into());
@@ -266,11 +266,10 @@ impl FreeSpec {
         if !(self.duration.is_finite() && self.duration > 0.0 && self.duration <= 3600.0) {
             return bad(format!("free.duration {} s must be in (0, 3600]", self.duration));
         }
-        finite3("free.center", &self.center)?;
+        finite3("free.center", self.center)?;
         if let Some(p) = &self.face {
-            finite3("free.face", p)?;
-            let d: f64 = (0..3).map(|k| (p[k] - self.center[k]).powi(2)).sum();
-            if d < 1e-6 {
+            finite3("free.face", *p)?;
+            if p.distance(&self.center) < 1e-3 {
                 return bad("free.face must be away from free.center".into());
             }
         }
@@ -326,8 +325,9 @@ fn finite(what: &str, v: f64) -> Result<(), SimError> {
     }
 }
 
-fn finite3(what: &str, v: &[f64; 3]) -> Result<(), SimError> {
-    v.iter().try_for_each(|&x| finite(what, x))
+/// Any of the coordinate types (a `Point`, a `Direction`'s coordinates) as its three numbers.
+fn finite3(what: &str, v: impl Into<[f64; 3]> + Copy) -> Result<(), SimError> {
+    v.into().iter().try_for_each(|&x| finite(what, x))
 }
 
 fn nonneg(what: &str, v: f64) -> Result<(), SimError> {
