@@ -9,8 +9,8 @@
 //!
 //! **Latency.** A window's pose is due when its sweep is over, but nothing on the line says so:
 //! the next thing is the next window's flash, most of a window later. So a window is taken as
-//! soon as every sensor the same station's last sweep of the same axis hit is in
-//! ([`Expected`]): that is the moment the sweep's last pulse arrives, for an object that is
+//! soon as every sensor that both of the same station's last two sweeps of the same axis hit is
+//! in ([`Expected`]): that is the moment the sweep's last pulse arrives, for an object that is
 //! not entering or leaving the view. Sensors that come later in the window are not lost: they
 //! follow when the window closes, at the next flash or after [`QUIET`] on the line, and join
 //! the set expected next time (a sensor that left the view leaves it the same way).
@@ -40,14 +40,16 @@ use std::time::{Duration, Instant};
 
 /// A line quiet this long closes the open window.
 pub const QUIET: Duration = Duration::from_millis(20);
+/// The status line is redrawn this often.
+pub const STATUS_PERIOD: Duration = Duration::from_millis(250);
 
-/// One station's sweeps of one axis: the last handed out (its number and channels, added to
-/// while its parts come) and the one before it.
+/// One station's sweeps of one axis: the one handed out last (its number and channels, added
+/// to while its parts come) and the two before it, newest first.
 #[derive(Debug, Default)]
 struct Sweeps {
     number: Option<u64>,
     now: Vec<u8>,
-    before: Vec<u8>,
+    before: [Vec<u8>; 2],
 }
 
 /// Per station and axis, the channels of its last sweeps.
@@ -63,7 +65,8 @@ impl Expected {
         let Sweeps { number, now, before } = &mut self.sweeps[w.slot.index()][w.axis.index()];
         if *number != Some(w.number) {
             if number.is_some_and(|n| n < w.number) {
-                *before = std::mem::take(now);
+                before.swap(0, 1);
+                before[0] = std::mem::take(now);
             }
             now.clear();
             *number = Some(w.number);
@@ -71,18 +74,24 @@ impl Expected {
         now.extend(hits.iter().map(|h| h.channel));
     }
 
-    /// Whether the open window has hit every channel the last sweep of its kind did (the one
-    /// handed out last, unless that is this window's own first part).
+    /// Whether the open window has hit every channel that both of the last two finished sweeps
+    /// of its kind hit (the last one alone while there is one): a sensor at the edge of the
+    /// view, seen in one sweep and not the next, does not hold a window up.
     fn complete(&self, w: &Window, mut channels: impl Iterator<Item = u8>) -> bool {
         let Sweeps { number, now, before } = &self.sweeps[w.slot.index()][w.axis.index()];
-        let before = if *number == Some(w.number) { before } else { now };
+        // The last finished sweeps: the one handed out last, unless that is this window's own
+        // first part.
+        let (last, previous) = if *number == Some(w.number) {
+            (&before[0], &before[1])
+        } else {
+            (now, &before[0])
+        };
         let mut seen = [false; 256];
         channels.by_ref().for_each(|c| seen[c as usize] = true);
-        !before.is_empty() && before.iter().all(|&c| seen[c as usize])
+        let required = |c: &&u8| previous.is_empty() || previous.contains(c);
+        !last.is_empty() && last.iter().filter(required).all(|&c| seen[c as usize])
     }
 }
-/// The status line is redrawn this often.
-pub const STATUS_PERIOD: Duration = Duration::from_millis(250);
 
 /// What a live run needs.
 #[derive(Debug, Clone)]
@@ -431,5 +440,12 @@ mod tests {
         assert!(e.complete(&w(4), [1, 2, 3].into_iter()));
         // Sensor 3 left the view: window 4 closed without it, and window 8 is complete without.
         assert!(e.complete(&w(8), [1, 2].into_iter()));
+        // Sensor 3 back in window 8: one sweep with it is not enough to wait for it …
+        e.saw(&w(8), &hits(&[1, 2, 3]));
+        assert!(e.complete(&w(12), [1, 2].into_iter()));
+        // … two are.
+        e.saw(&w(12), &hits(&[1, 2, 3]));
+        assert!(!e.complete(&w(16), [1, 2].into_iter()));
+        assert!(e.complete(&w(16), [1, 2, 3].into_iter()));
     }
 }
