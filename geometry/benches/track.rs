@@ -17,19 +17,21 @@
 //! angles in time order), and criterion's throughput gives the time per angle.
 
 use criterion::{black_box, criterion_group, BenchmarkId, Criterion, Throughput};
+use lighthouse_geometry::frames::{BToW, Point, B};
 use lighthouse_geometry::track::ekf::{Ekf, EkfOptions, MotionModel};
 use lighthouse_geometry::track::joint::{joint_pose, JointOptions};
 use lighthouse_geometry::track::model::predict_angle_with_jacobian;
 use lighthouse_geometry::track::survey::{solve_stations, SurveyOptions};
 use lighthouse_geometry::track::synthetic::{moving_scene, sweep, Noise, Scene};
-use lighthouse_geometry::track::{BodyPose, Observation, Station};
+use lighthouse_geometry::track::{Observation, Station};
 use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
 use std::time::Duration;
 
 /// The constant-velocity error-state filter of `track::ekf` (13 states, same model, same
 /// options), with `DMatrix` everywhere: the baseline.
 struct Dynamic {
-    object: Vec<Vector3<f64>>,
+    /// Relative to the centroid, which the state moves about.
+    object: Vec<Point<B>>,
     stations: Vec<Station>,
     o: EkfOptions,
     time: f64,
@@ -43,8 +45,8 @@ struct Dynamic {
 }
 
 impl Dynamic {
-    fn new(object: &[Vector3<f64>], stations: &[Station], o: EkfOptions, time: f64, pose: &BodyPose) -> Self {
-        let c = object.iter().sum::<Vector3<f64>>() / object.len() as f64;
+    fn new(object: &[Point<B>], stations: &[Station], o: EkfOptions, time: f64, pose: &BToW) -> Self {
+        let c = Point::mean(object).unwrap().coords;
         let mut p = DMatrix::zeros(13, 13);
         for k in 0..3 {
             p[(k, k)] = o.initial_position_sigma.powi(2);
@@ -53,13 +55,13 @@ impl Dynamic {
             p[(9 + k, 9 + k)] = o.initial_angular_velocity_sigma.powi(2);
         }
         Dynamic {
-            object: object.iter().map(|s| s - c).collect(),
+            object: object.iter().map(|&s| s - c).collect(),
             stations: stations.to_vec(),
             o,
             time,
-            position: pose.position + pose.rotation * c,
+            position: pose.translation + pose.matrix() * c,
             velocity: Vector3::zeros(),
-            orientation: UnitQuaternion::from_rotation_matrix(&pose.rotation),
+            orientation: pose.quaternion(),
             angular_velocity: Vector3::zeros(),
             bias: 0.0,
             window: None,
@@ -108,7 +110,7 @@ impl Dynamic {
             self.p[(12, 12)] = self.o.window_sigma.powi(2);
         }
         let rotation = self.orientation.to_rotation_matrix();
-        let pose = BodyPose::new(rotation, self.position);
+        let pose = BToW::new(rotation.into(), self.position);
         let Some(j) = predict_angle_with_jacobian(
             &self.stations[obs.station],
             &pose,
@@ -142,7 +144,7 @@ impl Dynamic {
     }
 }
 
-fn inputs() -> (Scene, Vec<Observation>, BodyPose) {
+fn inputs() -> (Scene, Vec<Observation>, BToW) {
     let scene = moving_scene();
     let obs = sweep(&scene, &Noise::plain(5), 0, 240);
     let start = scene.path.pose(obs[0].time);
@@ -279,7 +281,7 @@ fn main() {
             for o in &obs {
                 black_box(f.update(black_box(o)));
             }
-            acc += f.pose().position.x;
+            acc += f.pose().translation.x;
         }
         println!("{acc:e}");
         return;

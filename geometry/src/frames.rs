@@ -26,11 +26,11 @@
 //! which is where a user gets told what is wrong with the file.
 
 use crate::image::ImagePoint;
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt;
 use std::marker::PhantomData;
-use std::ops::{Add, Mul, Sub};
+use std::ops::{Add, Mul, Neg, Sub};
 
 /// A coordinate frame, named for `Debug` output.
 pub trait Frame: 'static {
@@ -296,6 +296,17 @@ impl<From, To> Pose<From, To> {
         self.rotation.rotate(d)
     }
 
+    /// A point of `To` expressed in `From`, `Rᵀ (p − t)`: what [`inverse`](Pose::inverse) then
+    /// [`transform`](Pose::transform) give, without forming the inverse pose — one product
+    /// instead of two per point in the trackers' angle model, and its rounding unchanged.
+    pub fn inverse_transform(&self, p: &Point<To>) -> Point<From> {
+        Point::from_coords(
+            self.rotation
+                .rotation3()
+                .inverse_transform_vector(&(p.coords - self.translation)),
+        )
+    }
+
     /// The transform back: `p_From = Rᵀ (p_To − t)`.
     pub fn inverse(&self) -> Pose<To, From> {
         let r = self.rotation.inverse();
@@ -306,6 +317,28 @@ impl<From, To> Pose<From, To> {
     /// `self`, then `next`: the transform from `From` to `Next`.
     pub fn then<Next>(&self, next: &Pose<To, Next>) -> Pose<From, Next> {
         *next * *self
+    }
+
+    /// The same transform between frames that are one by definition: W taken as station 0's
+    /// frame C (the stations survey's world), or as station 1's. Explicit, so that every place
+    /// where a frame changes its name can be found.
+    pub fn renamed<F2, T2>(&self) -> Pose<F2, T2> {
+        Pose::new(Rotation::from_rotation3(self.rotation.rotation), self.translation)
+    }
+
+    /// The unit quaternion of `R` (an object pose's is the track CSV's `qw,qx,qy,qz`).
+    pub fn quaternion(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_rotation_matrix(self.rotation.rotation3())
+    }
+
+    /// Translation difference (metres) and rotation angle (radians) from `other` to `self`,
+    /// kept apart: a tracker's errors are judged in millimetres and degrees, not in one sum
+    /// (the angle through `so3::log`, exact near zero where `acos` of the trace is not).
+    pub fn error_to(&self, other: &Pose<From, To>) -> (f64, f64) {
+        (
+            (self.translation - other.translation).norm(),
+            self.rotation.angle_to(&other.rotation),
+        )
     }
 
     /// A combined distance for choosing between candidate poses: rotation angle (rad) plus
@@ -433,6 +466,14 @@ impl<F> Sub<Vector3<f64>> for Point<F> {
     type Output = Point<F>;
     fn sub(self, rhs: Vector3<f64>) -> Point<F> {
         Point::from_coords(self.coords - rhs)
+    }
+}
+
+/// The opposite direction (a normal turned to the other side).
+impl<F> Neg for Direction<F> {
+    type Output = Direction<F>;
+    fn neg(self) -> Direction<F> {
+        Direction::new_unchecked(-self.coords)
     }
 }
 

@@ -13,11 +13,11 @@
 
 use lighthouse::io::{frame_file, libsurvive, stations_file};
 use lighthouse_decode::decode_recording;
+use lighthouse_geometry::frames::{CToW, Point, B};
 use lighthouse_geometry::stations::StationsSpec;
 use lighthouse_geometry::track::joint::{closed_form_pose, joint_pose, JointOptions};
 use lighthouse_geometry::track::{Observation, Station};
 use lighthouse_lh1::Slot;
-use nalgebra::{Rotation3, Vector3};
 use std::path::Path;
 use std::process::Command;
 
@@ -35,20 +35,10 @@ fn lighthouse(dir: &Path, args: &[&str]) -> (String, String) {
     (out, err)
 }
 
-/// Station 1 relative to station 0: `T_C0C1` as (R, origin).
-fn relative(spec: &StationsSpec) -> (Rotation3<f64>, Vector3<f64>) {
+/// Station 1 relative to station 0: `T_C0C1`, as a station in slot 0's frame C.
+fn relative(spec: &StationsSpec) -> CToW {
     let [s0, s1] = Slot::BOTH.map(|s| Station::from_spec(spec.station(s).unwrap()));
-    (
-        s0.rotation.inverse() * s1.rotation,
-        s0.rotation.inverse() * (s1.origin - s0.origin),
-    )
-}
-
-fn difference(a: &(Rotation3<f64>, Vector3<f64>), b: &(Rotation3<f64>, Vector3<f64>)) -> (f64, f64) {
-    (
-        (a.1 - b.1).norm(),
-        lighthouse_geometry::so3::angle_between(a.0.matrix(), b.0.matrix()),
-    )
+    (s0.pose.inverse() * s1.pose).renamed()
 }
 
 fn json(path: &Path) -> serde_json::Value {
@@ -117,7 +107,7 @@ fn wand_scene_station_one_against_the_truth() {
         assert_eq!(s.id, t.id, "slot {slot}");
         assert_eq!(s.fcal, t.fcal, "slot {slot}");
     }
-    let (dp, dr) = difference(&relative(&solved), &relative(&truth));
+    let (dp, dr) = relative(&solved).error_to(&relative(&truth));
     let report = json(&d.join("solved.json"));
     let sigma: Vec<f64> = report["relative"]["sigma_position"]
         .as_array()
@@ -147,7 +137,7 @@ const REC: &str = concat!(
 
 /// The device's pose from each station alone, moved into W by `stations`: how far apart.
 fn single_station_disagreement(
-    object: &[Vector3<f64>],
+    object: &[Point<B>],
     obs: &[Observation],
     stations: &[Station; 2],
 ) -> (f64, f64) {
@@ -219,7 +209,7 @@ fn real_still_tracker_stations() {
 
     // The device from each station alone, in the solved world and in libsurvive's.
     let frame = frame_file::read_object(&d.join(&frame_name)).unwrap();
-    let object: Vec<Vector3<f64>> = frame.sensors.iter().map(|s| Vector3::from(s.position)).collect();
+    let object: Vec<Point<B>> = frame.sensors.iter().map(|s| s.position).collect();
     let channels: Vec<u8> = frame.sensors.iter().map(|s| s.channel).collect();
     let decoded = decode_recording(&std::fs::read(d.join(&lhs)).unwrap());
     let obs: Vec<Observation> = decoded
@@ -238,12 +228,11 @@ fn real_still_tracker_stations() {
         .collect();
     let world = |spec: &StationsSpec| {
         let fcal = Slot::BOTH.map(|s| solved.station(s).unwrap().fcal);
-        let (r, o) = relative(spec);
-        [Station::reference(fcal[0]), Station::new(r, o, fcal[1])]
+        [Station::reference(fcal[0]), Station::new(relative(spec), fcal[1])]
     };
     let ours = single_station_disagreement(&object, &obs, &world(&solved));
     let libs = single_station_disagreement(&object, &obs, &world(&theirs));
-    let (dp, dr) = difference(&relative(&solved), &relative(&theirs));
+    let (dp, dr) = relative(&solved).error_to(&relative(&theirs));
     println!(
         "T20: the device from each station alone {:.2} µm / {:.5}° apart with the solved stations, {:.1} mm / {:.2}° with libsurvive's; station 1 {:.1} mm and {:.2}° from libsurvive's",
         ours.0 * 1e6,
@@ -278,9 +267,9 @@ fn real_still_tracker_stations() {
         Station::from_spec(moved.station(Slot::First).unwrap()),
         Station::from_spec(theirs.station(Slot::First).unwrap()),
     );
-    assert!((a.origin - b.origin).norm() < 1e-6);
-    assert!(lighthouse_geometry::so3::angle_between(a.rotation.matrix(), b.rotation.matrix()) < 1e-6);
-    let (dp, dr) = difference(&relative(&moved), &relative(&solved));
+    assert!((a.pose.translation - b.pose.translation).norm() < 1e-6);
+    assert!(lighthouse_geometry::so3::angle_between(a.pose.matrix(), b.pose.matrix()) < 1e-6);
+    let (dp, dr) = relative(&moved).error_to(&relative(&solved));
     assert!(dp < 1e-6 && dr < 1e-6, "{dp} {dr}");
 
     // The recording twice: two segments, each its own still pose, the same stations.
@@ -299,7 +288,7 @@ fn real_still_tracker_stations() {
         ],
     );
     let twice = stations_file::read(&d.join("twice.toml")).unwrap();
-    let (dp, dr) = difference(&relative(&twice), &relative(&solved));
+    let (dp, dr) = relative(&twice).error_to(&relative(&solved));
     assert!(dp < 1e-5 && dr < 1e-5, "{dp} {dr}");
     assert_eq!(
         json(&d.join("twice.json"))["samples"].as_array().unwrap().len(),
@@ -322,7 +311,7 @@ fn real_still_tracker_stations() {
     assert!(err.contains("warning: no OOTX data from station slot 0"), "{err}");
     let csv = stations_file::read(&d.join("csv.toml")).unwrap();
     assert!(csv.stations.iter().all(|s| s.id.is_none() && s.fcal.is_none()));
-    let (dp, dr) = difference(&relative(&csv), &relative(&solved));
+    let (dp, dr) = relative(&csv).error_to(&relative(&solved));
     println!(
         "T20 from its hits CSV (no factory calibration): station 1 {:.1} mm and {:.2}° from the solve with it",
         dp * 1e3,
@@ -347,7 +336,7 @@ fn real_still_tracker_stations() {
     );
     let w1 = stations_file::read(&d.join("w1.toml")).unwrap();
     let s1 = Station::from_spec(w1.station(Slot::Second).unwrap());
-    assert!(s1.origin.norm() < 1e-9);
-    let (dp, dr) = difference(&relative(&w1), &relative(&solved));
+    assert!(s1.pose.translation.norm() < 1e-9);
+    let (dp, dr) = relative(&w1).error_to(&relative(&solved));
     assert!(dp < 1e-6 && dr < 1e-6, "{dp} {dr}");
 }

@@ -7,10 +7,11 @@
 
 use lighthouse::io::{frame_file, libsurvive, stations_file};
 use lighthouse_decode::decode_recording;
+use lighthouse_geometry::frames::{BToW, CToW, Point, B};
 use lighthouse_geometry::track::ekf::{Ekf, EkfOptions, LossCriteria, MotionModel};
 use lighthouse_geometry::track::joint::{closed_form_pose, joint_pose, JointOptions, JointSolution};
 use lighthouse_geometry::track::survey::{solve_stations, Motion, SurveyOptions};
-use lighthouse_geometry::track::{BodyPose, Observation, Station};
+use lighthouse_geometry::track::{Observation, Station};
 use lighthouse_lh1::{Fcal, Slot};
 use nalgebra::Vector3;
 use std::path::Path;
@@ -21,7 +22,7 @@ const REC: &str = concat!(
 );
 
 struct Real {
-    object: Vec<Vector3<f64>>,
+    object: Vec<Point<B>>,
     channels: Vec<u8>,
     observations: Vec<Observation>,
     fcal: [Option<Fcal>; 2],
@@ -64,7 +65,7 @@ fn real() -> Real {
         .collect();
     let libsurvive = Slot::BOTH.map(|s| Station::from_spec(stations.station(s).unwrap()));
     Real {
-        object: frame.sensors.iter().map(|s| Vector3::from(s.position)).collect(),
+        object: frame.sensors.iter().map(|s| s.position).collect(),
         channels,
         observations,
         fcal,
@@ -134,10 +135,9 @@ fn real_tracker_survey_and_track() {
     let s = solve_stations(&r.object, r.fcal, &r.observations, &options).unwrap();
     // libsurvive's T_C0C1.
     let [l0, l1] = r.libsurvive;
-    let rel = l0.rotation.inverse() * l1.rotation;
-    let origin = l0.rotation.inverse() * (l1.origin - l0.origin);
-    let dp = (s.station.origin - origin).norm();
-    let dr = lighthouse_geometry::so3::angle_between(s.station.rotation.matrix(), rel.matrix());
+    let rel: CToW = (l0.pose.inverse() * l1.pose).renamed();
+    let dp = (s.station.pose.translation - rel.translation).norm();
+    let dr = lighthouse_geometry::so3::angle_between(s.station.pose.matrix(), rel.matrix());
     let sigma = s.covariance.fixed_view::<3, 3>(0, 0).trace().sqrt();
     let rejected_channels: std::collections::BTreeSet<(usize, u8)> = s
         .rejected
@@ -146,7 +146,7 @@ fn real_tracker_survey_and_track() {
         .collect();
     println!(
         "survey: station 1 at {:.1} m, {:.1} mm and {:.3}° from libsurvive's (σ {:.2} mm); rms {:.1} / {:.1} µrad; {} of {} angles rejected, (slot, channel) {:?}",
-        s.station.origin.norm(),
+        s.station.pose.translation.norm(),
         dp * 1e3,
         dr.to_degrees(),
         sigma * 1e3,
@@ -157,13 +157,8 @@ fn real_tracker_survey_and_track() {
         rejected_channels
     );
     let ours = single_station_disagreement(&r, &[Station::reference(r.fcal[0]), s.station]);
-    let theirs = single_station_disagreement(
-        &r,
-        &[
-            Station::reference(r.fcal[0]),
-            Station::new(rel, origin, r.fcal[1]),
-        ],
-    );
+    let theirs =
+        single_station_disagreement(&r, &[Station::reference(r.fcal[0]), Station::new(rel, r.fcal[1])]);
     println!(
         "the device from each station alone: {:.2} mm and {:.4}° apart with our station 1, {:.1} mm and {:.3}° with libsurvive's",
         ours.0 * 1e3,
@@ -202,7 +197,7 @@ fn real_tracker_survey_and_track() {
             }
         }
     }
-    let distance = poses[0].position.norm();
+    let distance = poses[0].translation.norm();
     println!(
         "filter (σ {:.0} / {:.0} µrad): {} angles used, {} gated, {} restarts; the still tracker's origin scatters by {:.3} mm RMS at {:.2} m; most gated: channel {} of slot {}, axis {} ({:.0} % of its angles)",
         sigma[0] * 1e6,
@@ -240,7 +235,7 @@ fn real_tracker_survey_and_track() {
     for cyc in r.observations.chunk_by(|a, b| a.window / 4 == b.window / 4) {
         if let Ok(j) = joint_pose(&r.object, &stations, cyc, &pose, &JointOptions::default()) {
             pose = j.pose;
-            joint.push(j.pose.position);
+            joint.push(j.pose.translation);
         }
     }
     let jm = joint.iter().sum::<Vector3<f64>>() / joint.len() as f64;
@@ -255,11 +250,11 @@ fn real_tracker_survey_and_track() {
 }
 
 /// RMS distance of the poses' positions from their mean.
-fn scatter_of(poses: &[BodyPose]) -> f64 {
-    let mean = poses.iter().map(|p| p.position).sum::<Vector3<f64>>() / poses.len() as f64;
+fn scatter_of(poses: &[BToW]) -> f64 {
+    let mean = poses.iter().map(|p| p.translation).sum::<Vector3<f64>>() / poses.len() as f64;
     (poses
         .iter()
-        .map(|p| (p.position - mean).norm_squared())
+        .map(|p| (p.translation - mean).norm_squared())
         .sum::<f64>()
         / poses.len() as f64)
         .sqrt()
@@ -274,7 +269,7 @@ fn track(
     stations: &[Station; 2],
     sorted: &[Observation],
     sigma: Option<[f64; 2]>,
-) -> (Ekf, Vec<BodyPose>, [usize; 3]) {
+) -> (Ekf, Vec<BToW>, [usize; 3]) {
     let options = EkfOptions {
         model: MotionModel::ConstantAcceleration,
         ..EkfOptions::default()

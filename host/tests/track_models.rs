@@ -6,14 +6,14 @@
 
 use lighthouse::track::filtered::Filtered;
 use lighthouse::track::TrackedPose;
+use lighthouse_geometry::frames::BToW;
 use lighthouse_geometry::track::ekf::{EkfOptions, LossCriteria};
 use lighthouse_geometry::track::synthetic::{self, Noise, Path};
-use lighthouse_geometry::track::BodyPose;
 use lighthouse_lh1::WINDOW_S;
 
 const STILL_WINDOWS: u64 = 240; // 2 s
 
-fn pose_at(moving: &Path, t0: f64, t: f64) -> BodyPose {
+fn pose_at(moving: &Path, t0: f64, t: f64) -> BToW {
     if t < t0 {
         moving.pose(t0)
     } else {

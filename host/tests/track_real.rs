@@ -57,7 +57,7 @@ fn scatter(run: &TrackRun) -> f64 {
         .poses
         .iter()
         .filter(|p| p.time > 1.0)
-        .map(|p| p.pose.position)
+        .map(|p| p.pose.translation)
         .collect();
     let m = p.iter().sum::<Vector3<f64>>() / p.len() as f64;
     (p.iter().map(|x| (x - m).norm_squared()).sum::<f64>() / p.len() as f64).sqrt()
@@ -176,7 +176,7 @@ fn real_tracker_two_station_pose_agrees_with_each_station() {
             .poses
             .iter()
             .filter(|p| p.time > 1.0)
-            .map(|p| p.pose.position)
+            .map(|p| p.pose.translation)
             .collect();
         assert!(p.len() > 100, "{} poses", p.len());
         p.iter().sum::<Vector3<f64>>() / p.len() as f64

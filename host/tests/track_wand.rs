@@ -90,7 +90,7 @@ impl Truth {
         let (mut p2, mut r2, mut n) = (0.0, 0.0, 0);
         for p in poses.iter().filter(|p| p.time > skip) {
             let Some((tp, tq)) = self.at(p.time) else { continue };
-            p2 += (p.pose.position - tp).norm_squared();
+            p2 += (p.pose.translation - tp).norm_squared();
             r2 += (tq.inverse() * p.pose.quaternion()).angle().powi(2);
             n += 1;
         }

@@ -20,7 +20,8 @@
 
 use super::model::jacobian_at;
 use super::robust::{huber_cost, huber_weight, scale};
-use super::{about_origin, centroid, BodyPose, Observation, Station};
+use super::{about_origin, centroid, Observation, Station};
+use crate::frames::{BToW, Point, Pose, B};
 use nalgebra::{Matrix6, Rotation3, Vector3, Vector6};
 
 /// Tuning of [`joint_pose`].
@@ -52,7 +53,7 @@ impl Default for JointOptions {
 /// The solved pose.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointSolution {
-    pub pose: BodyPose,
+    pub pose: BToW,
     /// Of `pose`: δp of frame B's origin in W, δθ in B.
     pub covariance: Matrix6<f64>,
     /// RMS angle residual of the angles used, radians.
@@ -89,10 +90,10 @@ pub const MIN_ANGLES: usize = 6;
 /// The pose that best explains `observations` (their times are ignored), started from
 /// `start` (a closed-form pose transformed into W, or the previous pose).
 pub fn joint_pose(
-    object: &[Vector3<f64>],
+    object: &[Point<B>],
     stations: &[Station],
     observations: &[Observation],
-    start: &BodyPose,
+    start: &BToW,
     options: &JointOptions,
 ) -> Result<JointSolution, JointError> {
     for o in observations {
@@ -106,23 +107,24 @@ pub fn joint_pose(
             return Err(JointError::NotFinite);
         }
     }
-    if !object.iter().all(|s| s.iter().all(|x| x.is_finite()))
-        || !start.position.iter().all(|x| x.is_finite())
-    {
+    if !object.iter().all(Point::is_finite) || !start.origin().is_finite() {
         return Err(JointError::NotFinite);
     }
     if observations.len() < MIN_ANGLES {
         return Err(JointError::TooFewAngles(observations.len()));
     }
     let c = centroid(object);
-    let lever: Vec<Vector3<f64>> = object.iter().map(|s| s - c).collect();
+    let lever: Vec<Vector3<f64>> = object.iter().map(|&s| s - c).collect();
     let problem = Problem {
         lever: &lever,
         stations,
         observations,
         options,
     };
-    let mut state = (start.rotation, start.position + start.rotation * c);
+    let mut state = (
+        *start.rotation.rotation3(),
+        start.translation + start.matrix() * c.coords,
+    );
     let mut active = vec![true; observations.len()];
     let mut iterations = 0;
     loop {
@@ -249,7 +251,7 @@ impl Problem<'_> {
         active: &[bool],
         residuals: &[f64],
         iterations: usize,
-        c: &Vector3<f64>,
+        c: &Point<B>,
     ) -> Result<JointSolution, JointError> {
         let (_, h, _) = self.normal(&state, active, false).ok_or(JointError::Behind)?;
         let used = active.iter().filter(|&&a| a).count();
@@ -278,7 +280,7 @@ impl Problem<'_> {
             per[o.station].1 += 1;
         }
         Ok(JointSolution {
-            pose: BodyPose::new(state.0, state.1 - state.0 * c),
+            pose: Pose::new(state.0.into(), state.1 - state.0 * c.coords),
             covariance: t * inv * t.transpose(),
             rms,
             rms_per_station: per
@@ -299,11 +301,11 @@ impl Problem<'_> {
 /// and [`joint_pose`] take; pairing θ and φ of windows 8.33 ms apart is fine for a start (the
 /// error is the motion in between, millimetres), not for a measurement.
 pub fn closed_form_pose(
-    object: &[Vector3<f64>],
+    object: &[Point<B>],
     stations: &[Station],
     station: usize,
     observations: &[Observation],
-) -> Option<BodyPose> {
+) -> Option<BToW> {
     let st = stations.get(station)?;
     let mut sums = vec![[(0.0, 0usize); 2]; object.len()];
     for o in observations
@@ -322,14 +324,15 @@ pub fn closed_form_pose(
         }
         let measured = [t.0 / t.1 as f64, p.0 / p.1 as f64];
         let ideal = st.fcal.map_or(measured, |f| f.correct(measured));
-        obj.push(crate::frames::Point::from_coords(object[j]));
+        obj.push(object[j]);
         img.push(crate::image::ImagePoint::from_angles(ideal[0], ideal[1])?);
     }
     if obj.len() < 4 {
         return None;
     }
     let sol = crate::pose::solve(&obj, &img).ok()?;
-    Some(BodyPose::from_station_pose(st, &sol.pose))
+    // T_WB = T_WC·T_CB.
+    Some(st.pose * sol.pose)
 }
 
 /// The smallest eigenvalue of the normal matrix scaled to a unit diagonal (1 for independent

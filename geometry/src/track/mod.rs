@@ -24,10 +24,12 @@
 //! * [`synthetic`]: a deterministic moving object seen by two stations (tests and benches).
 //!
 //! Conventions, as everywhere in this crate: frame W is the world (by default the frame C of
-//! station 0), frame B the object's. A station maps `p_W = R_WC·p_C + origin`; an object pose
-//! maps `x_W = R_WB·s_B + p_WB`. Error states perturb positions additively in W and rotations
-//! on the right, in the body's own frame: `R = R̂·exp([δθ]×)`. 6-vectors and 6×6 covariances
-//! are ordered position first, then rotation.
+//! station 0), frame B the object's. A station's pose is a [`CToW`] (`p_W = R_WC·p_C + origin`),
+//! the object's a [`BToW`](crate::frames::BToW) (`x_W = R_WB·s_B + p_WB`), and the object's
+//! sensors are [`Point<B>`]s, so that a sensor cannot be handed over in the wrong frame nor a
+//! pose the wrong way round (`crate::frames`). Error states perturb positions additively in W
+//! and rotations on the right, in the body's own frame: `R = R̂·exp([δθ]×)`. 6-vectors and 6×6
+//! covariances are ordered position first, then rotation.
 
 pub mod ekf;
 pub mod joint;
@@ -39,107 +41,51 @@ pub mod synthetic;
 #[cfg(test)]
 mod tests;
 
+use crate::frames::{CToW, Point, Pose, B, C, W};
 use crate::stations::StationSpec;
 use lighthouse_lh1::{Axis, Fcal, Slot};
-use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use nalgebra::Rotation3;
 
-/// A base station in the world frame W: `p_W = rotation·p_C + origin`, and its factory
-/// calibration (`None`: angles are taken as ideal, and reports say so).
+/// A base station in the world frame W, and its factory calibration (`None`: angles are taken
+/// as ideal, and reports say so).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Station {
-    /// `R_WC`.
-    pub rotation: Rotation3<f64>,
-    /// The optical centre in W, metres.
-    pub origin: Vector3<f64>,
+    /// `p_W = R_WC·p_C + origin`: the translation is the optical centre in W, metres.
+    pub pose: CToW,
     pub fcal: Option<Fcal>,
 }
 
 impl Station {
-    pub fn new(rotation: Rotation3<f64>, origin: Vector3<f64>, fcal: Option<Fcal>) -> Self {
-        Station {
-            rotation,
-            origin,
-            fcal,
-        }
+    pub fn new(pose: CToW, fcal: Option<Fcal>) -> Self {
+        Station { pose, fcal }
     }
 
     /// The station whose frame C is W.
     pub fn reference(fcal: Option<Fcal>) -> Self {
-        Station::new(Rotation3::identity(), Vector3::zeros(), fcal)
+        Station::new(Pose::identity(), fcal)
     }
 
     /// From a stations-file entry (assumed validated: `StationsSpec::validate`). The rotation
     /// is projected onto SO(3), so printed values rounded to 1e-6 still make a rotation.
     pub fn from_spec(spec: &StationSpec) -> Self {
-        let r = *spec.rotation.matrix();
-        Station::new(
-            Rotation3::from_matrix_unchecked(crate::so3::nearest_rotation(&r)),
-            spec.origin.coords,
-            spec.fcal,
-        )
+        let r = crate::so3::nearest_rotation(spec.rotation.matrix());
+        Station::new(Pose::from_matrix_unchecked(r, spec.origin.coords), spec.fcal)
     }
 
     /// As a stations-file entry.
     pub fn to_spec(&self, slot: Slot, id: Option<u32>) -> StationSpec {
-        let m = self.rotation.matrix();
         StationSpec {
             slot,
             id,
-            origin: crate::frames::Point::from_coords(self.origin),
-            rotation: crate::frames::Rotation::from_matrix_unchecked(*m),
+            origin: self.pose.origin(),
+            rotation: self.pose.rotation,
             fcal: self.fcal,
         }
     }
 
     /// A point of W in this station's frame C.
-    pub fn to_station(&self, p_w: &Vector3<f64>) -> Vector3<f64> {
-        self.rotation.inverse_transform_vector(&(p_w - self.origin))
-    }
-}
-
-/// The pose of the object: `x_W = rotation·s_B + position` (`R_WB`, `p_WB`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BodyPose {
-    pub rotation: Rotation3<f64>,
-    pub position: Vector3<f64>,
-}
-
-impl BodyPose {
-    pub fn new(rotation: Rotation3<f64>, position: Vector3<f64>) -> Self {
-        BodyPose { rotation, position }
-    }
-
-    pub fn identity() -> Self {
-        BodyPose::new(Rotation3::identity(), Vector3::zeros())
-    }
-
-    /// A point of B in W.
-    pub fn transform(&self, s_b: &Vector3<f64>) -> Vector3<f64> {
-        self.rotation * s_b + self.position
-    }
-
-    /// The unit quaternion of `R_WB` (the track CSV's `qw,qx,qy,qz`).
-    pub fn quaternion(&self) -> UnitQuaternion<f64> {
-        UnitQuaternion::from_rotation_matrix(&self.rotation)
-    }
-
-    /// The pose in W of an object whose pose in `station`'s frame C is `in_station` (what the
-    /// single-station `pose::solve` gives): `T_WB = T_WC·T_CB`.
-    pub fn from_station_pose(station: &Station, in_station: &crate::frames::BToC) -> Self {
-        let r_cb = *in_station.rotation.rotation3();
-        BodyPose::new(
-            station.rotation * r_cb,
-            station.rotation * in_station.translation + station.origin,
-        )
-    }
-
-    /// Position difference (metres) and rotation angle (radians) from `other` to `self`
-    /// (the angle through `so3::log`, exact near zero where `acos` of the trace is not).
-    pub fn error_to(&self, other: &BodyPose) -> (f64, f64) {
-        (
-            (self.position - other.position).norm(),
-            crate::so3::angle_between(self.rotation.matrix(), other.rotation.matrix()),
-        )
+    pub fn to_station(&self, p_w: &Point<W>) -> Point<C> {
+        self.pose.inverse_transform(p_w)
     }
 }
 
@@ -163,18 +109,15 @@ pub struct Observation {
 /// The centroid of the sensors: the point every solver here moves the object about, so that a
 /// frame B whose origin lies far from the sensors (a leg tip, a CAD origin) does not couple its
 /// rotation and translation.
-pub(crate) fn centroid(object: &[Vector3<f64>]) -> Vector3<f64> {
-    if object.is_empty() {
-        return Vector3::zeros();
-    }
-    object.iter().sum::<Vector3<f64>>() / object.len() as f64
+pub(crate) fn centroid(object: &[Point<B>]) -> Point<B> {
+    Point::mean(object).unwrap_or_default()
 }
 
 /// The Jacobian taking a pose error about the point `c_B` (position of that point in W, body
 /// rotation) to the same error about frame B's origin: `δp_o = δp_c + R·[c]×·δθ`.
-pub(crate) fn about_origin(rotation: &Rotation3<f64>, c: &Vector3<f64>) -> nalgebra::Matrix6<f64> {
+pub(crate) fn about_origin(rotation: &Rotation3<f64>, c: &Point<B>) -> nalgebra::Matrix6<f64> {
     let mut t = nalgebra::Matrix6::identity();
-    let rc = rotation.matrix() * crate::so3::hat(c);
+    let rc = rotation.matrix() * crate::so3::hat(&c.coords);
     t.fixed_view_mut::<3, 3>(0, 3).copy_from(&rc);
     t
 }

@@ -22,7 +22,8 @@
 //! Callers pass the sensor relative to whatever point they move the object about; the
 //! rotation gradient is about that point (`s_B` above is the lever arm).
 
-use super::{BodyPose, Station};
+use super::Station;
+use crate::frames::{BToW, Direction, Point, B, C, W};
 use lighthouse_lh1::{Axis, Fcal};
 use nalgebra::{Rotation3, Vector3};
 
@@ -50,8 +51,8 @@ pub struct StationJacobian {
 /// The measured angle of `axis` for a point `x_C` of the station's frame C and its gradient
 /// `∂m/∂x_C`; `None` behind the station (`z ≤ 0`, where the angles are not the sweep's).
 #[inline]
-pub fn angle_in_station(fcal: Option<&Fcal>, x_c: &Vector3<f64>, axis: Axis) -> Option<(f64, Vector3<f64>)> {
-    let (x, y, z) = (x_c.x, x_c.y, x_c.z);
+pub fn angle_in_station(fcal: Option<&Fcal>, x_c: &Point<C>, axis: Axis) -> Option<(f64, Vector3<f64>)> {
+    let (x, y, z) = (x_c.x(), x_c.y(), x_c.z());
     if !(z > 0.0 && z.is_finite() && x.is_finite() && y.is_finite()) {
         return None;
     }
@@ -74,12 +75,12 @@ pub fn angle_in_station(fcal: Option<&Fcal>, x_c: &Vector3<f64>, axis: Axis) -> 
 }
 
 /// The measured angle of `axis` for a point of W.
-pub fn angle_of_point(station: &Station, p_w: &Vector3<f64>, axis: Axis) -> Option<f64> {
+pub fn angle_of_point(station: &Station, p_w: &Point<W>, axis: Axis) -> Option<f64> {
     angle_in_station(station.fcal.as_ref(), &station.to_station(p_w), axis).map(|(m, _)| m)
 }
 
 /// The measured angle of `axis` for the sensor at `sensor` (frame B) on an object at `pose`.
-pub fn predict_angle(station: &Station, pose: &BodyPose, sensor: &Vector3<f64>, axis: Axis) -> Option<f64> {
+pub fn predict_angle(station: &Station, pose: &BToW, sensor: &Point<B>, axis: Axis) -> Option<f64> {
     angle_of_point(station, &pose.transform(sensor), axis)
 }
 
@@ -87,8 +88,8 @@ pub fn predict_angle(station: &Station, pose: &BodyPose, sensor: &Vector3<f64>, 
 #[inline]
 pub fn predict_angle_with_jacobian(
     station: &Station,
-    pose: &BodyPose,
-    sensor: &Vector3<f64>,
+    pose: &BToW,
+    sensor: &Point<B>,
     axis: Axis,
 ) -> Option<AngleJacobian> {
     jacobian_of_pose(station, pose, sensor, axis).map(|(j, _, _)| j)
@@ -99,15 +100,24 @@ pub fn predict_angle_with_jacobian(
 #[inline]
 fn jacobian_of_pose(
     station: &Station,
-    pose: &BodyPose,
-    sensor: &Vector3<f64>,
+    pose: &BToW,
+    sensor: &Point<B>,
     axis: Axis,
 ) -> Option<(AngleJacobian, Vector3<f64>, Vector3<f64>)> {
-    let lever_w = pose.rotation * sensor;
-    jacobian_at(station, &pose.rotation, &lever_w, &pose.position, sensor, axis)
+    let lever_w = pose.matrix() * sensor.coords;
+    jacobian_at(
+        station,
+        pose.rotation.rotation3(),
+        &lever_w,
+        &pose.translation,
+        &sensor.coords,
+        axis,
+    )
 }
 
-/// The same with `R_WB·s_B` already computed (`lever_w`): the filter's hot path.
+/// The same with `R_WB·s_B` already computed (`lever_w`): the hot path of the filter and the
+/// joint pose, on their own `Rotation3` and lever arms (their state is not a pose until one is
+/// asked for).
 #[inline]
 pub(crate) fn jacobian_at(
     station: &Station,
@@ -117,9 +127,9 @@ pub(crate) fn jacobian_at(
     sensor: &Vector3<f64>,
     axis: Axis,
 ) -> Option<(AngleJacobian, Vector3<f64>, Vector3<f64>)> {
-    let x_c = station.to_station(&(lever_w + position));
+    let x_c = station.to_station(&Point::from_coords(lever_w + position));
     let (angle, g_c) = angle_in_station(station.fcal.as_ref(), &x_c, axis)?;
-    let d_position = station.rotation * g_c;
+    let d_position = station.pose.matrix() * g_c;
     let d_rotation = sensor.cross(&rotation.inverse_transform_vector(&d_position));
     Some((
         AngleJacobian {
@@ -127,7 +137,7 @@ pub(crate) fn jacobian_at(
             d_position,
             d_rotation,
         },
-        x_c,
+        x_c.coords,
         g_c,
     ))
 }
@@ -136,8 +146,8 @@ pub(crate) fn jacobian_at(
 /// states (the survey's residual).
 pub fn predict_angle_with_station_jacobian(
     station: &Station,
-    pose: &BodyPose,
-    sensor: &Vector3<f64>,
+    pose: &BToW,
+    sensor: &Point<B>,
     axis: Axis,
 ) -> Option<StationJacobian> {
     let (object, x_c, g_c) = jacobian_of_pose(station, pose, sensor, axis)?;
@@ -153,17 +163,13 @@ pub fn predict_angle_with_station_jacobian(
 /// their normal; the callers decide, [`DEFAULT_FACING_COSINE`] is the plain half-space.
 pub const DEFAULT_FACING_COSINE: f64 = 0.0;
 
-/// The cosine of the angle between the sensor's normal (frame B, need not be unit) and the
-/// direction from the sensor to the station's origin; 1 when facing it, negative when the
-/// normal points away (such a sensor sees nothing of that station).
-pub fn facing_cosine(
-    station: &Station,
-    pose: &BodyPose,
-    sensor: &Vector3<f64>,
-    normal: &Vector3<f64>,
-) -> f64 {
-    let to_station = station.origin - pose.transform(sensor);
-    let n = pose.rotation * normal;
+/// The cosine of the angle between the sensor's normal and the direction from the sensor to
+/// the station's origin; 1 when facing it, negative when the normal points away (such a sensor
+/// sees nothing of that station). The normal's length does not matter (one read from a file is
+/// not checked to be unit, `crate::frames`).
+pub fn facing_cosine(station: &Station, pose: &BToW, sensor: &Point<B>, normal: &Direction<B>) -> f64 {
+    let to_station = station.pose.origin() - pose.transform(sensor);
+    let n = pose.rotate(normal).coords;
     let d = to_station.norm() * n.norm();
     if d > 0.0 {
         to_station.dot(&n) / d
@@ -175,9 +181,9 @@ pub fn facing_cosine(
 /// Whether the sensor faces the station at least as squarely as `min_cosine`.
 pub fn is_facing(
     station: &Station,
-    pose: &BodyPose,
-    sensor: &Vector3<f64>,
-    normal: &Vector3<f64>,
+    pose: &BToW,
+    sensor: &Point<B>,
+    normal: &Direction<B>,
     min_cosine: f64,
 ) -> bool {
     facing_cosine(station, pose, sensor, normal) > min_cosine

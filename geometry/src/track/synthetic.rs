@@ -11,8 +11,9 @@
 //! from one station. Everything comes from fixed-seed integer streams ([`Lcg`]).
 
 use super::model::{angle_of_point, facing_cosine};
-use super::{BodyPose, Observation, Station};
+use super::{Observation, Station};
 use crate::bench_inputs::Lcg;
+use crate::frames::{BToW, Direction, Point, Pose, Rotation, B, W};
 use lighthouse_lh1::{Axis, Fcal, WINDOW_S};
 use nalgebra::{Rotation3, Vector3};
 use std::f64::consts::PI;
@@ -41,7 +42,7 @@ pub fn fcal_b() -> Fcal {
 
 /// Eight sensors of a tracker-sized object (about 0.12 m across, not coplanar) and their unit
 /// normals, in a frame B whose origin is 4 cm off the sensors' centroid.
-pub fn object() -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+pub fn object() -> (Vec<Point<B>>, Vec<Direction<B>>) {
     let offset = Vector3::new(0.02, -0.01, 0.03);
     let mut s = Vec::new();
     let mut n = Vec::new();
@@ -49,38 +50,38 @@ pub fn object() -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
     for k in 0..6 {
         let a = k as f64 * PI / 3.0 + 0.1;
         s.push(
-            Vector3::new(
+            Point::new(
                 0.06 * a.cos(),
                 0.06 * a.sin(),
                 if k % 2 == 0 { 0.0 } else { 0.02 },
             ) + offset,
         );
-        n.push(Vector3::new(
+        n.push(Direction::new_unchecked(Vector3::new(
             a.cos() * tilt.sin(),
             a.sin() * tilt.sin(),
             tilt.cos(),
-        ));
+        )));
     }
-    s.push(Vector3::new(0.015, 0.01, 0.045) + offset);
-    n.push(Vector3::z());
-    s.push(Vector3::new(-0.02, -0.015, 0.04) + offset);
-    n.push(Vector3::z());
+    s.push(Point::new(0.015, 0.01, 0.045) + offset);
+    n.push(Direction::z_axis());
+    s.push(Point::new(-0.02, -0.015, 0.04) + offset);
+    n.push(Direction::z_axis());
     (s, n)
 }
 
 /// A station at `origin` looking at `target`, its y axis as close to W's as it can be.
-pub fn looking_at(origin: Vector3<f64>, target: Vector3<f64>, fcal: Option<Fcal>) -> Station {
+pub fn looking_at(origin: Point<W>, target: Point<W>, fcal: Option<Fcal>) -> Station {
     let z = (target - origin).normalize();
     let x = Vector3::y().cross(&z).normalize();
     let y = z.cross(&x);
     let r = Rotation3::from_basis_unchecked(&[x, y, z]);
-    Station::new(r, origin, fcal)
+    Station::new(Pose::new(r.into(), origin.coords), fcal)
 }
 
 /// A smooth path: position and rotation vector as sums of sinusoids about a centre pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Path {
-    pub centre: BodyPose,
+    pub centre: BToW,
     /// Per axis: amplitude (m), angular frequency (rad/s), phase (rad).
     pub position: [[f64; 3]; 3],
     /// Per axis of the body-frame rotation vector: amplitude (rad), angular frequency, phase.
@@ -89,7 +90,7 @@ pub struct Path {
 
 impl Path {
     /// Standing still at `pose`.
-    pub fn still(pose: BodyPose) -> Self {
+    pub fn still(pose: BToW) -> Self {
         Path {
             centre: pose,
             position: [[0.0; 3]; 3],
@@ -98,11 +99,12 @@ impl Path {
     }
 
     /// The pose at time `t`: `R = R_centre·exp([θ(t)]×)`, `p = p_centre + x(t)`.
-    pub fn pose(&self, t: f64) -> BodyPose {
+    pub fn pose(&self, t: f64) -> BToW {
         let wave = |c: &[[f64; 3]; 3]| Vector3::from_fn(|i, _| c[i][0] * (c[i][1] * t + c[i][2]).sin());
-        BodyPose::new(
-            self.centre.rotation * Rotation3::new(wave(&self.rotation)),
-            self.centre.position + wave(&self.position),
+        let turn: Rotation<B, B> = Rotation3::new(wave(&self.rotation)).into();
+        Pose::new(
+            self.centre.rotation * turn,
+            self.centre.translation + wave(&self.position),
         )
     }
 
@@ -111,8 +113,8 @@ impl Path {
     pub fn rates(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
         let h = 1e-6;
         let (a, b) = (self.pose(t - h), self.pose(t + h));
-        let v = (b.position - a.position) / (2.0 * h);
-        let w = (a.rotation.inverse() * b.rotation).scaled_axis() / (2.0 * h);
+        let v = (b.translation - a.translation) / (2.0 * h);
+        let w = (a.rotation.inverse() * b.rotation).rotation3().scaled_axis() / (2.0 * h);
         (v, w)
     }
 }
@@ -120,8 +122,8 @@ impl Path {
 /// The scene: the object, its normals, the stations (true poses and calibrations) and a path.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
-    pub object: Vec<Vector3<f64>>,
-    pub normals: Vec<Vector3<f64>>,
+    pub object: Vec<Point<B>>,
+    pub normals: Vec<Direction<B>>,
     pub stations: Vec<Station>,
     pub path: Path,
 }
@@ -129,24 +131,27 @@ pub struct Scene {
 /// The object's centre 2.3 m in front of station 0 (the reference: W = its frame C); station 1
 /// 2.4 m from it, to the side and above, 55° apart as seen from the object; the object's +z
 /// halfway between them.
-pub fn two_stations() -> (Vec<Station>, BodyPose) {
-    let centre = Vector3::new(0.1, -0.1, 2.3);
+pub fn two_stations() -> (Vec<Station>, BToW) {
+    let centre = Point::new(0.1, -0.1, 2.3);
     let s0 = Station::reference(Some(fcal_a()));
-    let s1 = looking_at(Vector3::new(1.9, 0.4, 0.9), centre, Some(fcal_b()));
-    let to0 = (s0.origin - centre).normalize();
-    let to1 = (s1.origin - centre).normalize();
+    let s1 = looking_at(Point::new(1.9, 0.4, 0.9), centre, Some(fcal_b()));
+    let to0 = (s0.pose.origin() - centre).normalize();
+    let to1 = (s1.pose.origin() - centre).normalize();
     let face = (to0 + to1).normalize();
     let r = Rotation3::rotation_between(&Vector3::z(), &face).unwrap();
-    (vec![s0, s1], BodyPose::new(r, centre - r * centroid_offset()))
+    (
+        vec![s0, s1],
+        Pose::new(r.into(), centre.coords - r * centroid_offset().coords),
+    )
 }
 
-fn centroid_offset() -> Vector3<f64> {
+fn centroid_offset() -> Point<B> {
     super::centroid(&object().0)
 }
 
 /// A hand-held motion: about 0.5 m/s RMS speed (peak accelerations 1.2–2.5 m/s²) and about 90°/s
 /// RMS angular speed (peak angular accelerations 5–8 rad/s²) about the scene's centre pose.
-pub fn hand_held(centre: BodyPose) -> Path {
+pub fn hand_held(centre: BToW) -> Path {
     Path {
         centre,
         position: [[0.10, 5.0, 0.3], [0.06, 6.3, 1.9], [0.07, 4.1, 4.0]],

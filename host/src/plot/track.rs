@@ -38,7 +38,7 @@ pub fn track_svg(poses: &[TrackedPose], frame: &str) -> Result<String> {
         let (t0, t1) = range(pts.iter().map(|p| p.time));
         let (y0, y1) = range(
             pts.iter()
-                .flat_map(|p| p.pose.position.iter().copied().collect::<Vec<_>>()),
+                .flat_map(|p| p.pose.translation.iter().copied().collect::<Vec<_>>()),
         );
         let mut chart = ChartBuilder::on(&left)
             .caption(format!("position of frame B in {frame}"), ("sans-serif", 16))
@@ -57,7 +57,7 @@ pub fn track_svg(poses: &[TrackedPose], frame: &str) -> Result<String> {
             let c = COLOURS[k];
             chart
                 .draw_series(LineSeries::new(
-                    pts.iter().map(|p| (p.time, p.pose.position[k])),
+                    pts.iter().map(|p| (p.time, p.pose.translation[k])),
                     c.stroke_width(1),
                 ))
                 .map_err(err)?
@@ -65,8 +65,8 @@ pub fn track_svg(poses: &[TrackedPose], frame: &str) -> Result<String> {
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
         }
         legend(&mut chart)?;
-        let (x0, x1) = range(pts.iter().map(|p| p.pose.position.x));
-        let (z0, z1) = range(pts.iter().map(|p| p.pose.position.z));
+        let (x0, x1) = range(pts.iter().map(|p| p.pose.translation.x));
+        let (z0, z1) = range(pts.iter().map(|p| p.pose.translation.z));
         // Equal scales on both axes: the path's shape as it is.
         let half = ((x1 - x0).max(z1 - z0)) / 2.0;
         let (xc, zc) = ((x0 + x1) / 2.0, (z0 + z1) / 2.0);
@@ -83,7 +83,7 @@ pub fn track_svg(poses: &[TrackedPose], frame: &str) -> Result<String> {
             .draw()
             .map_err(err)?;
         top.draw_series(LineSeries::new(
-            pts.iter().map(|p| (p.pose.position.x, p.pose.position.z)),
+            pts.iter().map(|p| (p.pose.translation.x, p.pose.translation.z)),
             COLOURS[0].stroke_width(1),
         ))
         .map_err(err)?;

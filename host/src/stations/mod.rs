@@ -23,6 +23,7 @@ pub mod motion;
 pub mod report;
 
 use anyhow::{bail, Result};
+use lighthouse_geometry::frames::{Point, Pose, B, C};
 use lighthouse_geometry::rig::FrameSpec;
 use lighthouse_geometry::stations::{StationSpec, StationsSpec};
 use lighthouse_geometry::track::survey::{
@@ -30,7 +31,6 @@ use lighthouse_geometry::track::survey::{
 };
 use lighthouse_geometry::track::{Observation, Station};
 use lighthouse_lh1::{Fcal, Slot};
-use nalgebra::{Rotation3, Vector3};
 
 pub use input::Segment;
 pub use motion::MotionEvidence;
@@ -104,7 +104,7 @@ pub fn solve(frame: &FrameSpec, segments: &[Segment], options: &Options) -> Resu
     if segments.is_empty() {
         bail!("no recordings given");
     }
-    let object: Vec<Vector3<f64>> = frame.sensors.iter().map(|s| Vector3::from(s.position)).collect();
+    let object: Vec<Point<B>> = frame.sensors.iter().map(|s| s.position).collect();
     let (ootx, mut warnings) = input::common_ootx(segments)?;
     let fcal: [Option<Fcal>; 2] = ootx.map(|x| x.map(|(_, f)| f));
     let ids: [Option<u32>; 2] = ootx.map(|x| x.map(|(id, _)| id));
@@ -175,7 +175,7 @@ pub fn solve(frame: &FrameSpec, segments: &[Segment], options: &Options) -> Resu
         e => anyhow::anyhow!("cannot solve the stations: {e}"),
     })?;
 
-    let relative = Station::new(solution.station.rotation, solution.station.origin, fcal[1]);
+    let relative = Station::new(solution.station.pose, fcal[1]);
     let world = in_world(&relative, &options.world, fcal);
     let stations = StationsSpec {
         stations: Slot::BOTH
@@ -214,19 +214,20 @@ pub fn solve(frame: &FrameSpec, segments: &[Segment], options: &Options) -> Resu
 
 /// Both stations in the requested W, from station 1 in slot 0's frame.
 fn in_world(relative: &Station, world: &World, fcal: [Option<Fcal>; 2]) -> [Station; 2] {
-    let (r01, o01) = (relative.rotation, relative.origin);
+    // The survey's W is slot 0's frame C, so station 1's pose there is one from a frame C to
+    // another.
+    let c1_to_c0: Pose<C, C> = relative.pose.renamed();
     match world {
         World::Station(Slot::First) => [Station::reference(fcal[0]), *relative],
         World::Station(Slot::Second) => [
-            Station::new(r01.inverse(), -(r01.inverse() * o01), fcal[0]),
+            Station::new(c1_to_c0.inverse().renamed(), fcal[0]),
             Station::reference(fcal[1]),
         ],
         World::Slot0Of(spec, _) => {
             let s0 = Station::from_spec(spec);
-            let rw: Rotation3<f64> = s0.rotation;
             [
-                Station::new(rw, s0.origin, fcal[0]),
-                Station::new(rw * r01, rw * o01 + s0.origin, fcal[1]),
+                Station::new(s0.pose, fcal[0]),
+                Station::new(s0.pose * c1_to_c0, fcal[1]),
             ]
         }
     }

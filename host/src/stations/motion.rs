@@ -19,6 +19,7 @@
 //!
 //! The whole solve is moving when any segment (any station's view of it) is.
 
+use lighthouse_geometry::frames::{Point, B};
 use lighthouse_geometry::track::joint::closed_form_pose;
 use lighthouse_geometry::track::{Observation, Station};
 use lighthouse_lh1::Fcal;
@@ -45,7 +46,7 @@ pub struct MotionEvidence {
 /// The evidence from each station's view of one segment (stations with fewer than 3 cycles of
 /// closed forms say nothing and are left out).
 pub fn detect(
-    object: &[Vector3<f64>],
+    object: &[Point<B>],
     fcal: [Option<Fcal>; 2],
     observations: &[Observation],
 ) -> Vec<MotionEvidence> {
@@ -60,7 +61,7 @@ pub fn detect(
         let mut cycles: Vec<Vec<Vector3<f64>>> = Vec::new();
         for cyc in mine.chunk_by(|a, b| a.window / 4 == b.window / 4) {
             if let Some(p) = closed_form_pose(object, &st, 0, cyc) {
-                cycles.push(object.iter().map(|s| p.transform(s)).collect());
+                cycles.push(object.iter().map(|s| p.transform(s).coords).collect());
             }
         }
         if cycles.len() < 3 {

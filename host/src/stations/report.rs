@@ -167,14 +167,14 @@ impl Report {
                 })
                 .collect(),
             relative: Relative {
-                origin: s.station.origin.into(),
-                rotation: rows(s.station.rotation.matrix()),
-                distance: s.station.origin.norm(),
+                origin: s.station.pose.translation.into(),
+                rotation: rows(s.station.pose.matrix()),
+                distance: s.station.pose.translation.norm(),
                 sigma_position: [0, 1, 2].map(|i| cov[(i, i)].sqrt()),
                 sigma_rotation: [3, 4, 5].map(|i| cov[(i, i)].sqrt()),
                 covariance: (0..6).map(|i| [0, 1, 2, 3, 4, 5].map(|j| cov[(i, j)])).collect(),
-                start_origin: s.start.origin.into(),
-                start_rotation: rows(s.start.rotation.matrix()),
+                start_origin: s.start.pose.translation.into(),
+                start_rotation: rows(s.start.pose.matrix()),
             },
             rms: s.rms,
             angles: p.observations.len(),
@@ -206,7 +206,7 @@ impl Report {
                     SampleOut {
                         file: file(k),
                         time: x.time - p.offsets[k],
-                        position: x.pose.position.into(),
+                        position: x.pose.translation.into(),
                         quaternion: [q.w, q.i, q.j, q.k],
                         angles: x.angles,
                     }

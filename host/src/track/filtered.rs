@@ -74,11 +74,11 @@ const NOISE_BLOCK: u64 = 8;
 const NOISE_EVERY: u64 = 4;
 use super::unfiltered::Unfiltered;
 use super::TrackedPose;
+use lighthouse_geometry::frames::{Point, B};
 use lighthouse_geometry::track::ekf::{Ekf, EkfOptions, LossCriteria, Update};
 use lighthouse_geometry::track::joint::{closed_form_pose, joint_pose, JointOptions};
 use lighthouse_geometry::track::{Observation, Station, PAIR_SPAN};
 use lighthouse_lh1::WINDOW_S;
-use nalgebra::Vector3;
 use std::collections::VecDeque;
 
 /// Windows per station kept for a start: one θ and one φ.
@@ -117,7 +117,7 @@ pub struct Filtered {
     /// Per station and axis: the last window's number and, per sensor, whether it was seen and
     /// not rejected (the pairing rule, module doc).
     last_window: Vec<[SeenWindow; 2]>,
-    object: Vec<Vector3<f64>>,
+    object: Vec<Point<B>>,
     stations: Vec<Station>,
     criteria: LossCriteria,
     tracking: bool,
@@ -136,7 +136,7 @@ pub struct Filtered {
 
 impl Filtered {
     pub fn new(
-        object: &[Vector3<f64>],
+        object: &[Point<B>],
         stations: &[Station],
         options: EkfOptions,
         criteria: LossCriteria,

@@ -76,7 +76,7 @@ pub fn status_line(
 ) -> String {
     let mut s = format!("{elapsed:6.1} s  {:>9} B  {poses} poses", bytes);
     if let Some(p) = last {
-        let x = p.pose.position;
+        let x = p.pose.translation;
         s.push_str(&format!(
             "  at ({:+.4}, {:+.4}, {:+.4}) m, rms {:.0} µrad",
             x.x,

@@ -26,9 +26,10 @@ pub mod stats;
 pub mod unfiltered;
 
 use input::{AngleHit, Angles};
+use lighthouse_geometry::frames::BToW;
 use lighthouse_geometry::track::ekf::{EkfOptions, LossCriteria};
 use lighthouse_geometry::track::joint::JointOptions;
-use lighthouse_geometry::track::{BodyPose, Observation};
+use lighthouse_geometry::track::Observation;
 use lighthouse_lh1::Slot;
 use nalgebra::Matrix6;
 use object::{Object, UnknownChannels};
@@ -104,7 +105,7 @@ pub struct TrackedPose {
     /// Seconds, the input's time base.
     pub time: f64,
     /// Of frame B in the output frame.
-    pub pose: BodyPose,
+    pub pose: BToW,
     /// δp of frame B's origin, then δθ in B.
     pub covariance: Matrix6<f64>,
     /// Station indices (of the [`Setup`]) whose angles made it.

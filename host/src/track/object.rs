@@ -8,8 +8,8 @@
 //! thinning the data.
 
 use super::TrackError;
+use lighthouse_geometry::frames::{Point, B};
 use lighthouse_geometry::rig::FrameSpec;
-use nalgebra::Vector3;
 use std::collections::BTreeMap;
 
 /// A pose from one station needs four sensors: the closed-form start (`pose::solve`) does, and
@@ -20,8 +20,8 @@ pub const MIN_SENSORS: usize = 4;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Object {
     pub channels: Vec<u8>,
-    /// Frame B, metres.
-    pub positions: Vec<Vector3<f64>>,
+    /// Metres.
+    pub positions: Vec<Point<B>>,
     /// The frame's names, or `ch<N>`.
     pub names: Vec<String>,
 }
@@ -37,7 +37,7 @@ impl Object {
         }
         Ok(Object {
             channels: frame.sensors.iter().map(|s| s.channel).collect(),
-            positions: frame.sensors.iter().map(|s| s.position.coords).collect(),
+            positions: frame.sensors.iter().map(|s| s.position).collect(),
             names: frame
                 .sensors
                 .iter()

@@ -46,7 +46,7 @@ impl RowWriter {
         self.last = Some(q);
         TrackRow {
             time: p.time,
-            position: p.pose.position.into(),
+            position: p.pose.translation.into(),
             quaternion: q,
             stations: slots_text(setup, &p.stations),
             sensors: Some(p.sensors),

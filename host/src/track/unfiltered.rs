@@ -22,11 +22,11 @@
 
 use super::stats::{NoiseScale, Stats};
 use super::TrackedPose;
+use lighthouse_geometry::frames::{BToW, Point, B};
 use lighthouse_geometry::track::joint::{closed_form_pose, joint_pose, JointOptions};
 use lighthouse_geometry::track::model::predict_angle;
-use lighthouse_geometry::track::{BodyPose, Observation, Station};
+use lighthouse_geometry::track::{Observation, Station};
 use lighthouse_lh1::{Axis, WINDOW_S};
-use nalgebra::Vector3;
 
 /// Two stations' samples at most this far apart make one joint pose: within one A/B cycle.
 pub const JOINT_SPAN: f64 = 3.0 * WINDOW_S;
@@ -56,13 +56,13 @@ struct PerStation {
 /// The unfiltered estimator (module doc).
 #[derive(Debug, Clone)]
 pub struct Unfiltered {
-    object: Vec<Vector3<f64>>,
+    object: Vec<Point<B>>,
     stations: Vec<Station>,
     joint: bool,
     options: JointOptions,
     per: Vec<PerStation>,
-    last: Option<(f64, BodyPose)>,
-    last_per: Vec<Option<(f64, BodyPose)>>,
+    last: Option<(f64, BToW)>,
+    last_per: Vec<Option<(f64, BToW)>>,
     pub stats: Stats,
     /// `None`: each station's σ learnt from its post-fit residuals.
     fixed_sigma: Option<f64>,
@@ -73,7 +73,7 @@ impl Unfiltered {
     /// `joint`: combine the stations' samples into joint poses (a stations file with several
     /// stations).
     pub fn new(
-        object: &[Vector3<f64>],
+        object: &[Point<B>],
         stations: &[Station],
         joint: bool,
         options: JointOptions,
@@ -194,7 +194,7 @@ impl Unfiltered {
         let obs: Vec<Observation> = samples.iter().flat_map(|s| s.obs.iter().copied()).collect();
         let time = samples.iter().map(|s| s.time).sum::<f64>() / samples.len() as f64;
         let recent =
-            |p: &Option<(f64, BodyPose)>| p.filter(|(t, _)| (time - t).abs() < WARM_START).map(|(_, p)| p);
+            |p: &Option<(f64, BToW)>| p.filter(|(t, _)| (time - t).abs() < WARM_START).map(|(_, p)| p);
         let start = if samples.len() == 1 {
             recent(&self.last_per[samples[0].station]).or_else(|| recent(&self.last))
         } else {

@@ -3,15 +3,16 @@
 
 use super::covariance::{joseph, propagate, quat_exp, right_jacobian, Layout, Noise};
 use super::{EkfOptions, GateCount, MotionModel, Skip, Update, WindowUpdate, MIN_CONSENSUS};
+use crate::frames::{BToW, Point, Pose, B};
 use crate::track::model::jacobian_at;
-use crate::track::{about_origin, centroid, BodyPose, Observation, Station};
+use crate::track::{about_origin, centroid, Observation, Station};
 use nalgebra::{Matrix6, Rotation3, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
 
 #[derive(Debug, Clone)]
 pub(crate) struct Filter<const N: usize> {
     /// Sensors relative to their centroid, frame B.
     pub object: Vec<Vector3<f64>>,
-    pub centroid: Vector3<f64>,
+    pub centroid: Point<B>,
     pub stations: Vec<Station>,
     pub options: EkfOptions,
     pub initialised: bool,
@@ -41,10 +42,10 @@ pub(crate) struct Filter<const N: usize> {
 impl<const N: usize> Filter<N> {
     const L: Layout = Layout::of(N);
 
-    pub fn new(object: &[Vector3<f64>], stations: &[Station], options: EkfOptions) -> Self {
+    pub fn new(object: &[Point<B>], stations: &[Station], options: EkfOptions) -> Self {
         let c = centroid(object);
         Filter {
-            object: object.iter().map(|s| s - c).collect(),
+            object: object.iter().map(|&s| s - c).collect(),
             centroid: c,
             stations: stations.to_vec(),
             options,
@@ -81,12 +82,12 @@ impl<const N: usize> Filter<N> {
         }
     }
 
-    pub fn initialise(&mut self, time: f64, pose: &BodyPose, covariance: Option<&Matrix6<f64>>) {
+    pub fn initialise(&mut self, time: f64, pose: &BToW, covariance: Option<&Matrix6<f64>>) {
         let (o, l) = (self.options, Self::L);
         self.time = time;
-        self.rotation = pose.rotation;
-        self.orientation = UnitQuaternion::from_rotation_matrix(&pose.rotation);
-        self.position = pose.position + pose.rotation * self.centroid;
+        self.rotation = *pose.rotation.rotation3();
+        self.orientation = pose.quaternion();
+        self.position = pose.translation + pose.matrix() * self.centroid.coords;
         self.velocity = Vector3::zeros();
         self.acceleration = Vector3::zeros();
         self.angular_velocity = Vector3::zeros();
@@ -96,7 +97,7 @@ impl<const N: usize> Filter<N> {
         let pose_cov = match covariance {
             Some(c) => {
                 // From the origin to the centroid: δp_c = δp_o − R·[c]×·δθ.
-                let mut t = about_origin(&pose.rotation, &self.centroid);
+                let mut t = about_origin(pose.rotation.rotation3(), &self.centroid);
                 let off = -t.fixed_view::<3, 3>(0, 3).into_owned();
                 t.fixed_view_mut::<3, 3>(0, 3).copy_from(&off);
                 t * c * t.transpose()
@@ -140,8 +141,11 @@ impl<const N: usize> Filter<N> {
         self.initialised = true;
     }
 
-    pub fn pose(&self) -> BodyPose {
-        BodyPose::new(self.rotation, self.position - self.rotation * self.centroid)
+    pub fn pose(&self) -> BToW {
+        Pose::new(
+            self.rotation.into(),
+            self.position - self.rotation * self.centroid.coords,
+        )
     }
 
     /// The pose block of the error covariance, moved from the centroid to frame B's origin.
@@ -159,7 +163,7 @@ impl<const N: usize> Filter<N> {
     }
 
     pub fn velocity(&self) -> Vector3<f64> {
-        self.velocity + self.rotation * self.angular_velocity.cross(&-self.centroid)
+        self.velocity + self.rotation * self.angular_velocity.cross(&-self.centroid.coords)
     }
 
     pub fn predict(&mut self, time: f64) {

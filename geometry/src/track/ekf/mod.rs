@@ -63,7 +63,8 @@
 pub mod covariance;
 mod filter;
 
-use super::{BodyPose, Observation, Station};
+use super::{Observation, Station};
+use crate::frames::{BToW, Point, B};
 use filter::Filter;
 use nalgebra::{Matrix6, Vector3};
 
@@ -273,7 +274,7 @@ macro_rules! each {
 
 impl Ekf {
     /// A filter for an object with these sensors (frame B) seen by these stations (in W).
-    pub fn new(object: &[Vector3<f64>], stations: &[Station], options: EkfOptions) -> Self {
+    pub fn new(object: &[Point<B>], stations: &[Station], options: EkfOptions) -> Self {
         Ekf(match options.model {
             MotionModel::ConstantVelocity => Inner::Velocity(Filter::new(object, stations, options)),
             MotionModel::ConstantAcceleration => Inner::Acceleration(Filter::new(object, stations, options)),
@@ -287,7 +288,7 @@ impl Ekf {
     /// (Re)starts the track at `pose` (frame B's origin in W) at `time`, rates zero. The
     /// covariance of `pose` (δp in W, δθ in B, about the origin) defaults to the options'
     /// initial sigmas. Gate counts are kept: they describe the sensors, not the track.
-    pub fn initialise(&mut self, time: f64, pose: &BodyPose, covariance: Option<&Matrix6<f64>>) {
+    pub fn initialise(&mut self, time: f64, pose: &BToW, covariance: Option<&Matrix6<f64>>) {
         each!(&mut self.0, f => f.initialise(time, pose, covariance))
     }
 
@@ -301,7 +302,7 @@ impl Ekf {
     }
 
     /// The pose of frame B in W.
-    pub fn pose(&self) -> BodyPose {
+    pub fn pose(&self) -> BToW {
         each!(&self.0, f => f.pose())
     }
 
@@ -321,7 +322,7 @@ impl Ekf {
     }
 
     /// The pose and its covariance extrapolated to `time` (the state is not changed).
-    pub fn pose_at(&self, time: f64) -> (BodyPose, Matrix6<f64>) {
+    pub fn pose_at(&self, time: f64) -> (BToW, Matrix6<f64>) {
         each!(&self.0, f => {
             let mut g = f.clone_state();
             g.predict(time);

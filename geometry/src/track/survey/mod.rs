@@ -55,7 +55,8 @@ mod prior;
 mod solver;
 mod start;
 
-use super::{centroid, BodyPose, Observation, Station};
+use super::{centroid, Observation, Station};
+use crate::frames::{BToW, Point, Pose, B};
 use lighthouse_lh1::Fcal;
 use nalgebra::{Matrix6, Vector3};
 use solver::{Problem, State};
@@ -119,7 +120,7 @@ pub struct SurveySample {
     /// The sample's time (mean of its angles' times).
     pub time: f64,
     /// Frame B in W at `time`.
-    pub pose: BodyPose,
+    pub pose: BToW,
     /// Velocity of frame B's origin in W and angular velocity in B (zero unless moving).
     pub velocity: Vector3<f64>,
     pub angular_velocity: Vector3<f64>,
@@ -166,7 +167,7 @@ pub enum SurveyError {
 /// Station 1's pose in station 0's frame C, and the object's states, from `observations` of
 /// both (`station` 0 or 1) and the two stations' calibrations.
 pub fn solve_stations(
-    object: &[Vector3<f64>],
+    object: &[Point<B>],
     fcal: [Option<Fcal>; 2],
     observations: &[Observation],
     options: &SurveyOptions,
@@ -182,15 +183,15 @@ pub fn solve_stations(
             return Err(SurveyError::NotFinite);
         }
     }
-    if !object.iter().all(|s| s.iter().all(|x| x.is_finite())) {
+    if !object.iter().all(Point::is_finite) {
         return Err(SurveyError::NotFinite);
     }
     let c = centroid(object);
-    let lever: Vec<Vector3<f64>> = object.iter().map(|s| s - c).collect();
+    let lever: Vec<Vector3<f64>> = object.iter().map(|&s| s - c).collect();
     let groups = start::groups(observations, options);
     let (station, samples, mut states) =
         start::start(object, &c, fcal, observations, &groups).ok_or(SurveyError::NoCommonSample)?;
-    let start_station = Station::new(station.0, station.1, fcal[1]);
+    let start_station = start::station(&station, fcal[1]);
     if options.motion == Motion::Moving {
         start::rates(&samples, &mut states, options);
     }
@@ -262,7 +263,7 @@ pub fn solve_stations(
         .ok_or(SurveyError::Singular)?;
     let covariance = information.cholesky().ok_or(SurveyError::Singular)?.inverse() * s2;
     Ok(SurveySolution {
-        station: Station::new(state.station.0, state.station.1, fcal[1]),
+        station: start::station(&state.station, fcal[1]),
         covariance,
         start: start_station,
         rms: per.map(|(s, n)| if n > 0 { (s / n as f64).sqrt() } else { f64::NAN }),
@@ -275,8 +276,8 @@ pub fn solve_stations(
             .zip(&state.samples)
             .map(|(s, x)| SurveySample {
                 time: s.time,
-                pose: BodyPose::new(x.rotation, x.position - x.rotation * c),
-                velocity: x.velocity + x.rotation * x.angular_velocity.cross(&-c),
+                pose: Pose::new(x.rotation.into(), x.position - x.rotation * c.coords),
+                velocity: x.velocity + x.rotation * x.angular_velocity.cross(&-c.coords),
                 angular_velocity: x.angular_velocity,
                 angles: s.members.iter().filter(|&&i| active[i]).count(),
             })

@@ -15,9 +15,10 @@
 
 use super::prior::{self, Kinematic};
 use super::{Motion, SurveyOptions};
+use crate::frames::{Point, Pose};
 use crate::track::model::predict_angle_with_station_jacobian;
 use crate::track::robust::{huber_cost, huber_weight};
-use crate::track::{BodyPose, Observation, Station};
+use crate::track::{Observation, Station};
 use lighthouse_lh1::Fcal;
 use nalgebra::{Matrix6, Rotation3, SMatrix, SVector, Vector3, Vector6};
 
@@ -77,7 +78,7 @@ impl Problem<'_> {
         if s == 0 {
             Station::reference(self.fcal[0])
         } else {
-            Station::new(state.station.0, state.station.1, self.fcal[1])
+            super::start::station(&state.station, self.fcal[1])
         }
     }
 
@@ -93,14 +94,16 @@ impl Problem<'_> {
         let h = tau * tau / 2.0;
         let wt = x.angular_velocity * tau + x.angular_acceleration * h;
         let turn = Rotation3::new(wt);
-        let pose = BodyPose::new(
-            x.rotation * turn,
+        let pose = Pose::new(
+            (x.rotation * turn).into(),
             x.position + x.velocity * tau + x.acceleration * h,
         );
+        // The lever arm as a point of B moved to the centroid: the model's rotation gradient is
+        // about the point its sensors are given from.
         let j = predict_angle_with_station_jacobian(
             &self.station(state, o.station),
             &pose,
-            &self.lever[o.sensor],
+            &Point::from_coords(self.lever[o.sensor]),
             o.axis,
         )?;
         let mut jk = Vk::zeros();

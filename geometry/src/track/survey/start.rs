@@ -4,8 +4,9 @@
 use super::prior::Kinematic;
 use super::solver::Sample;
 use super::{Motion, SurveyOptions};
+use crate::frames::{BToW, Point, Pose, B};
 use crate::track::joint::closed_form_pose;
-use crate::track::{BodyPose, Observation, Station};
+use crate::track::{Observation, Station};
 use lighthouse_lh1::Fcal;
 use nalgebra::{Rotation3, Vector3};
 use std::collections::BTreeMap;
@@ -41,19 +42,24 @@ pub(super) fn groups(observations: &[Observation], options: &SurveyOptions) -> V
 /// Station 1's `(R_WC, origin)`.
 pub(super) type StationPose = (Rotation3<f64>, Vector3<f64>);
 
+/// Station 1 as the model takes it, from the `(R_WC, origin)` the survey iterates on.
+pub(super) fn station(pose: &StationPose, fcal: Option<Fcal>) -> Station {
+    Station::new(Pose::new(pose.0.into(), pose.1), fcal)
+}
+
 /// The start: station 1's pose (robust mean of the per-sample estimates), and the samples with
 /// a closed-form pose (station 0's, else station 1's moved into W) with their start states.
 /// `None` when no sample has closed forms from both stations.
 pub(super) fn start(
-    object: &[Vector3<f64>],
-    c: &Vector3<f64>,
+    object: &[Point<B>],
+    c: &Point<B>,
     fcal: [Option<Fcal>; 2],
     observations: &[Observation],
     groups: &[Vec<usize>],
 ) -> Option<(StationPose, Vec<Sample>, Vec<Kinematic>)> {
     // Each station's closed form in its own frame C (the station put at W's origin for it).
     let own = [Station::reference(fcal[0]), Station::reference(fcal[1])];
-    let closed: Vec<[Option<BodyPose>; 2]> = groups
+    let closed: Vec<[Option<BToW>; 2]> = groups
         .iter()
         .map(|g| {
             let obs: Vec<Observation> = g.iter().map(|&i| observations[i]).collect();
@@ -64,8 +70,8 @@ pub(super) fn start(
         .iter()
         .filter_map(|[a, b]| {
             let (a, b) = (a.as_ref()?, b.as_ref()?);
-            let r = a.rotation * b.rotation.inverse();
-            Some((r, a.position - r * b.position))
+            let r = a.rotation.rotation3() * b.rotation.rotation3().inverse();
+            Some((r, a.translation - r * b.translation))
         })
         .collect();
     let station = robust_mean(&candidates)?;
@@ -74,7 +80,10 @@ pub(super) fn start(
     for (g, cf) in groups.iter().zip(&closed) {
         let pose = match cf {
             [Some(p), _] => *p,
-            [None, Some(p)] => BodyPose::new(station.0 * p.rotation, station.0 * p.position + station.1),
+            [None, Some(p)] => Pose::new(
+                (station.0 * p.rotation.rotation3()).into(),
+                station.0 * p.translation + station.1,
+            ),
             _ => continue,
         };
         let time = g.iter().map(|&i| observations[i].time).sum::<f64>() / g.len() as f64;
@@ -83,8 +92,8 @@ pub(super) fn start(
             members: g.clone(),
         });
         states.push(Kinematic {
-            rotation: pose.rotation,
-            position: pose.position + pose.rotation * c,
+            rotation: *pose.rotation.rotation3(),
+            position: pose.translation + pose.matrix() * c.coords,
             velocity: Vector3::zeros(),
             angular_velocity: Vector3::zeros(),
             acceleration: Vector3::zeros(),

@@ -3,20 +3,21 @@
 //! lighthouse-geometry --lib track::tests::ekf -- --nocapture` prints the figures.
 
 use super::rms;
+use crate::frames::{BToW, Rotation};
 use crate::track::ekf::*;
 use crate::track::joint::{closed_form_pose, joint_pose, JointOptions};
 use crate::track::synthetic::{self, Noise, Scene};
-use crate::track::{BodyPose, Observation};
+use crate::track::Observation;
 use nalgebra::{Matrix6, Vector6};
 
 /// The truth's error state against an estimate: `(p_true − p̂, log(R̂ᵀ·R_true))`.
-pub(super) fn error_state(est: &BodyPose, truth: &BodyPose) -> Vector6<f64> {
-    let dp = truth.position - est.position;
+pub(super) fn error_state(est: &BToW, truth: &BToW) -> Vector6<f64> {
+    let dp = truth.translation - est.translation;
     let dr = crate::so3::log((est.rotation.inverse() * truth.rotation).matrix());
     Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
 }
 
-pub(super) fn nees(est: &BodyPose, cov: &Matrix6<f64>, truth: &BodyPose) -> f64 {
+pub(super) fn nees(est: &BToW, cov: &Matrix6<f64>, truth: &BToW) -> f64 {
     let e = error_state(est, truth);
     let inv = cov.cholesky().expect("covariance positive definite").inverse();
     (e.transpose() * inv * e)[0]
@@ -38,7 +39,7 @@ pub(super) struct Run {
 
 /// The filter's start as a caller makes it: the closed-form pose of station 0's first θ/φ
 /// window pair (moved into W), at the time of its last angle.
-pub(super) fn closed_form_start(scene: &Scene, obs: &[Observation]) -> (f64, BodyPose) {
+pub(super) fn closed_form_start(scene: &Scene, obs: &[Observation]) -> (f64, BToW) {
     let first: Vec<Observation> = obs.iter().filter(|o| o.window < 2).copied().collect();
     let pose = closed_form_pose(&scene.object, &scene.stations, 0, &first).expect("closed form");
     (first.last().unwrap().time, pose)
@@ -344,9 +345,12 @@ fn converges_from_a_poor_start_with_a_sound_covariance() {
     let obs = synthetic::sweep(&scene, &Noise::plain(21), 0, 360);
     let t0 = obs[0].time;
     let truth = scene.path.pose(t0);
-    let start = BodyPose::new(
-        truth.rotation * nalgebra::Rotation3::new(nalgebra::Vector3::new(0.03, -0.04, 0.02)),
-        truth.position + nalgebra::Vector3::new(0.012, -0.01, 0.013),
+    let start = BToW::new(
+        truth.rotation
+            * Rotation::from(nalgebra::Rotation3::new(nalgebra::Vector3::new(
+                0.03, -0.04, 0.02,
+            ))),
+        truth.translation + nalgebra::Vector3::new(0.012, -0.01, 0.013),
     );
     let cov = Matrix6::from_diagonal(&Vector6::new(4e-4, 4e-4, 4e-4, 3e-3, 3e-3, 3e-3));
     let mut f = Ekf::new(
@@ -401,7 +405,7 @@ fn refuses_what_it_cannot_use() {
     // Behind the station: an object pose behind station 0.
     let mut g = f.clone();
     let p = scene.path.pose(obs[5].time);
-    g.initialise(obs[5].time, &BodyPose::new(p.rotation, -p.position), None);
+    g.initialise(obs[5].time, &BToW::new(p.rotation, -p.translation), None);
     assert_eq!(g.update(&obs[5]), Update::Skipped(Skip::Behind));
 }
 

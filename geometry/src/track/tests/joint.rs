@@ -147,9 +147,12 @@ fn one_station_is_the_calibrated_single_station_refinement() {
     let truth = scene.path.centre;
     assert!(start.error_to(&truth).0 < 1e-9);
     // From a start 5 mm and 10 mrad off.
-    let off = crate::track::BodyPose::new(
-        start.rotation * nalgebra::Rotation3::new(nalgebra::Vector3::new(0.01, 0.0, -0.005)),
-        start.position + nalgebra::Vector3::new(0.005, 0.0, 0.003),
+    let off = crate::frames::BToW::new(
+        start.rotation
+            * crate::frames::Rotation::from(nalgebra::Rotation3::new(nalgebra::Vector3::new(
+                0.01, 0.0, -0.005,
+            ))),
+        start.translation + nalgebra::Vector3::new(0.005, 0.0, 0.003),
     );
     let s = joint_pose(
         &scene.object,
@@ -198,7 +201,7 @@ fn bad_inputs_are_errors() {
         joint_pose(&scene.object, &scene.stations, &theta, &start, &o),
         Err(JointError::Singular)
     );
-    let behind = crate::track::BodyPose::new(start.rotation, -start.position);
+    let behind = crate::frames::BToW::new(start.rotation, -start.translation);
     assert_eq!(
         joint_pose(&scene.object, &scene.stations, &obs, &behind, &o),
         Err(JointError::Behind)

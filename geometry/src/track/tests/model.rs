@@ -1,7 +1,8 @@
 use crate::bench_inputs::Lcg;
+use crate::frames::{BToW, Direction, Point, Pose, Rotation, B};
 use crate::track::model::*;
 use crate::track::synthetic::{self, fcal_a, looking_at};
-use crate::track::{BodyPose, Station};
+use crate::track::Station;
 use lighthouse_lh1::Axis;
 use nalgebra::{Rotation3, Vector3};
 
@@ -15,23 +16,32 @@ fn random_rotation(rng: &mut Lcg) -> Rotation3<f64> {
 
 /// A station at a random place looking at the origin region, with the real station's
 /// calibration, and an object pose 1–3 m in front of it.
-fn case(rng: &mut Lcg) -> (Station, BodyPose, Vector3<f64>) {
-    let target = Vector3::new(rng.range(-0.3, 0.3), rng.range(-0.3, 0.3), rng.range(-0.3, 0.3));
+fn case(rng: &mut Lcg) -> (Station, BToW, Point<B>) {
+    let target = Point::new(rng.range(-0.3, 0.3), rng.range(-0.3, 0.3), rng.range(-0.3, 0.3));
     let dir = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize();
     let station = looking_at(target + dir * rng.range(1.0, 3.0), target, Some(fcal_a()));
     // Turn the station about its own axis too, so its y is not W's.
     let station = Station::new(
-        station.rotation * Rotation3::new(Vector3::new(0.0, 0.0, rng.range(-1.0, 1.0))),
-        station.origin,
+        Pose::new(
+            station.pose.rotation
+                * Rotation::from(Rotation3::new(Vector3::new(0.0, 0.0, rng.range(-1.0, 1.0)))),
+            station.pose.translation,
+        ),
         station.fcal,
     );
-    let pose = BodyPose::new(random_rotation(rng), target + Vector3::new(0.01, -0.02, 0.03));
-    let sensor = Vector3::new(rng.range(-0.1, 0.1), rng.range(-0.1, 0.1), rng.range(-0.1, 0.1));
+    let pose = Pose::new(
+        random_rotation(rng).into(),
+        target.coords + Vector3::new(0.01, -0.02, 0.03),
+    );
+    let sensor = Point::new(rng.range(-0.1, 0.1), rng.range(-0.1, 0.1), rng.range(-0.1, 0.1));
     (station, pose, sensor)
 }
 
-fn perturbed(pose: &BodyPose, dp: Vector3<f64>, dth: Vector3<f64>) -> BodyPose {
-    BodyPose::new(pose.rotation * Rotation3::new(dth), pose.position + dp)
+fn perturbed(pose: &BToW, dp: Vector3<f64>, dth: Vector3<f64>) -> BToW {
+    Pose::new(
+        pose.rotation * Rotation::from(Rotation3::new(dth)),
+        pose.translation + dp,
+    )
 }
 
 /// The analytic gradient by the object's error state against central differences, with a
@@ -94,11 +104,16 @@ fn station_jacobian_matches_finite_differences() {
                 e[k % 3] = h;
                 let moved = |sign: f64| {
                     if k < 3 {
-                        Station::new(station.rotation, station.origin + e * sign, station.fcal)
+                        Station::new(
+                            Pose::new(station.pose.rotation, station.pose.translation + e * sign),
+                            station.fcal,
+                        )
                     } else {
                         Station::new(
-                            station.rotation * Rotation3::new(e * sign),
-                            station.origin,
+                            Pose::new(
+                                station.pose.rotation * Rotation::from(Rotation3::new(e * sign)),
+                                station.pose.translation,
+                            ),
                             station.fcal,
                         )
                     }
@@ -125,9 +140,9 @@ fn station_jacobian_matches_finite_differences() {
 #[test]
 fn ideal_angles_distortion_and_behind() {
     let station = Station::reference(None);
-    let pose = BodyPose::new(Rotation3::identity(), Vector3::new(0.3, -0.2, 2.0));
-    let s = Vector3::new(0.01, 0.02, -0.03);
-    let x = pose.transform(&s);
+    let pose = BToW::new(Rotation::identity(), Vector3::new(0.3, -0.2, 2.0));
+    let s = Point::new(0.01, 0.02, -0.03);
+    let x = pose.transform(&s).coords;
     assert_eq!(
         predict_angle(&station, &pose, &s, Axis::Theta),
         Some(x.x.atan2(x.z))
@@ -140,7 +155,7 @@ fn ideal_angles_distortion_and_behind() {
     let m = fcal_a().distort([x.x.atan2(x.z), x.y.atan2(x.z)]);
     assert_eq!(predict_angle(&calibrated, &pose, &s, Axis::Theta), Some(m[0]));
     assert_eq!(predict_angle(&calibrated, &pose, &s, Axis::Phi), Some(m[1]));
-    let behind = BodyPose::new(Rotation3::identity(), Vector3::new(0.0, 0.0, -2.0));
+    let behind = BToW::new(Rotation::identity(), Vector3::new(0.0, 0.0, -2.0));
     assert_eq!(predict_angle(&station, &behind, &s, Axis::Theta), None);
 }
 
@@ -149,9 +164,9 @@ fn ideal_angles_distortion_and_behind() {
 #[test]
 fn sensors_facing_away_see_nothing() {
     let station = Station::reference(None);
-    let pose = BodyPose::new(Rotation3::identity(), Vector3::new(0.0, 0.0, 2.0));
-    let s = Vector3::zeros();
-    let towards = Vector3::new(0.0, 0.0, -1.0);
+    let pose = BToW::new(Rotation::identity(), Vector3::new(0.0, 0.0, 2.0));
+    let s = Point::origin();
+    let towards = Direction::new_unchecked(Vector3::new(0.0, 0.0, -1.0));
     assert!((facing_cosine(&station, &pose, &s, &towards) - 1.0).abs() < 1e-15);
     assert!(is_facing(&station, &pose, &s, &towards, DEFAULT_FACING_COSINE));
     assert!(!is_facing(&station, &pose, &s, &-towards, DEFAULT_FACING_COSINE));
@@ -160,13 +175,13 @@ fn sensors_facing_away_see_nothing() {
         &station,
         &pose,
         &s,
-        &Vector3::x(),
+        &Direction::new_unchecked(Vector3::x()),
         DEFAULT_FACING_COSINE
     ));
     // The object turned by 180°: its normals now point away.
-    let turned = BodyPose::new(
-        Rotation3::new(Vector3::new(std::f64::consts::PI, 0.0, 0.0)),
-        pose.position,
+    let turned = BToW::new(
+        Rotation3::new(Vector3::new(std::f64::consts::PI, 0.0, 0.0)).into(),
+        pose.translation,
     );
     assert!(is_facing(&station, &turned, &s, &-towards, DEFAULT_FACING_COSINE));
 

@@ -17,8 +17,8 @@ fn fcal(scene: &Scene) -> [Option<lighthouse_lh1::Fcal>; 2] {
 /// Mahalanobis distance of the error under the reported covariance.
 fn station_error(solved: &SurveySolution, truth: &Station) -> (f64, f64, f64) {
     let s = &solved.station;
-    let dp = truth.origin - s.origin;
-    let dr = crate::so3::log((s.rotation.inverse() * truth.rotation).matrix());
+    let dp = truth.pose.origin() - s.pose.origin();
+    let dr = crate::so3::log((s.pose.rotation.inverse() * truth.pose.rotation).matrix());
     let e = nalgebra::Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z);
     let m = (e.transpose() * solved.covariance.cholesky().unwrap().inverse() * e)[0];
     (dp.norm(), dr.norm(), m.sqrt())
