@@ -81,6 +81,39 @@ impl Fcal {
         }
     }
 
+    /// One axis of [`Fcal::distort_with_jacobian`] for a point in front of the station seen at
+    /// the tangents `[x/z, y/z]` (`z > 0`): the measured angle `m_axis` and `[∂m/∂a0, ∂m/∂a1]`.
+    /// A tracker evaluates this per sweep angle, and from the point the tangents are exact:
+    /// `cos a = 1/√(1 + tan² a)`, `sin a = tan a · cos a`. So of the trigonometry only the two
+    /// arctangents, one tilt tangent, one arcsine and the gibbous term remain (5 calls where
+    /// the two-axis form makes 16).
+    pub fn distort_axis(&self, tangents: [f64; 2], axis: usize) -> (f64, [f64; 2]) {
+        let f = |v: f32| v as f64;
+        let [tan0, tan1] = tangents;
+        let (a0, a1) = (tan0.atan(), tan1.atan());
+        let (cos0, cos1) = (1.0 / (1.0 + tan0 * tan0).sqrt(), 1.0 / (1.0 + tan1 * tan1).sqrt());
+        let d_asin = |s: f64| 1.0 / (1.0 - s * s).max(f64::MIN_POSITIVE).sqrt();
+        // Axis 1 is axis 0 with the roles of the two angles swapped and the tilt's sign flipped.
+        let (i, sign, [ta, tb], [ca, cb], [aa, ab]) = if axis == 0 {
+            (0, -1.0, [tan0, tan1], [cos0, cos1], [a0, a1])
+        } else {
+            (1, 1.0, [tan1, tan0], [cos1, cos0], [a1, a0])
+        };
+        let t = f(self.tilt[i]).tan();
+        let s = t * tb * ca;
+        let k = d_asin(s);
+        let v = aa - f(self.phase[i]) + sign * s.asin();
+        // ∂s/∂aa = −t·tan(ab)·sin(aa), ∂s/∂ab = t·cos(aa)/cos²(ab).
+        let dv = [1.0 - sign * k * t * tb * ta * ca, sign * k * t * ca / (cb * cb)];
+        let (sin_g, cos_g) = (f(self.gibphase[i]) + v).sin_cos();
+        let (gm, c) = (f(self.gibmag[i]), f(self.curve[i]));
+        let m = v + gm * sin_g + c * ab * ab;
+        let w = 1.0 + gm * cos_g;
+        let own = w * dv[0];
+        let other = w * dv[1] + 2.0 * c * ab;
+        (m, if axis == 0 { [own, other] } else { [other, own] })
+    }
+
     /// The ideal angles whose distortion is `measured` (Newton's method on the forward model,
     /// started from `measured` shifted back by the phases).
     pub fn correct(&self, measured: [f64; 2]) -> [f64; 2] {
@@ -168,6 +201,20 @@ mod tests {
             let f = real();
             let back = f.correct(f.distort([t, p]));
             prop_assert!((back[0] - t).abs() < 1e-12 && (back[1] - p).abs() < 1e-12);
+        }
+
+        /// The one-axis form from tangents is the two-axis form, to rounding.
+        #[test]
+        fn one_axis_from_tangents_is_the_two_axis_form(t in -1.2f64..1.2, p in -1.2f64..1.2) {
+            let f = real();
+            let d = f.distort_with_jacobian([t, p]);
+            for axis in 0..2 {
+                let (m, j) = f.distort_axis([t.tan(), p.tan()], axis);
+                prop_assert!((m - d.angles[axis]).abs() < 1e-14, "axis {axis}: {m} vs {}", d.angles[axis]);
+                for k in 0..2 {
+                    prop_assert!((j[k] - d.jacobian[axis][k]).abs() < 1e-13, "axis {axis}, ∂/∂a{k}");
+                }
+            }
         }
 
         #[test]

@@ -66,10 +66,8 @@ pub fn angle_in_station(fcal: Option<&Fcal>, x_c: &Point<C>, axis: Axis) -> Opti
             Axis::Phi => ((y / z).atan(), d1),
         }),
         Some(f) => {
-            let d = f.distort_with_jacobian([(x / z).atan(), (y / z).atan()]);
-            let i = axis.index();
-            let [j0, j1] = d.jacobian[i];
-            Some((d.angles[i], d0 * j0 + d1 * j1))
+            let (m, [j0, j1]) = f.distort_axis([x / z, y / z], axis.index());
+            Some((m, d0 * j0 + d1 * j1))
         }
     }
 }

@@ -29,7 +29,11 @@
 //! copy's pose is given while `E` exceeds [`STILL_EVIDENCE`] nats (a likelihood ratio of e³⁰,
 //! decisive by any standard). Measured: a still tracker's `E` settles at 90–130 (one or two
 //! stations), a hand-held object's stays below 16 (the simulated wand, 30 s), so a still
-//! object gets the long memory and a moving one never pays for it. Loss is judged on the
+//! object gets the long memory and a moving one never pays for it. Nor does it pay in time:
+//! the still copy runs only while the hand-held filter's rates are below [`STILL_SPEED`] and
+//! [`STILL_RATE`] (or its evidence is positive), since an object moving faster cannot gather
+//! evidence for a model that holds it still; it restarts from the hand-held state when it
+//! runs again. Loss is judged on the
 //! hand-held filter; the counts and the pairing rule follow the model whose pose is given.
 //!
 //! **Poses.** One per window that had an accepted angle, at the time of the window's last angle
@@ -71,7 +75,7 @@ use super::stats::Stats;
 /// The σ-learning solver sees blocks of this many consecutive windows (module doc) …
 const NOISE_BLOCK: u64 = 8;
 /// … one block in this many.
-const NOISE_EVERY: u64 = 4;
+const NOISE_EVERY: u64 = 16;
 use super::unfiltered::Unfiltered;
 use super::TrackedPose;
 use lighthouse_geometry::frames::{Point, B};
@@ -97,6 +101,11 @@ pub const EVIDENCE_TIME: f64 = 0.5;
 /// The evidence (natural log of the likelihood ratio) above which the near-still model's pose
 /// is given (module doc).
 pub const STILL_EVIDENCE: f64 = 30.0;
+/// The near-still model runs while the hand-held filter's speed (m/s) and rate (rad/s) are
+/// below these (module doc): ten times a hand's slowest drift, and far above what a still
+/// object's estimated rates wander by (mm/s, mrad/s).
+pub const STILL_SPEED: f64 = 0.05;
+pub const STILL_RATE: f64 = 0.2;
 
 /// A station's last window of one axis: its number and, per sensor, whether it was seen and
 /// not rejected.
@@ -114,6 +123,8 @@ pub struct Filtered {
     /// restarted from the hand-held one when it falls behind).
     evidence: f64,
     evidence_time: f64,
+    /// Whether the near-still model is running (module doc).
+    still_active: bool,
     /// Per station and axis: the last window's number and, per sensor, whether it was seen and
     /// not rejected (the pairing rule, module doc).
     last_window: Vec<[SeenWindow; 2]>,
@@ -152,6 +163,7 @@ impl Filtered {
             ekf,
             evidence: 0.0,
             evidence_time: f64::NEG_INFINITY,
+            still_active: true,
             last_window: vec![[None, None]; stations.len()],
             object: object.to_vec(),
             stations: stations.to_vec(),
@@ -241,14 +253,24 @@ impl Filtered {
         self.windows += 1;
         let settled = self.windows > GRACE;
         let gate = self.ekf.options().gate;
+        let slow = self.ekf.velocity().norm() < STILL_SPEED && self.ekf.angular_velocity().norm() < STILL_RATE;
+        if slow && !self.still_active {
+            self.still = still_copy(&self.ekf);
+            self.evidence = 0.0;
+            self.still_active = true;
+        }
         let mut outcomes: [Vec<(usize, Update)>; 2] = [Vec::new(), Vec::new()];
         let mut ll = [0.0; 2];
-        for (m, f) in [&mut self.ekf, &mut self.still].into_iter().enumerate() {
+        let models = if self.still_active { 2 } else { 1 };
+        for (m, f) in [&mut self.ekf, &mut self.still].into_iter().enumerate().take(models) {
             let (out_m, ll_m) = (&mut outcomes[m], &mut ll[m]);
             f.update_window_each(&used, |i, up| {
                 *ll_m += log_likelihood(&up, gate);
                 out_m.push((i, up));
             });
+        }
+        if !self.still_active {
+            ll[1] = ll[0];
         }
         // Model selection (module doc).
         let t_now = self.ekf.time();
@@ -288,7 +310,11 @@ impl Filtered {
             (f.pose(), f.pose_covariance(), f.time())
         };
         if self.evidence <= 0.0 {
-            self.still = still_copy(&self.ekf);
+            // Behind: restarted from the hand-held state, or set aside while the object moves.
+            self.still_active = slow;
+            if slow {
+                self.still = still_copy(&self.ekf);
+            }
             self.evidence = 0.0;
         }
         if accepted == 0 {
@@ -359,6 +385,7 @@ impl Filtered {
         let cov = j.covariance + nalgebra::Matrix6::from_diagonal(&nalgebra::Vector6::new(p, p, p, r, r, r));
         self.ekf.initialise(t, &j.pose, Some(&cov));
         self.still = still_copy(&self.ekf);
+        self.still_active = true;
         self.evidence = 0.0;
         self.evidence_time = t;
         self.tracking = true;

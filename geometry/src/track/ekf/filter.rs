@@ -8,6 +8,13 @@ use crate::track::model::jacobian_at;
 use crate::track::{about_origin, centroid, Observation, Station};
 use nalgebra::{Matrix6, Rotation3, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
 
+/// The shortest step the covariance is propagated by, seconds. The angles of one sweep come
+/// within a millisecond of each other, and over that the covariance grows by far less than its
+/// own uncertainty (a hand's jerk moves the position by nanometres): the mean is predicted to
+/// every angle's own time, the covariance once per window, which is an eighth of the
+/// propagations.
+pub const COVARIANCE_STEP: f64 = 2e-3;
+
 #[derive(Debug, Clone)]
 pub(crate) struct Filter<const N: usize> {
     /// Sensors relative to their centroid, frame B.
@@ -17,6 +24,9 @@ pub(crate) struct Filter<const N: usize> {
     pub options: EkfOptions,
     pub initialised: bool,
     pub time: f64,
+    /// The time `p` is propagated to: at most [`COVARIANCE_STEP`] behind `time` (see
+    /// [`Filter::predict`]).
+    pub p_time: f64,
     /// The centroid's position, velocity and acceleration in W.
     pub position: Vector3<f64>,
     pub velocity: Vector3<f64>,
@@ -51,6 +61,7 @@ impl<const N: usize> Filter<N> {
             options,
             initialised: false,
             time: 0.0,
+            p_time: 0.0,
             position: Vector3::zeros(),
             velocity: Vector3::zeros(),
             acceleration: Vector3::zeros(),
@@ -85,6 +96,7 @@ impl<const N: usize> Filter<N> {
     pub fn initialise(&mut self, time: f64, pose: &BToW, covariance: Option<&Matrix6<f64>>) {
         let (o, l) = (self.options, Self::L);
         self.time = time;
+        self.p_time = time;
         self.rotation = *pose.rotation.rotation3();
         self.orientation = pose.quaternion();
         self.position = pose.translation + pose.matrix() * self.centroid.coords;
@@ -189,10 +201,20 @@ impl<const N: usize> Filter<N> {
         self.orientation = UnitQuaternion::new_unchecked(self.orientation.into_inner() * dq.into_inner());
         self.orientation.renormalize_fast();
         self.rotation = self.orientation.to_rotation_matrix();
-        let a = dq.inverse().to_rotation_matrix().into_inner();
-        let noise = self.noise();
-        propagate(&mut self.p, dt, &a, &right_jacobian(&phi), noise);
         self.time = time;
+        // The covariance in steps of at least COVARIANCE_STEP, with the rates at the step's end.
+        let dt = time - self.p_time;
+        if dt >= COVARIANCE_STEP {
+            let phi = if l.acc {
+                self.angular_velocity * dt - self.angular_acceleration * (dt * dt / 2.0)
+            } else {
+                self.angular_velocity * dt
+            };
+            let a = quat_exp(&phi).inverse().to_rotation_matrix().into_inner();
+            let noise = self.noise();
+            propagate(&mut self.p, dt, &a, &right_jacobian(&phi), noise);
+            self.p_time = time;
+        }
     }
 
     pub fn update(&mut self, obs: &Observation) -> Update {
