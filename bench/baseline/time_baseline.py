@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""`lighthouse calibrate` against the plain numpy/scipy baseline (`swivel_baseline.py`), on the
-same paper-size recordings, in one run; plus the peak resident memory of both.
+"""`lighthouse calibrate` (and, with --validate, `lighthouse calibrate` followed by
+`lighthouse validate`) against the plain numpy/scipy baseline (`swivel_baseline.py`, with
+--validate its own `--validate` run), on the same paper-size recordings, in one run; plus the
+peak resident memory of both.
 
-    python3 bench/baseline/time_baseline.py [--repeats N] [--json OUT]
+    python3 bench/baseline/time_baseline.py [--repeats N] [--validate] [--json OUT]
 
 1. Builds the release `lighthouse` binary and simulates the shipped paper scene once
    (`lighthouse simulate --scene paper`: 4 legs × 10 turns, ~7 MB of recordings) into
@@ -13,9 +15,16 @@ same paper-size recordings, in one run; plus the peak resident memory of both.
    * `lighthouse calibrate --sequential --no-bundle --no-plots`: the same method as the
      baseline (legs from distances, then each sensor from its ratios);
    * the baseline, `swivel_baseline.py`, on the same files.
+   With --validate each `lighthouse calibrate` is followed by `lighthouse validate` of the
+   same recordings with the frame it wrote (the times are their sums; the default
+   configuration with its plots, the others without), one more pair validates without the
+   triplet estimate (`--no-triplets`, what the baseline's validation computes: one pose per
+   sample, measured positions only, where ours also does the design positions), and the
+   baseline runs with `--validate` (OpenCV's SQPnP per sample).
 3. Prints medians and min–max, the ratio baseline / ours for each configuration (CPU time, the
    figure that survives a shared machine, and wall time), how far the baseline's sensor
-   positions are from ours and both from the simulator's truth.
+   positions are from ours and both from the simulator's truth; with --validate also the
+   calibrate / validate split of ours, the baseline's stages, and both σ per leg.
 """
 
 import argparse
@@ -59,6 +68,15 @@ def run_timed(cmd, cwd=ROOT):
     return {"wall_s": wall_s, "cpu_s": cpu, "rss_bytes": rss, "stdout": r.stdout}
 
 
+def run_chain(cmds):
+    """run_timed for each command in turn: the times summed, the peak RSS the largest, and each
+    command's own CPU and wall time (`parts`)."""
+    runs = [run_timed(c) for c in cmds]
+    return {"wall_s": sum(r["wall_s"] for r in runs), "cpu_s": sum(r["cpu_s"] for r in runs),
+            "rss_bytes": max(r["rss_bytes"] for r in runs),
+            "parts": [{"cpu_s": r["cpu_s"], "wall_s": r["wall_s"]} for r in runs]}
+
+
 def summary(runs, key):
     v = sorted(r[key] for r in runs)
     return {"median": v[len(v) // 2], "min": v[0], "max": v[-1]}
@@ -70,8 +88,11 @@ def main():
 
     ap = argparse.ArgumentParser(description="lighthouse calibrate vs the numpy/scipy baseline")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--json", default=str(OUT / "baseline.json"))
+    ap.add_argument("--validate", action="store_true",
+                    help="time calibrate followed by validate against the baseline's --validate")
+    ap.add_argument("--json")
     a = ap.parse_args()
+    a.json = a.json or str(OUT / ("baseline-validate.json" if a.validate else "baseline.json"))
 
     subprocess.run(["cargo", "build", "-q", "--profile", "bench", "-p", "lighthouse"], cwd=ROOT, check=True)
     exe = lighthouse_exe()
@@ -86,19 +107,32 @@ def main():
     swivel = [x for l, f in zip(legs, files) for x in ("--swivel", f"{l}={f}")]
     cal = lambda out, *flags: [exe, "calibrate", "--frame", paper / "frame.toml", *swivel, "--out", out, *flags]
 
+    val = lambda out, *flags: [exe, "validate", "--frame", out / "frame.toml", *swivel,
+                               "--json", out / "validation.json", *flags]
     configs = [
-        ("lighthouse calibrate (plots, bundle adjustment)", cal(OUT / "cal-default")),
-        ("lighthouse calibrate --no-plots", cal(OUT / "cal-noplots", "--no-plots")),
+        ("lighthouse calibrate (plots, bundle adjustment)", [cal(OUT / "cal-default")]),
+        ("lighthouse calibrate --no-plots", [cal(OUT / "cal-noplots", "--no-plots")]),
         ("lighthouse calibrate --sequential --no-bundle --no-plots (the baseline's method)",
-         cal(OUT / "cal-same", "--sequential", "--no-bundle", "--no-plots")),
+         [cal(OUT / "cal-same", "--sequential", "--no-bundle", "--no-plots")]),
     ]
+    if a.validate:
+        configs = [
+            ("calibrate + validate (plots, bundle adjustment)",
+             configs[0][1] + [val(OUT / "cal-default", "--plot", OUT / "cal-default" / "validation.svg")]),
+            ("calibrate --no-plots + validate", configs[1][1] + [val(OUT / "cal-noplots")]),
+            ("calibrate --no-plots + validate --no-triplets",
+             configs[1][1] + [val(OUT / "cal-noplots", "--no-triplets")]),
+            ("calibrate --sequential --no-bundle --no-plots + validate (the baseline's method)",
+             configs[2][1] + [val(OUT / "cal-same")]),
+        ]
     base_json = OUT / "baseline-result.json"
-    base_cmd = [sys.executable, BASELINE, "--frame", paper / "frame.toml", *swivel, "--json", base_json]
+    base_cmd = [sys.executable, BASELINE, "--frame", paper / "frame.toml", *swivel, "--json", base_json,
+                *(["--validate"] if a.validate else [])]
     results = {}
     # Interleaved, so a burst of load on the shared machine hits every configuration alike.
     for _ in range(a.repeats):
-        for name, cmd in configs:
-            results.setdefault(name, []).append(run_timed(cmd))
+        for name, cmds in configs:
+            results.setdefault(name, []).append(run_chain(cmds))
         results.setdefault("baseline", []).append(run_timed(base_cmd))
 
     base = results["baseline"]
@@ -145,9 +179,24 @@ def main():
           + ", ".join(f"{k} {v * 1e3:.3f} mm" for k, v in shape.items()))
     print(f"baseline stages (wall s, last run): "
           + ", ".join(f"{k} {v:.2f}" for k, v in bres["timings_s"].items()))
+    split = {}
+    if a.validate:
+        # Where our time goes: calibrate and validate apart (median CPU s over the repeats).
+        for name, runs in results.items():
+            if name == "baseline":
+                continue
+            parts = [sorted(r["parts"][k]["cpu_s"] for r in runs)[len(runs) // 2] for k in range(2)]
+            split[name] = {"calibrate_cpu_s": parts[0], "validate_cpu_s": parts[1]}
+            print(f"{name}: calibrate {parts[0]:.3f} s, validate {parts[1]:.3f} s CPU (medians)")
+        ours = json.loads((OUT / "cal-noplots" / "validation.json").read_text())
+        print("σ per leg (all-sensor poses, measured positions), µm: "
+              + ", ".join(f"{l['name']} ours {l['sigma'] * 1e6:.2f} (triplets {l['sigma_triplets'] * 1e6:.2f})"
+                          f" baseline {bres['validation_sigma'][l['name']][0] * 1e6:.2f}"
+                          for l in ours["legs"]))
     out = {"bytes": total_bytes, "repeats": a.repeats, "rows": rows, "agreement_m": agree,
-           "shape_error_m": shape, "baseline_stages_s": bres["timings_s"],
-           "commands": {name: " ".join(map(str, cmd)) for name, cmd in configs + [("baseline", base_cmd)]}}
+           "shape_error_m": shape, "baseline_stages_s": bres["timings_s"], "split": split,
+           "commands": {name: " && ".join(" ".join(map(str, c)) for c in cmds)
+                        for name, cmds in configs + [("baseline", [base_cmd])]}}
     Path(a.json).write_text(json.dumps(out, indent=1))
     print(f"wrote {a.json}")
 

@@ -120,7 +120,22 @@ pub fn solve(object: &[Point<B>], image: &[ImagePoint]) -> Result<PoseSolution, 
     if object.len() == 3 {
         return Err(PoseError::Ambiguous);
     }
-    let frame = principal_frame(object);
+    solve_in(object, image, &principal_frame(object))
+}
+
+/// Whether a start (or solution) of cost `other` is a contender next to one of cost `best`: the
+/// rule by which [`solve`] refines a second start, and by which [`SensorSet::solve_warm`]
+/// leaves a warm pose whose flip is a contender to it.
+fn contender(other: f64, best: f64, sensors: usize) -> bool {
+    other <= AMBIGUITY_RATIO * best + 1e-24 * sensors as f64
+}
+
+/// [`solve`] after its input checks, with the sensors' principal frame known.
+fn solve_in(
+    object: &[Point<B>],
+    image: &[ImagePoint],
+    frame: &(Vector3<f64>, Matrix3<f64>, Vector3<f64>),
+) -> Result<PoseSolution, PoseError> {
     let ext = frame.2;
     if ext[1] <= 1e-9 * ext[0].max(1e-300) {
         return Err(PoseError::Degenerate);
@@ -128,13 +143,13 @@ pub fn solve(object: &[Point<B>], image: &[ImagePoint]) -> Result<PoseSolution, 
     // At most two starts, kept on the stack (no allocation per sample on the planar path).
     let mut starts = [Pose::identity(); 2];
     let count = if ext[2] <= PLANAR_THICKNESS * ext[0] {
-        let c = ippe::candidates_in(object, image, &frame)?;
+        let c = ippe::candidates_in(object, image, frame)?;
         let costs = [lm::cost(&c[0], object, image), lm::cost(&c[1], object, image)];
         let (best, other) = if costs[0] <= costs[1] { (0, 1) } else { (1, 0) };
         starts = [c[best], c[other]];
         // The flipped solution is only a contender when it explains the images about as well;
         // refining a clearly worse start costs a dozen iterations for nothing.
-        if costs[other] <= AMBIGUITY_RATIO * costs[best] + 1e-24 * object.len() as f64 {
+        if contender(costs[other], costs[best], object.len()) {
             2
         } else {
             1
@@ -157,11 +172,143 @@ pub fn solve(object: &[Point<B>], image: &[ImagePoint]) -> Result<PoseSolution, 
         match c.len() {
             0 => 0,
             1 => 1,
-            _ if c[1].0 <= AMBIGUITY_RATIO * c[0].0 + 1e-24 * object.len() as f64 => 2,
+            _ if contender(c[1].0, c[0].0, object.len()) => 2,
             _ => 1,
         }
     };
     best_refined(object, image, &starts[..count], &LmOptions::default())
+}
+
+/// Largest [`BToC::distance_to`] by which a warm-started LM may move from its start and still
+/// be taken ([`SensorSet::solve_warm`]): ~3° plus 5 % of the distance. The paper scene's poses
+/// move at most 0.015 from one sample to the next, and a start predicted from the two before is
+/// far nearer; a longer way means the frame jumped, and a pose found that far from the start
+/// may sit in another basin of the cost than the one the cold solve's start would reach.
+pub const WARM_REACH: f64 = 0.05;
+
+/// One set of sensors (frame B) and what the pose solve derives from it alone: its principal
+/// frame (centroid, axes, extents), which decides between the planar and the general start and
+/// gives the plane's normal. A swivel run solves thousands of samples of the same set; the
+/// eigen-decomposition behind the frame was a seventh of a cold solve.
+#[derive(Debug, Clone)]
+pub struct SensorSet {
+    object: Vec<Point<B>>,
+    /// `None` when a position is not finite (every solve then fails its input check).
+    frame: Option<(Vector3<f64>, Matrix3<f64>, Vector3<f64>)>,
+}
+
+impl SensorSet {
+    pub fn new(object: &[Point<B>]) -> SensorSet {
+        let finite = object.iter().all(|s| s.is_finite());
+        SensorSet {
+            object: object.to_vec(),
+            frame: (finite && !object.is_empty()).then(|| principal_frame(object)),
+        }
+    }
+
+    /// The sensors, in the order the image points must come in.
+    pub fn object(&self) -> &[Point<B>] {
+        &self.object
+    }
+
+    /// Whether the sensors lie in a plane ([`PLANAR_THICKNESS`]): the planar start, and the flip
+    /// ambiguity that [`SensorSet::solve_warm`] checks.
+    pub fn is_planar(&self) -> bool {
+        self.frame
+            .is_some_and(|(_, _, ext)| ext[2] <= PLANAR_THICKNESS * ext[0])
+    }
+
+    /// [`solve`] of these sensors, bit for bit.
+    pub fn solve(&self, image: &[ImagePoint]) -> Result<PoseSolution, PoseError> {
+        let object = &self.object[..];
+        check_inputs(object, image)?;
+        if object.len() == 3 {
+            return Err(PoseError::Ambiguous);
+        }
+        solve_in(object, image, self.frame.as_ref().ok_or(PoseError::NotFinite)?)
+    }
+
+    /// The pose by LM from `start` alone (a prediction from the previous samples), or `None`
+    /// when it cannot be taken for the pose [`SensorSet::solve`] finds: the caller then solves
+    /// from scratch.
+    ///
+    /// Why: a cold solve spends about half its time on the closed-form start (homography, IPPE,
+    /// both candidates' costs); from a good prediction LM needs no more iterations than from
+    /// IPPE. Both runs of LM end at the same least-squares minimum, each within its stopping
+    /// tolerance: not the same bits (on the paper scene the swivel points differ by up to
+    /// 1.1e-9 m, as much as two runs of LM iterated until the cost stops falling, from the two,
+    /// differ from each other: the cost is flat to rounding over that much in the frame's
+    /// weakest direction).
+    ///
+    /// What could make them different minima is refused:
+    ///
+    /// * sensors not in a plane: the general start picks among P3P candidates by the cost of all
+    ///   sensors, and nothing as cheap tells which one it would have taken (left to the cold
+    ///   solve);
+    /// * LM not converged (infinite residual, iteration limit), or moved farther than
+    ///   [`WARM_REACH`] from the start (a jump: another basin may be nearer);
+    /// * the flip: a planar pose has a mirror image that images the plane the same to first
+    ///   order (IPPE's second solution). The cold solve refines that one too when its cost is
+    ///   within [`AMBIGUITY_RATIO`] of the better start's; here the mirror image of the warm
+    ///   pose is costed by the same rule, and a contender leaves the choice to the cold solve.
+    ///   On the paper scene that sends 1.9 % of samples to the cold solve. The rule is not the
+    ///   cold solve's own (that one compares two unrefined starts): of the paper scene's warm
+    ///   poses taken, 0.6 % are of samples where the cold solve refines both starts, and in
+    ///   none of them does the other branch's refined pose beat the warm one.
+    pub fn solve_warm(&self, image: &[ImagePoint], start: &BToC) -> Option<PoseSolution> {
+        let object = &self.object[..];
+        check_inputs(object, image).ok()?;
+        if object.len() < 4 || !self.is_planar() {
+            return None;
+        }
+        let opts = LmOptions::default();
+        let sol = refine(object, image, start, &opts);
+        if !sol.rms.is_finite() || sol.iterations >= opts.max_iterations {
+            return None;
+        }
+        // `distance_to` with the angle from the chord, ‖R − R'‖_F = 2√2 sin(θ/2) ≈ √2 θ (within
+        // 1e-4 of θ at the reach), not the logarithm of SO(3): that was 8 % of a warm solve.
+        let turn = (sol.pose.matrix() - start.matrix()).norm() / std::f64::consts::SQRT_2;
+        let scale = sol
+            .pose
+            .translation
+            .norm()
+            .max(start.translation.norm())
+            .max(1e-12);
+        if turn + (sol.pose.translation - start.translation).norm() / scale > WARM_REACH {
+            return None;
+        }
+        let (c, e, _) = self.frame?;
+        let mirror = flipped(&sol.pose, &c, &e.column(2).into_owned(), object, image)?;
+        let n = object.len();
+        let cost = sol.rms * sol.rms * n as f64;
+        (!contender(lm::cost(&mirror, object, image), cost, n)).then_some(sol)
+    }
+}
+
+/// The planar pose's mirror image: the pose imaging the sensors' plane (centroid `c`, unit
+/// normal `normal`, both in B) as `pose` does to first order, IPPE's second solution. Seen along
+/// the ray `v` to the centroid, the two solutions differ by the sign of the plane axes'
+/// components along `v`, so `R' = (I − 2vvᵀ) R (I − 2nnᵀ)`; the translation is then the
+/// least-squares one for `R'`, as IPPE makes its candidates' (keeping the centroid in place
+/// instead left the mirror image twice as costly as IPPE's candidate).
+fn flipped(
+    pose: &BToC,
+    c: &Vector3<f64>,
+    normal: &Vector3<f64>,
+    object: &[Point<B>],
+    image: &[ImagePoint],
+) -> Option<BToC> {
+    let r = pose.matrix();
+    let v = (r * c + pose.translation).normalize();
+    let mirror = Matrix3::identity() - 2.0 * v * v.transpose();
+    let reflect = Matrix3::identity() - 2.0 * normal * normal.transpose();
+    let rf = mirror * r * reflect;
+    // Two reflections: a rotation to rounding.
+    Some(BToC::from_matrix_unchecked(
+        rf,
+        ippe::translation_for(&rf, object, image)?,
+    ))
 }
 
 /// All-sensor pose by LM from `start` alone (warm start from the previous sample).
@@ -206,9 +353,12 @@ pub fn solve_near(
 /// the closed-form fallback the polish is kept, as before. `None` where [`solve_near`] gives no
 /// pose with a finite residual.
 pub(crate) fn triplet_near(o: &[Point<B>; 3], m: &[ImagePoint; 3], reference: &BToC) -> Option<BToC> {
-    if let Some(p) = p3p::nearest_from(o, m, reference) {
-        return Some(p);
-    }
+    p3p::nearest_from(o, m, reference).or_else(|| closed_form_near(o, m, reference))
+}
+
+/// The closed form's solution nearest to `reference`, polished by LM: [`triplet_near`] where
+/// Newton gives no certified pose.
+pub(crate) fn closed_form_near(o: &[Point<B>; 3], m: &[ImagePoint; 3], reference: &BToC) -> Option<BToC> {
     let best = p3p::solve_nearest(o, m, reference)?;
     let sol = refine(o, m, &best, &LmOptions::default());
     sol.rms.is_finite().then_some(sol.pose)
@@ -247,6 +397,16 @@ pub(crate) mod testdata {
 
     pub fn images(pose: &BToC, object: &[Point<B>]) -> Vec<ImagePoint> {
         object.iter().map(|s| pose.project(s)).collect()
+    }
+
+    /// [`images`] with each coordinate off by up to `noise` (1.7e-5: 10 µrad RMS).
+    pub fn noisy_images(pose: &BToC, object: &[Point<B>], noise: f64, rng: &mut Lcg) -> Vec<ImagePoint> {
+        object
+            .iter()
+            .map(|s| {
+                pose.project(s) + nalgebra::Vector2::new(rng.range(-noise, noise), rng.range(-noise, noise))
+            })
+            .collect()
     }
 
     pub fn pose_error(a: &BToC, b: &BToC) -> f64 {
@@ -326,10 +486,7 @@ mod tests {
         // Coplanar (IPPE start) and non-coplanar (P3P start) sensors.
         for object in (0..400).map(|k| if k < 200 { square_frame() } else { cube_frame() }) {
             let truth = random_pose(&mut rng);
-            let image: Vec<_> = images(&truth, &object)
-                .into_iter()
-                .map(|m| m + nalgebra::Vector2::new(rng.range(-1.7e-5, 1.7e-5), rng.range(-1.7e-5, 1.7e-5)))
-                .collect();
+            let image = noisy_images(&truth, &object, 1.7e-5, &mut rng);
             let sol = solve(&object, &image).unwrap();
             let reference = refine(&object, &image, &truth, &LmOptions::default());
             assert!(
@@ -355,6 +512,79 @@ mod tests {
         let sol = solve_from(&object, &image, &previous).unwrap();
         assert!(pose_error(&sol.pose, &truth) < 1e-12);
         assert!(sol.iterations <= 6, "{}", sol.iterations);
+    }
+
+    /// A kept sensor set solves as `solve` does, bit for bit, exact and noisy, planar and not.
+    #[test]
+    fn a_sensor_set_solves_as_solve_does() {
+        let mut rng = Lcg(29);
+        for (k, object) in [square_frame(), cube_frame()].into_iter().enumerate() {
+            let set = SensorSet::new(&object);
+            assert_eq!(set.is_planar(), k == 0);
+            for i in 0..100 {
+                let truth = random_pose(&mut rng);
+                let noise = if i % 2 == 0 { 0.0 } else { 1.7e-5 };
+                let image = noisy_images(&truth, &object, noise, &mut rng);
+                assert_eq!(set.solve(&image), solve(&object, &image));
+            }
+        }
+        let mut bad = square_frame();
+        bad[2].coords.y = f64::NAN;
+        let image = images(&random_pose(&mut Lcg(1)), &square_frame());
+        assert_eq!(SensorSet::new(&bad).solve(&image), Err(PoseError::NotFinite));
+    }
+
+    /// From a start near the truth the warm solve gives the cold solve's least-squares pose;
+    /// from the mirror-image branch (IPPE's other candidate), from a start too far away, for
+    /// sensors not in a plane, and where the view makes the mirror image a contender (the plane
+    /// far away and nearly face-on), it refuses.
+    #[test]
+    fn a_warm_start_is_taken_only_where_the_cold_solve_would_agree() {
+        let mut rng = Lcg(37);
+        let object = square_frame();
+        let set = SensorSet::new(&object);
+        let (mut taken, mut mirrored) = (0, 0);
+        for _ in 0..200 {
+            let truth = random_pose(&mut rng);
+            let image = noisy_images(&truth, &object, 1.7e-5, &mut rng);
+            let cold = solve(&object, &image).unwrap();
+            let near = nudged(
+                &truth,
+                Vector3::new(0.01, -0.005, 0.008),
+                Vector3::new(0.004, 0.002, -0.003),
+            );
+            if let Some(warm) = set.solve_warm(&image, &near) {
+                taken += 1;
+                assert!(pose_error(&warm.pose, &cold.pose) < 1e-8);
+            }
+            let far = nudged(&truth, Vector3::new(0.1, 0.0, 0.0), Vector3::zeros());
+            assert!(set.solve_warm(&image, &far).is_none());
+            // The candidate farther from the truth is the mirror image.
+            let c = ippe::candidates(&object, &image).unwrap();
+            let mirror = if pose_error(&c[0], &truth) > pose_error(&c[1], &truth) {
+                c[0]
+            } else {
+                c[1]
+            };
+            if pose_error(&mirror, &truth) > 0.05 {
+                mirrored += 1;
+                assert!(set.solve_warm(&image, &mirror).is_none());
+            }
+        }
+        assert!(taken >= 190 && mirrored > 100, "{taken} {mirrored}");
+        // Face-on, 8 m away, with the same noise: the mirror image explains the images about as
+        // well.
+        let truth = Pose::from_matrix_unchecked(
+            crate::so3::exp(&Vector3::new(0.0, 0.02, 0.0)),
+            Vector3::new(-0.15, -0.15, 8.0),
+        );
+        let image = noisy_images(&truth, &object, 1.7e-5, &mut rng);
+        assert!(set.solve_warm(&image, &truth).is_none());
+        let cube = cube_frame();
+        let truth = random_pose(&mut rng);
+        assert!(SensorSet::new(&cube)
+            .solve_warm(&images(&truth, &cube), &truth)
+            .is_none());
     }
 
     #[test]

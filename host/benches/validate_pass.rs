@@ -2,14 +2,18 @@
 //! runs through the per-sample pose path (all-sensor pose, the paper's triplet estimate), with
 //! the calibrated frame's measured and design positions as `lighthouse validate` does, against
 //! the previous implementation of that path (`benches/previous/`, kept verbatim) in the same
-//! run on the same samples. Before timing, both are checked to give the same all-sensor poses
-//! (bits) and the same triplet points to rounding (1e-12 m).
+//! run on the same samples. Before timing, both are checked to give the same results: with
+//! every pose solved from scratch the same all-sensor poses (bits); with warm starts (the
+//! default) the same least-squares poses to 1e-8 m (see below); the same triplet points to
+//! rounding (1e-12 m) either way.
 //!
 //! `cargo bench -p lighthouse --bench validate_pass` (criterion reports time per sample as
 //! throughput: elements are samples).
 //!
 //! * `swivel paths (current)` / `swivel paths, previous implementation (baseline)`: the pose
 //!   path alone, on image samples made once;
+//! * `swivel paths, every pose from scratch`: the current path without warm starts, to show
+//!   what they save;
 //! * `swivel paths without the triplet estimate`: the all-sensor poses alone, to show where
 //!   the time goes (not the same output: no `sigma_triplets`);
 //! * `validate_decoded`: the whole pass from decoded runs (samples, factory calibration, image
@@ -81,31 +85,58 @@ fn bench(c: &mut Criterion) {
         })
         .collect();
     let samples: usize = legs.iter().map(|l| l.images.len()).sum();
-    // The same results, or the comparison means nothing. The all-sensor poses are the same
-    // code in both: times, points, residuals and skips the same bits. The triplet poses now
-    // come from Newton started at the all-sensor pose (`p3p::nearest_from`), the previous ones
-    // from the closed form and LM: the same solutions to rounding, so the triplet points may
-    // differ by rounding only (~1e-15 m; 1e-12 m allowed).
+    // The same results, or the comparison means nothing. Every pose from scratch, the
+    // all-sensor poses are the same code in both: times, points, residuals and skips the same
+    // bits. Warm-started (the default), LM ends at the same least-squares minimum from another
+    // start, within its stopping rule rather than in the same bits: measured 1.1e-9 m at the
+    // swivel point, as far as two runs of LM iterated until the cost stops falling (from the
+    // cold and from the warm pose) are from each other, because the cost is flat to rounding
+    // over that much in the frame's weakest direction; 1e-8 m allowed, residuals to 1e-6
+    // (relative). The triplet poses come from Newton started at the all-sensor pose
+    // (`p3p::Triangle::nearest`), the previous ones from the closed form and LM: exact triplet
+    // solutions both, whichever all-sensor pose picked them, so the triplet points may differ
+    // by rounding only (~1e-14 m; 1e-12 m allowed).
+    let cold = PathOptions {
+        warm_start: false,
+        ..PathOptions::default()
+    };
     let now = all_paths(&legs, swivel_path);
     let before = all_paths(&legs, previous::swivel_path);
+    let now_cold = paths_with(&legs, swivel_path, &cold);
     assert_eq!(now.len(), before.len());
-    let mut worst = 0.0f64;
-    for (a, b) in now.iter().zip(&before) {
+    let (mut worst, mut worst_warm, mut worst_rms) = (0.0f64, 0.0f64, 0.0f64);
+    for ((a, c), b) in now.iter().zip(&now_cold).zip(&before) {
         assert_eq!(
-            (&a.times, &a.points, &a.rms, a.skipped),
+            (&c.times, &c.points, &c.rms, c.skipped),
             (&b.times, &b.points, &b.rms, b.skipped),
-            "the all-sensor poses differ from the previous path's"
+            "the all-sensor poses from scratch differ from the previous path's"
         );
-        assert_eq!(a.triplet_points.len(), b.triplet_points.len());
-        for (p, q) in a.triplet_points.iter().zip(&b.triplet_points) {
-            worst = worst.max(p.distance(q));
+        assert_eq!((&a.times, a.skipped), (&b.times, b.skipped));
+        for (p, q) in a.points.iter().zip(&b.points) {
+            worst_warm = worst_warm.max(p.distance(q));
+        }
+        for (x, y) in a.rms.iter().zip(&b.rms) {
+            worst_rms = worst_rms.max((x - y).abs() / y);
+        }
+        for path in [a, c] {
+            assert_eq!(path.triplet_points.len(), b.triplet_points.len());
+            for (p, q) in path.triplet_points.iter().zip(&b.triplet_points) {
+                worst = worst.max(p.distance(q));
+            }
         }
     }
+    assert!(
+        worst_warm < 1e-8 && worst_rms < 1e-6,
+        "warm-started poses {worst_warm:e} m (residuals {worst_rms:e}) from the previous path's"
+    );
     assert!(
         worst < 1e-12,
         "triplet points {worst:e} m from the previous path's"
     );
+    eprintln!("largest difference of a warm-started swivel point from the previous path's: {worst_warm:e} m (residual {worst_rms:e}, relative)");
     eprintln!("largest difference of a triplet point from the previous path's: {worst:e} m");
+    let colds: usize = now.iter().map(|p| p.cold).sum();
+    eprintln!("all-sensor poses solved from scratch with warm starts on: {colds}");
     let poses: usize = now.iter().map(|p| p.points.len()).sum();
     eprintln!("paper scene: {samples} samples, {poses} poses (measured and design positions)");
 
@@ -120,8 +151,11 @@ fn bench(c: &mut Criterion) {
     g.bench_function("swivel paths, previous implementation (baseline)", |b| {
         b.iter(|| all_paths(black_box(&legs), previous::swivel_path))
     });
-    // Where the time goes: the paper's triplet estimate (four P3P poses and their LM per sample
-    // and position set) against the all-sensor pose alone (`validate --no-triplets`).
+    g.bench_function("swivel paths, every pose from scratch (warm_start: false)", |b| {
+        b.iter(|| paths_with(black_box(&legs), swivel_path, &cold))
+    });
+    // Where the time goes: the paper's triplet estimate (four P3P poses per sample and position
+    // set) against the all-sensor pose alone (`validate --no-triplets`).
     let no_triplets = PathOptions {
         triplets: false,
         ..PathOptions::default()

@@ -82,7 +82,7 @@ fn decompose(v: &Vector2<f64>, j: &Matrix2<f64>) -> Option<[Matrix3<f64>; 2]> {
 /// Out of line: inlined into [`candidates_in`] (its only caller) it made the compiler build the
 /// two candidates on the stack and copy them out, a net loss measured on the pose bench.
 #[inline(never)]
-fn translation_for(
+pub(crate) fn translation_for(
     rotation: &Matrix3<f64>,
     object: &[Point<B>],
     image: &[ImagePoint],

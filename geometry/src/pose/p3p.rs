@@ -215,21 +215,29 @@ fn polish_depths(mut l: [f64; 3], c: [f64; 3], a: [f64; 3]) -> [f64; 3] {
     l
 }
 
+/// An orthonormal frame of a triangle (first edge, in-plane normal to it, plane normal) and its
+/// centroid: the half of [`align`] that depends on one triangle only, so that a sensor triangle
+/// imaged thousands of times has it computed once ([`Triangle`]).
+fn triangle_frame(t: &[Vector3<f64>; 3]) -> Option<(Matrix3<f64>, Vector3<f64>)> {
+    let e1 = (t[1] - t[0]).try_normalize(1e-300)?;
+    let e3 = e1.cross(&(t[2] - t[0])).try_normalize(1e-300)?;
+    let e2 = e3.cross(&e1);
+    Some((Matrix3::from_columns(&[e1, e2, e3]), (t[0] + t[1] + t[2]) / 3.0))
+}
+
+/// The rigid transform taking the triangle of frame `fb` (in B) onto triangle `c` (in C; exact
+/// when they are congruent).
+fn align_from(fb: &(Matrix3<f64>, Vector3<f64>), c: &[Vector3<f64>; 3]) -> Option<BToC> {
+    let fc = triangle_frame(c)?;
+    let r = fc.0 * fb.0.transpose();
+    // Two orthonormal frames: a rotation to rounding.
+    Some(BToC::from_matrix_unchecked(r, fc.1 - r * fb.1))
+}
+
 /// The rigid transform taking triangle `b` (in B) onto triangle `c` (in C; exact when they are
 /// congruent).
 fn align(b: &[Vector3<f64>; 3], c: &[Vector3<f64>; 3]) -> Option<BToC> {
-    let frame = |t: &[Vector3<f64>; 3]| -> Option<Matrix3<f64>> {
-        let e1 = (t[1] - t[0]).try_normalize(1e-300)?;
-        let e3 = e1.cross(&(t[2] - t[0])).try_normalize(1e-300)?;
-        let e2 = e3.cross(&e1);
-        Some(Matrix3::from_columns(&[e1, e2, e3]))
-    };
-    let (fb, fc) = (frame(b)?, frame(c)?);
-    let r = fc * fb.transpose();
-    let cb = (b[0] + b[1] + b[2]) / 3.0;
-    let cc = (c[0] + c[1] + c[2]) / 3.0;
-    // Two orthonormal frames: a rotation to rounding.
-    Some(BToC::from_matrix_unchecked(r, cc - r * cb))
+    align_from(&triangle_frame(b)?, c)
 }
 
 /// The quartic of a P3P problem and what turns its roots into poses.
@@ -254,8 +262,23 @@ impl Setup {
             return None;
         }
         // Work with d₁₃ = 1 so the quartic's coefficients are O(1).
-        let (a12, a13, a23) = (d2(0, 1) / scale, 1.0, d2(1, 2) / scale);
-        let (c12, c13, c23) = (y[0].dot(&y[1]), y[0].dot(&y[2]), y[1].dot(&y[2]));
+        let a = [d2(0, 1) / scale, 1.0, d2(1, 2) / scale];
+        let c = [y[0].dot(&y[1]), y[0].dot(&y[2]), y[1].dot(&y[2])];
+        Some(Setup::from_parts(y, object, scale, a, c))
+    }
+
+    /// The quartic from the rays `y`, the sensors, `d₁₃²` (`scale`), the squared sides over it
+    /// (`a`) and the rays' cosines (`c`), as [`Setup::new`] computes them: for a caller that
+    /// has them already ([`Triangle::nearest`]).
+    fn from_parts(
+        y: [Vector3<f64>; 3],
+        object: [Vector3<f64>; 3],
+        scale: f64,
+        a: [f64; 3],
+        c: [f64; 3],
+    ) -> Setup {
+        let [a12, a13, a23] = a;
+        let [c12, c13, c23] = c;
         let g = [1.0, -2.0 * c13, 1.0]; // 1 + v² − 2 c₁₃ v
         let k = a12 - a23;
         let num = [-a13 + k, -2.0 * c13 * k, a13 + k]; // u = num / den
@@ -269,16 +292,16 @@ impl Setup {
         for i in 0..5 {
             quartic[i] = a13 * (nn[i] - 2.0 * c12 * nd[i] + dd[i]) - a12 * gdd[i];
         }
-        Some(Setup {
+        Setup {
             y,
             object,
             scale,
-            a: [a12, a13, a23],
-            c: [c12, c13, c23],
+            a,
+            c,
             num,
             den,
             quartic,
-        })
+        }
     }
 
     /// The unpolished depths of root `v`, `None` where the root is inadmissible.
@@ -439,8 +462,10 @@ fn inverse3(j: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     if !invertible {
         return None;
     }
-    // The rows of the inverse are the cross products over the determinant.
-    Some(Matrix3::from_rows(&[c0.transpose(), c1.transpose(), c2.transpose()]) / det)
+    // The rows of the inverse are the cross products over the determinant: times its
+    // reciprocal, one division rather than nine (Newton on the triplets' depths inverts three or
+    // four of these per triplet; the inverse differs by rounding).
+    Some(Matrix3::from_rows(&[c0.transpose(), c1.transpose(), c2.transpose()]) * (1.0 / det))
 }
 
 /// Largest absolute row sum: the ∞-norm of a matrix.
@@ -489,98 +514,157 @@ fn norm_inf(m: &Matrix3<f64>) -> f64 {
 /// merges), the two differ: this one is then an exact solution nearer to the reference than
 /// any the closed form found (the test counts such cases; none in the paper scene).
 pub fn nearest_from(object: &[Point<B>; 3], image: &[ImagePoint; 3], reference: &BToC) -> Option<BToC> {
+    let triangle = Triangle::new(object)?;
     let y = image.map(|m| m.ray().coords);
-    let s = object.map(|p| p.coords);
-    let d2 = |i: usize, j: usize| (s[i] - s[j]).norm_squared();
-    // Depths in units of d₁₃, as in `Setup`, so that the equations are O(1).
-    let scale = d2(0, 2);
-    if !(scale > 0.0 && scale.is_finite()) {
-        return None;
-    }
-    let sc = scale.sqrt();
-    let a = [d2(0, 1) / scale, 1.0, d2(1, 2) / scale];
     let c = [y[0].dot(&y[1]), y[0].dot(&y[2]), y[1].dot(&y[2])];
-    let m = 2.0 * (1.0 + c[0].abs().max(c[1].abs()).max(c[2].abs()));
-    let (r0, t0) = (reference.matrix(), reference.translation);
-    let at_ref = s.map(|p| r0 * p + t0);
-    // The reference's sensors projected onto the rays: the start.
-    let mut l = [0, 1, 2].map(|i| at_ref[i].dot(&y[i]) / sc);
-    let mut converged = false;
-    for _ in 0..NEWTON_STEPS {
-        if !l.iter().all(|x| *x > 0.0 && x.is_finite()) {
+    let at_ref = triangle.s.map(|p| reference.matrix() * p + reference.translation);
+    triangle.nearest(&y, &c, &at_ref, reference)
+}
+
+/// The sensor side of [`nearest_from`]: what depends on the three sensors alone (their sides,
+/// reach and the frame [`align`] maps from), computed once per triangle, because the triplet
+/// estimate of a swivel run solves the same few triangles for every sample. [`Triangle::nearest`]
+/// takes the sample's side (rays, their cosines, the reference's sensors) from a caller that
+/// shares it between the triangles of a sample.
+#[derive(Debug, Clone, Copy)]
+pub struct Triangle {
+    s: [Vector3<f64>; 3],
+    /// `d₁₃²`: depths are in units of `d₁₃`, as in `Setup`, so that the equations are O(1).
+    scale: f64,
+    /// `d₁₃`.
+    sc: f64,
+    /// The squared sides over `d₁₃²`, pairs (0,1), (0,2), (1,2).
+    a: [f64; 3],
+    /// `maxᵢ‖sᵢ‖`.
+    reach: f64,
+    frame: (Matrix3<f64>, Vector3<f64>),
+}
+
+impl Triangle {
+    /// `None` for a degenerate triangle (coincident or collinear sensors), which has no pose.
+    pub fn new(object: &[Point<B>; 3]) -> Option<Triangle> {
+        let s = object.map(|p| p.coords);
+        let d2 = |i: usize, j: usize| (s[i] - s[j]).norm_squared();
+        let scale = d2(0, 2);
+        if !(scale > 0.0 && scale.is_finite()) {
             return None;
         }
-        let (f, j, _) = sides(&l, &c, &a);
+        Some(Triangle {
+            s,
+            scale,
+            sc: scale.sqrt(),
+            a: [d2(0, 1) / scale, 1.0, d2(1, 2) / scale],
+            reach: s.iter().map(|p| p.norm()).fold(0.0, f64::max),
+            frame: triangle_frame(&s)?,
+        })
+    }
+
+    /// [`nearest_from`] given the unit rays `y` of the three image points, their cosines `c`
+    /// (pairs (0,1), (0,2), (1,2)) and the sensors mapped by the reference (`at_ref`).
+    pub fn nearest(
+        &self,
+        y: &[Vector3<f64>; 3],
+        c: &[f64; 3],
+        at_ref: &[Vector3<f64>; 3],
+        reference: &BToC,
+    ) -> Option<BToC> {
+        let (s, a, scale, sc) = (&self.s, &self.a, self.scale, self.sc);
+        let m = 2.0 * (1.0 + c[0].abs().max(c[1].abs()).max(c[2].abs()));
+        let (r0, t0) = (reference.matrix(), reference.translation);
+        // The reference's sensors projected onto the rays: the start.
+        let mut l = [0, 1, 2].map(|i| at_ref[i].dot(&y[i]) / sc);
+        let mut converged = false;
+        for _ in 0..NEWTON_STEPS {
+            if !l.iter().all(|x| *x > 0.0 && x.is_finite()) {
+                return None;
+            }
+            let (f, j, _) = sides(&l, c, a);
+            let inv = inverse3(&j)?;
+            let step = inv * Vector3::from(f);
+            l = [l[0] - step[0], l[1] - step[1], l[2] - step[2]];
+            // Newton's error after a step `e` is about βM‖e‖²/2: stop when that is at rounding.
+            let e = step.amax();
+            if norm_inf(&inv) * m * e * e <= 1e-14 * l[0].abs().max(l[1].abs()).max(l[2].abs()) {
+                converged = true;
+                break;
+            }
+        }
+        if !converged || !l.iter().all(|x| *x > 0.0 && x.is_finite()) {
+            return None;
+        }
+        let pts = [0, 1, 2].map(|i| y[i] * (l[i] * sc));
+        let pose = align_from(&self.frame, &pts).filter(|p| p.matrix().iter().all(|x| x.is_finite()))?;
+        // `pose.distance_to(reference)` without the logarithm of SO(3) it takes the angle from:
+        // ‖R − R_ref‖_F = 2√2 sin(θ/2) gives the same angle (to rounding, which the margin covers).
+        let half = (0.5 * (pose.matrix() - r0).norm() / std::f64::consts::SQRT_2).min(1.0);
+        let rotation = 2.0 * asin_above(half);
+        let t0_norm = t0.norm();
+        let span = t0_norm.max(pose.translation.norm()).max(1e-12);
+        let near = rotation + (pose.translation - t0).norm() / span + CERTIFY_MARGIN;
+        let reach = self.reach;
+        let tau = t0_norm.max(1e-12);
+        // A solution that puts some sensor `g` from where the reference puts it is at least this
+        // far from the reference (see above).
+        let far = |g: f64| g / reach.max(g + tau);
+        // The separation bound at the final depths: cheap, and enough when the reference is near.
+        let (f, j, round) = sides(&l, c, a);
         let inv = inverse3(&j)?;
-        let step = inv * Vector3::from(f);
-        l = [l[0] - step[0], l[1] - step[1], l[2] - step[2]];
-        // Newton's error after a step `e` is about βM‖e‖²/2: stop when that is at rounding.
-        let e = step.amax();
-        if norm_inf(&inv) * m * e * e <= 1e-14 * l[0].abs().max(l[1].abs()).max(l[2].abs()) {
-            converged = true;
-            break;
+        let beta = norm_inf(&inv);
+        let r = (0..3).map(|k| f[k].abs() + round[k]).fold(0.0, f64::max);
+        let disc = 1.0 - 4.0 * beta * beta * m * r;
+        if disc > 0.0 {
+            // 1 % below the bound for the rounding of β itself.
+            let rho = 0.99 * (1.0 + disc.sqrt()) / (2.0 * beta * m) * sc;
+            let moved = (0..3).map(|i| (pts[i] - at_ref[i]).norm()).fold(0.0, f64::max);
+            if rho - moved > 0.0 && far(rho - moved) > near {
+                return Some(pose);
+            }
         }
+        // Otherwise the other solutions themselves: the quartic's other roots (the closed form's
+        // candidates, and more), from the cubic left by dividing out this one.
+        let setup = Setup::from_parts(*y, *s, scale, *a, *c);
+        let others = other_roots(&setup.quartic, l[2] / l[0])?;
+        for &v in others.iter().flatten() {
+            if v <= 0.0 {
+                continue; // no candidate: a depth ratio is positive
+            }
+            let dv = setup.den[0] + setup.den[1] * v;
+            if dv.abs() < 1e-12 {
+                return None;
+            }
+            let u = (setup.num[0] + setup.num[1] * v + setup.num[2] * v * v) / dv;
+            if u <= 0.0 {
+                continue;
+            }
+            let l1 = (1.0 / (1.0 + v * v - 2.0 * c[1] * v)).sqrt();
+            let depth = [l1, u * l1, v * l1];
+            let g = (0..3)
+                .map(|i| (y[i] * (depth[i] * sc) - at_ref[i]).norm())
+                .fold(0.0, f64::max);
+            // 1e-6 relative for the rounding of the cubic's roots.
+            let farther = far(g * (1.0 - 1e-6)) > near;
+            if !farther {
+                return None;
+            }
+        }
+        Some(pose)
     }
-    if !converged || !l.iter().all(|x| *x > 0.0 && x.is_finite()) {
-        return None;
+}
+
+/// An upper bound of `asin(x)` (to rounding) for `x` in [0, 1], within 2e-4 (relative) of it
+/// below 0.5: the angle in [`Triangle::nearest`]'s distance to the reference, where only an
+/// upper bound is needed (a larger distance can only refuse a certificate) and `asin` cost more
+/// than the rest of that distance. `asin(x)/x = 1 + x²/6 + 3x⁴/40 + …` has positive
+/// coefficients, so `(asin(x)/x − 1 − x²/6)/x⁴` grows with `x`; at 0.5 it is 0.0885, below the
+/// 0.09 taken here.
+#[inline]
+fn asin_above(x: f64) -> f64 {
+    if x <= 0.5 {
+        let x2 = x * x;
+        x * (1.0 + x2 * (1.0 / 6.0 + 0.09 * x2))
+    } else {
+        x.asin()
     }
-    let pts = [0, 1, 2].map(|i| y[i] * (l[i] * sc));
-    let pose = align(&s, &pts).filter(|p| p.matrix().iter().all(|x| x.is_finite()))?;
-    // `pose.distance_to(reference)` without the logarithm of SO(3) it takes the angle from:
-    // ‖R − R_ref‖_F = 2√2 sin(θ/2) gives the same angle (to rounding, which the margin covers).
-    let rotation = 2.0
-        * (0.5 * (pose.matrix() - r0).norm() / std::f64::consts::SQRT_2)
-            .min(1.0)
-            .asin();
-    let span = t0.norm().max(pose.translation.norm()).max(1e-12);
-    let near = rotation + (pose.translation - t0).norm() / span + CERTIFY_MARGIN;
-    let reach = s.iter().map(|p| p.norm()).fold(0.0, f64::max);
-    let tau = t0.norm().max(1e-12);
-    // A solution that puts some sensor `g` from where the reference puts it is at least this
-    // far from the reference (see above).
-    let far = |g: f64| g / reach.max(g + tau);
-    // The separation bound at the final depths: cheap, and enough when the reference is near.
-    let (f, j, round) = sides(&l, &c, &a);
-    let inv = inverse3(&j)?;
-    let beta = norm_inf(&inv);
-    let r = (0..3).map(|k| f[k].abs() + round[k]).fold(0.0, f64::max);
-    let disc = 1.0 - 4.0 * beta * beta * m * r;
-    if disc > 0.0 {
-        // 1 % below the bound for the rounding of β itself.
-        let rho = 0.99 * (1.0 + disc.sqrt()) / (2.0 * beta * m) * sc;
-        let moved = (0..3).map(|i| (pts[i] - at_ref[i]).norm()).fold(0.0, f64::max);
-        if rho - moved > 0.0 && far(rho - moved) > near {
-            return Some(pose);
-        }
-    }
-    // Otherwise the other solutions themselves: the quartic's other roots (the closed form's
-    // candidates, and more), from the cubic left by dividing out this one.
-    let setup = Setup::new(object, image)?;
-    let others = other_roots(&setup.quartic, l[2] / l[0])?;
-    for &v in others.iter().flatten() {
-        if v <= 0.0 {
-            continue; // no candidate: a depth ratio is positive
-        }
-        let dv = setup.den[0] + setup.den[1] * v;
-        if dv.abs() < 1e-12 {
-            return None;
-        }
-        let u = (setup.num[0] + setup.num[1] * v + setup.num[2] * v * v) / dv;
-        if u <= 0.0 {
-            continue;
-        }
-        let l1 = (1.0 / (1.0 + v * v - 2.0 * c[1] * v)).sqrt();
-        let depth = [l1, u * l1, v * l1];
-        let g = (0..3)
-            .map(|i| (y[i] * (depth[i] * sc) - at_ref[i]).norm())
-            .fold(0.0, f64::max);
-        // 1e-6 relative for the rounding of the cubic's roots.
-        let farther = far(g * (1.0 - 1e-6)) > near;
-        if !farther {
-            return None;
-        }
-    }
-    Some(pose)
 }
 
 /// The real roots of `quartic / (v − root)` (ascending coefficients), from the cubic's closed
@@ -796,13 +880,9 @@ mod tests {
         assert!(shortcut > 50);
     }
 
-    /// What `pose::solve_near` gave for a triplet before [`nearest_from`]: the closed form's
-    /// nearest solution, polished by LM.
-    fn closed_form_near(obj: &[Point<B>; 3], img: &[ImagePoint; 3], reference: &BToC) -> Option<BToC> {
-        let p = solve_nearest(obj, img, reference)?;
-        let sol = crate::pose::refine(obj, img, &p, &crate::pose::LmOptions::default());
-        sol.rms.is_finite().then_some(sol.pose)
-    }
+    // What `pose::solve_near` gave for a triplet before `nearest_from`: the closed form's
+    // nearest solution, polished by LM.
+    use crate::pose::closed_form_near;
 
     /// The index of the candidate nearest to `p` (the first of equal distances).
     fn nearest_index(all: &[BToC], p: &BToC) -> Option<usize> {
@@ -830,10 +910,7 @@ mod tests {
             };
             let truth = random_pose(&mut rng);
             let noise = if k % 4 < 2 { 0.0 } else { 1.7e-5 };
-            let image: Vec<ImagePoint> = images(&truth, &object)
-                .into_iter()
-                .map(|m| m + nalgebra::Vector2::new(rng.range(-noise, noise), rng.range(-noise, noise)))
-                .collect();
+            let image = noisy_images(&truth, &object, noise, &mut rng);
             let kind = (k / 4) % 3;
             let reference = if kind == 0 {
                 crate::pose::solve(&object, &image).unwrap().pose
@@ -930,6 +1007,15 @@ mod tests {
     /// The rotation halfway along the geodesic from `a` to `b`.
     fn so3_mid(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
         crate::so3::exp(&(crate::so3::log(&(b * a.transpose())) * 0.5)) * a
+    }
+
+    #[test]
+    fn asin_above_is_an_upper_bound_close_to_asin() {
+        for i in 0..=10000 {
+            let x = i as f64 / 10000.0;
+            let (b, a) = (asin_above(x), x.asin());
+            assert!(b >= a * (1.0 - 2e-16) && b <= a * (1.0 + 2e-4), "{x}: {b} {a}");
+        }
     }
 
     #[test]

@@ -2,9 +2,11 @@
 //! of frame B (the swivel point) mapped by each, and the mean of those points after dropping the
 //! worst 25 % (the ones farthest from the plain mean).
 
-use super::{triplet_near, BToC, PoseError};
+use super::p3p::Triangle;
+use super::{closed_form_near, triplet_near, BToC, PoseError};
 use crate::frames::{Point, B, C};
 use crate::image::ImagePoint;
+use nalgebra::Vector3;
 
 /// Fraction of triplet points dropped by the paper's trimmed mean.
 pub const TRIM_FRACTION: f64 = 0.25;
@@ -25,16 +27,23 @@ pub fn combinations(n: usize) -> Vec<[usize; 3]> {
 /// Mean of `points` after dropping the `floor(fraction · n)` points farthest from their plain
 /// mean (one of four for the paper's four triplets). `None` for no points.
 pub fn trimmed_mean<F>(points: &[Point<F>], fraction: f64) -> Option<Point<F>> {
+    trimmed_mean_with(points, fraction, &mut Vec::new())
+}
+
+/// [`trimmed_mean`] sorting in `order` (cleared first), so that a caller running it per sample
+/// allocates nothing.
+fn trimmed_mean_with<F>(
+    points: &[Point<F>],
+    fraction: f64,
+    order: &mut Vec<(f64, usize)>,
+) -> Option<Point<F>> {
     let mean = Point::mean(points)?;
     let n = points.len();
     let drop = ((fraction.clamp(0.0, 1.0) * n as f64).floor() as usize).min(n - 1);
-    let mut by_dist: Vec<(f64, usize)> = points
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (p.distance(&mean), i))
-        .collect();
-    by_dist.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let keep = &by_dist[..n - drop];
+    order.clear();
+    order.extend(points.iter().enumerate().map(|(i, p)| (p.distance(&mean), i)));
+    order.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let keep = &order[..n - drop];
     let sum: nalgebra::Vector3<f64> = keep.iter().map(|&(_, i)| points[i].coords).sum();
     Some(Point::from_coords(sum / keep.len() as f64))
 }
@@ -64,35 +73,116 @@ pub fn triplet_poses(
 
 /// The paper's estimate of a frame-B point `point` in frame C: trimmed mean over triplets.
 ///
-/// The same as mapping `point` by every pose of [`triplet_poses`], without collecting the
-/// triplets and their poses first (this runs for every sample of a validation).
+/// The same as mapping `point` by every pose of [`triplet_poses`]; a swivel run, which asks
+/// this for thousands of samples of the same sensors, keeps a [`TripletSet`] instead.
 pub fn triplet_point(
     object: &[Point<B>],
     image: &[ImagePoint],
     reference: &BToC,
     point: &Point<B>,
 ) -> Result<Point<C>, PoseError> {
-    super::check_inputs(object, image)?;
-    let n = object.len();
-    let mut pts: Vec<Point<C>> = Vec::with_capacity(n * (n - 1) * (n - 2) / 6);
-    for i in 0..n {
-        for j in i + 1..n {
-            for k in j + 1..n {
-                let o = [object[i], object[j], object[k]];
-                let m = [image[i], image[j], image[k]];
-                if let Some(pose) = triplet_near(&o, &m, reference) {
-                    pts.push(pose.transform(point));
-                }
-            }
+    TripletSet::new(object).point(image, reference, point)
+}
+
+/// [`triplet_point`] for many samples of one sensor set.
+///
+/// Why: per triplet the pose's work splits into a part that depends on the three sensors alone
+/// (their sides and frame: [`Triangle`]), a part shared by every triplet of a sample (each
+/// image point's ray, the rays' cosines, each sensor mapped by the reference: a sensor is in
+/// `(n − 1)(n − 2)/2` triplets) and Newton with its certificate. This keeps the first per set
+/// and computes the second once per sample, in buffers kept from sample to sample. The poses
+/// are those of [`triplet_poses`] bit for bit (the same operations on the same numbers).
+#[derive(Debug, Clone)]
+pub struct TripletSet {
+    object: Vec<Point<B>>,
+    /// Per triplet (lexicographic, as [`combinations`]): its indices and its triangle (`None`:
+    /// degenerate, left to the closed form as [`triplet_poses`] leaves it).
+    triangles: Vec<([usize; 3], Option<Triangle>)>,
+    rays: Vec<Vector3<f64>>,
+    /// Cosines of the rays, `i < j` at `i * n + j`.
+    cosines: Vec<f64>,
+    at_ref: Vec<Vector3<f64>>,
+    points: Vec<Point<C>>,
+    order: Vec<(f64, usize)>,
+}
+
+impl TripletSet {
+    pub fn new(object: &[Point<B>]) -> TripletSet {
+        let triangles = combinations(object.len())
+            .into_iter()
+            .map(|t| (t, Triangle::new(&t.map(|i| object[i]))))
+            .collect::<Vec<_>>();
+        TripletSet {
+            object: object.to_vec(),
+            points: Vec::with_capacity(triangles.len()),
+            order: Vec::with_capacity(triangles.len()),
+            triangles,
+            rays: Vec::with_capacity(object.len()),
+            cosines: vec![0.0; object.len() * object.len()],
+            at_ref: Vec::with_capacity(object.len()),
         }
     }
-    trimmed_mean(&pts, TRIM_FRACTION).ok_or(PoseError::NoSolution)
+
+    /// The sensors (frame B), in the order the image points must come in.
+    pub fn object(&self) -> &[Point<B>] {
+        &self.object
+    }
+
+    /// [`triplet_point`] of this set's sensors imaged at `image`.
+    pub fn point(
+        &mut self,
+        image: &[ImagePoint],
+        reference: &BToC,
+        point: &Point<B>,
+    ) -> Result<Point<C>, PoseError> {
+        super::check_inputs(&self.object, image)?;
+        let n = self.object.len();
+        let (r0, t0) = (reference.matrix(), reference.translation);
+        self.rays.clear();
+        self.rays.extend(image.iter().map(|m| m.ray().coords));
+        self.at_ref.clear();
+        self.at_ref.extend(self.object.iter().map(|s| r0 * s.coords + t0));
+        for i in 0..n {
+            for j in i + 1..n {
+                self.cosines[i * n + j] = self.rays[i].dot(&self.rays[j]);
+            }
+        }
+        self.points.clear();
+        for (t, triangle) in &self.triangles {
+            let [i, j, k] = *t;
+            let from_newton = triangle.as_ref().and_then(|tri| {
+                let y = [self.rays[i], self.rays[j], self.rays[k]];
+                let c = [
+                    self.cosines[i * n + j],
+                    self.cosines[i * n + k],
+                    self.cosines[j * n + k],
+                ];
+                tri.nearest(
+                    &y,
+                    &c,
+                    &[self.at_ref[i], self.at_ref[j], self.at_ref[k]],
+                    reference,
+                )
+            });
+            // As `triplet_near`: the closed form where Newton gives no certified pose.
+            let pose = from_newton.or_else(|| {
+                let o = [self.object[i], self.object[j], self.object[k]];
+                closed_form_near(&o, &[image[i], image[j], image[k]], reference)
+            });
+            if let Some(pose) = pose {
+                self.points.push(pose.transform(point));
+            }
+        }
+        trimmed_mean_with(&self.points, TRIM_FRACTION, &mut self.order).ok_or(PoseError::NoSolution)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::pose::testdata::*;
+    use crate::pose::Pose;
+    use nalgebra::Vector3;
 
     #[test]
     fn trimmed_mean_drops_the_farthest_quarter() {
@@ -118,6 +208,40 @@ mod tests {
         assert!(m.distance(&Point::new(1.0, 0.2 / 3.0, 0.0)) < 1e-15);
         assert!(trimmed_mean::<B>(&[], 0.25).is_none());
         assert_eq!(combinations(4), vec![[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]]);
+    }
+
+    /// A kept set gives, sample after sample, the trimmed mean of `triplet_poses` bit for bit:
+    /// with references at the truth and millimetres off it (where Newton's certificate needs
+    /// the quartic's other roots), and with five sensors (ten triplets, two dropped).
+    #[test]
+    fn a_kept_triplet_set_gives_the_triplet_poses_bit_for_bit() {
+        let mut rng = Lcg(43);
+        let leg = Point::<B>::new(0.314, 0.0, 0.0);
+        for object in [square_frame(), cube_frame()[..5].to_vec()] {
+            let mut set = TripletSet::new(&object);
+            assert_eq!(set.object(), &object[..]);
+            for k in 0..60 {
+                let truth = random_pose(&mut rng);
+                let image = noisy_images(&truth, &object, 1.7e-5, &mut rng);
+                let off = if k % 2 == 0 { 0.0 } else { 0.003 };
+                let reference = nudged(
+                    &truth,
+                    Vector3::new(off, -off, 0.5 * off),
+                    Vector3::new(off, 0.0, -off),
+                );
+                let pts: Vec<Point<C>> = triplet_poses(&object, &image, &reference)
+                    .unwrap()
+                    .iter()
+                    .map(|(_, p)| p.transform(&leg))
+                    .collect();
+                let want = trimmed_mean(&pts, TRIM_FRACTION).unwrap();
+                assert_eq!(set.point(&image, &reference, &leg), Ok(want));
+                assert_eq!(triplet_point(&object, &image, &reference, &leg), Ok(want));
+            }
+            assert!(set
+                .point(&[ImagePoint::new(0.0, 0.0)], &Pose::identity(), &leg)
+                .is_err());
+        }
     }
 
     #[test]
