@@ -211,8 +211,8 @@ mod tests {
             for axis in 0..2 {
                 let (m, j) = f.distort_axis([t.tan(), p.tan()], axis);
                 prop_assert!((m - d.angles[axis]).abs() < 1e-14, "axis {axis}: {m} vs {}", d.angles[axis]);
-                for k in 0..2 {
-                    prop_assert!((j[k] - d.jacobian[axis][k]).abs() < 1e-13, "axis {axis}, ∂/∂a{k}");
+                for (k, (a, b)) in j.iter().zip(&d.jacobian[axis]).enumerate() {
+                    prop_assert!((a - b).abs() < 1e-13, "axis {axis}, ∂/∂a{k}");
                 }
             }
         }

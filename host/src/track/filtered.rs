@@ -253,7 +253,8 @@ impl Filtered {
         self.windows += 1;
         let settled = self.windows > GRACE;
         let gate = self.ekf.options().gate;
-        let slow = self.ekf.velocity().norm() < STILL_SPEED && self.ekf.angular_velocity().norm() < STILL_RATE;
+        let slow =
+            self.ekf.velocity().norm() < STILL_SPEED && self.ekf.angular_velocity().norm() < STILL_RATE;
         if slow && !self.still_active {
             self.still = still_copy(&self.ekf);
             self.evidence = 0.0;
@@ -262,7 +263,11 @@ impl Filtered {
         let mut outcomes: [Vec<(usize, Update)>; 2] = [Vec::new(), Vec::new()];
         let mut ll = [0.0; 2];
         let models = if self.still_active { 2 } else { 1 };
-        for (m, f) in [&mut self.ekf, &mut self.still].into_iter().enumerate().take(models) {
+        for (m, f) in [&mut self.ekf, &mut self.still]
+            .into_iter()
+            .enumerate()
+            .take(models)
+        {
             let (out_m, ll_m) = (&mut outcomes[m], &mut ll[m]);
             f.update_window_each(&used, |i, up| {
                 *ll_m += log_likelihood(&up, gate);
