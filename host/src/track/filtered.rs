@@ -63,8 +63,9 @@
 //! |r|`, blind to the few angles of a bad sensor) is the filter's σ for that station (the
 //! options' σ until 50 residuals are in). The solver sees the windows of one block of
 //! [`NOISE_BLOCK`] windows in [`NOISE_EVERY`] (two whole A/B cycles, so its θ/φ pairs and
-//! their θ interpolation are intact): a station's noise changes over seconds, not windows, and
-//! the solves cost four times the filter itself when run on every pair.
+//! their θ interpolation are intact), about one a second: a station's noise changes over
+//! seconds, not windows, and the solves cost four times the filter itself when run on every
+//! pair.
 //! The filter's own innovations were tried and dropped: sequential innovations shrink within
 //! a window as the state fits it (their scale drifts to any floor on the simulated wand), and
 //! on the real still tracker they carry the state's wander (twice the post-fit residual).
