@@ -61,11 +61,13 @@
 //! unfiltered single-station solver ([`Unfiltered`]) runs alongside on the same windows, and
 //! its robust scale of each station's recent residuals (`stats::NoiseScale`: `1.4826 × median
 //! |r|`, blind to the few angles of a bad sensor) is the filter's σ for that station (the
-//! options' σ until 50 residuals are in). The solver sees the windows of one block of
-//! [`NOISE_BLOCK`] windows in [`NOISE_EVERY`] (two whole A/B cycles, so its θ/φ pairs and
-//! their θ interpolation are intact), about one a second: a station's noise changes over
-//! seconds, not windows, and the solves cost four times the filter itself when run on every
-//! pair.
+//! options' σ until 50 residuals are in). Until then the solver sees every window; after, one
+//! block of [`NOISE_BLOCK`] windows in [`NOISE_EVERY`] (two whole A/B cycles, so its θ/φ
+//! pairs and their θ interpolation are intact), one every two seconds: a station's noise
+//! changes over seconds, not windows, and the solves cost four times the filter itself when
+//! run on every pair. The start matters: a σ far too low for seconds (the options' 40 µrad
+//! against the real recording's ~110) gates a good but biased sensor window after window, and
+//! the pairing rule then keeps it out for good.
 //! The filter's own innovations were tried and dropped: sequential innovations shrink within
 //! a window as the state fits it (their scale drifts to any floor on the simulated wand), and
 //! on the real still tracker they carry the state's wander (twice the post-fit residual).
@@ -76,7 +78,7 @@ use super::stats::Stats;
 /// The σ-learning solver sees blocks of this many consecutive windows (module doc) …
 const NOISE_BLOCK: u64 = 8;
 /// … one block in this many.
-const NOISE_EVERY: u64 = 16;
+const NOISE_EVERY: u64 = 32;
 use super::unfiltered::Unfiltered;
 use super::TrackedPose;
 use lighthouse_geometry::frames::{Point, B};
@@ -204,8 +206,12 @@ impl Filtered {
         if first.station >= self.stations.len() {
             return;
         }
-        let sampled = (first.window / NOISE_BLOCK).is_multiple_of(NOISE_EVERY);
-        if let Some(n) = self.noise.as_mut().filter(|_| sampled) {
+        let block = (first.window / NOISE_BLOCK).is_multiple_of(NOISE_EVERY);
+        if let Some(n) = self
+            .noise
+            .as_mut()
+            .filter(|n| block || !n.sigma_ready(first.station))
+        {
             let mut discard = Vec::new();
             n.push(window, &mut discard);
             if let Some(sigma) = n.sigma(first.station) {
@@ -214,6 +220,11 @@ impl Filtered {
             }
         }
         let now = window.iter().map(|o| o.time).fold(f64::INFINITY, f64::min);
+        // The window's update predicts to `now` first anyway; doing it here lets the loss be
+        // judged on the state itself instead of an extrapolated copy.
+        if self.tracking {
+            self.ekf.predict(now);
+        }
         if self.tracking && self.windows > GRACE && self.ekf.loss(now, &self.criteria).is_some() {
             self.tracking = false;
             self.stats.restarts += 1;

@@ -124,8 +124,13 @@ impl NoiseScale {
         self.next = (self.next + 1) % Self::MEMORY;
     }
 
+    /// Whether [`NoiseScale::sigma`] says something yet (without computing it).
+    pub fn ready(&self) -> bool {
+        self.ring.len() >= Self::MIN
+    }
+
     pub fn sigma(&self) -> Option<f64> {
-        if self.ring.len() < Self::MIN {
+        if !self.ready() {
             return None;
         }
         let mut v = self.ring.clone();

@@ -114,6 +114,11 @@ impl Unfiltered {
         }
     }
 
+    /// Whether [`Unfiltered::sigma`] has a value for the station.
+    pub fn sigma_ready(&self, station: usize) -> bool {
+        self.noise.get(station).is_some_and(NoiseScale::ready)
+    }
+
     /// The station's learnt angle σ (robust scale of its recent post-fit residuals), once
     /// enough residuals are in.
     pub fn sigma(&self, station: usize) -> Option<f64> {

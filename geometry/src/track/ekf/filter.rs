@@ -8,6 +8,54 @@ use crate::track::model::jacobian_at;
 use crate::track::{about_origin, centroid, Observation, Station};
 use nalgebra::{Matrix6, Rotation3, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
 
+/// The active angle whose innovation against the prior and all the other active angles is
+/// largest, and that value in σ: `t_a = (S⁻¹r)_a / √(S⁻¹)_aa` over the rows and columns
+/// `active` of `s`; `None` when that part of `s` is not positive definite. By hand on the
+/// window's few angles (a Cholesky factor `L`, its inverse, `S⁻¹ = L⁻ᵀL⁻¹`): nalgebra's
+/// general inverse cost more than the rest of the screen.
+fn worst_left_out(
+    s: &nalgebra::DMatrix<f64>,
+    r: &nalgebra::DVector<f64>,
+    active: &[usize],
+    scratch: &mut Vec<f64>,
+) -> Option<(usize, f64)> {
+    let k = active.len();
+    scratch.clear();
+    scratch.resize(2 * k * k + k, 0.0);
+    let (l, rest) = scratch.split_at_mut(k * k);
+    let (inv, z) = rest.split_at_mut(k * k);
+    for i in 0..k {
+        for j in 0..=i {
+            let sum = s[(active[i], active[j])] - (0..j).map(|p| l[i * k + p] * l[j * k + p]).sum::<f64>();
+            if i == j {
+                if !(sum > 0.0) {
+                    return None;
+                }
+                l[i * k + i] = sum.sqrt();
+            } else {
+                l[i * k + j] = sum / l[j * k + j];
+            }
+        }
+    }
+    for j in 0..k {
+        inv[j * k + j] = 1.0 / l[j * k + j];
+        for i in j + 1..k {
+            let sum: f64 = (j..i).map(|p| l[i * k + p] * inv[p * k + j]).sum();
+            inv[i * k + j] = -sum / l[i * k + i];
+        }
+    }
+    for (i, zi) in z.iter_mut().enumerate() {
+        *zi = (0..=i).map(|p| inv[i * k + p] * r[active[p]]).sum();
+    }
+    (0..k)
+        .map(|a| {
+            let y: f64 = (a..k).map(|i| inv[i * k + a] * z[i]).sum();
+            let d: f64 = (a..k).map(|i| inv[i * k + a] * inv[i * k + a]).sum();
+            (a, (y / d.max(f64::MIN_POSITIVE).sqrt()).abs())
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
 /// The shortest step the covariance is propagated by, seconds. The angles of one sweep come
 /// within a millisecond of each other, and over that the covariance grows by far less than its
 /// own uncertainty (a hand's jerk moves the position by nanometres): the mean is predicted to
@@ -369,12 +417,25 @@ impl<const N: usize> Filter<N> {
             let m = idx.len();
             if m >= MIN_CONSENSUS {
                 // S = H·P·Hᵀ + R over the window, and the innovations.
+                // A row of H is zero but at δp, δθ and δb: P·h from those seven columns of P,
+                // and h·u from those seven entries.
                 let var = self.variance.get(window[0].station).copied().unwrap_or(0.0);
-                let u: Vec<SVector<f64, N>> = idx.iter().map(|&i| self.p * rows[i].unwrap().1).collect();
+                let l = Self::L;
+                let nonzero = [l.p, l.p + 1, l.p + 2, l.r, l.r + 1, l.r + 2, l.b];
+                let u: Vec<SVector<f64, N>> = idx
+                    .iter()
+                    .map(|&i| {
+                        let h = rows[i].unwrap().1;
+                        nonzero.iter().fold(SVector::<f64, N>::zeros(), |acc, &k| {
+                            acc + self.p.column(k) * h[k]
+                        })
+                    })
+                    .collect();
                 let mut s = nalgebra::DMatrix::<f64>::zeros(m, m);
                 for (a, &i) in idx.iter().enumerate() {
+                    let h = rows[i].unwrap().1;
                     for (b, ub) in u.iter().enumerate() {
-                        s[(a, b)] = rows[i].unwrap().1.dot(ub);
+                        s[(a, b)] = nonzero.iter().map(|&k| h[k] * ub[k]).sum();
                     }
                     s[(a, a)] += var;
                 }
@@ -383,18 +444,11 @@ impl<const N: usize> Filter<N> {
                 // the prior and all the window's other angles, in σ. Drop the worst while it
                 // is beyond the gate, keeping at least MIN_CONSENSUS − 1.
                 let mut active: Vec<usize> = (0..m).collect();
+                let mut scratch = Vec::new();
                 while active.len() >= MIN_CONSENSUS {
-                    let k = active.len();
-                    let sub = nalgebra::DMatrix::from_fn(k, k, |x, y| s[(active[x], active[y])]);
-                    let rs = nalgebra::DVector::from_fn(k, |x, _| r[active[x]]);
-                    let Some(inv) = sub.cholesky().map(|c| c.inverse()) else {
+                    let Some((worst, t)) = worst_left_out(&s, &r, &active, &mut scratch) else {
                         break;
                     };
-                    let y = &inv * rs;
-                    let (worst, t) = (0..k)
-                        .map(|x| (x, (y[x] / inv[(x, x)].max(f64::MIN_POSITIVE).sqrt()).abs()))
-                        .max_by(|a, b| a.1.total_cmp(&b.1))
-                        .unwrap();
                     if t.is_nan() || t <= gate {
                         break;
                     }
@@ -434,5 +488,51 @@ impl<const N: usize> Filter<N> {
             variance: Vec::new(),
             ..*self
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::worst_left_out;
+    use nalgebra::{DMatrix, DVector};
+
+    /// The hand-made screen gives what the textbook form gives: `(S⁻¹r)_a / √(S⁻¹)_aa` from
+    /// nalgebra's inverse, on subsets of a random positive definite `S`, and refuses a matrix
+    /// that is not positive definite.
+    #[test]
+    fn the_leave_one_out_screen_is_the_inverse_form() {
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for m in [3usize, 5, 9, 16] {
+            let a = DMatrix::from_fn(m, m + 2, |_, _| next());
+            let s = &a * a.transpose() + DMatrix::identity(m, m) * 0.1;
+            let r = DVector::from_fn(m, |_, _| next());
+            for active in [
+                (0..m).collect::<Vec<_>>(),
+                (0..m).filter(|i| i % 3 != 1).collect(),
+            ] {
+                let k = active.len();
+                let sub = DMatrix::from_fn(k, k, |x, y| s[(active[x], active[y])]);
+                let inv = sub.clone().cholesky().unwrap().inverse();
+                let y = &inv * DVector::from_fn(k, |x, _| r[active[x]]);
+                let want = (0..k)
+                    .map(|x| (x, (y[x] / inv[(x, x)].sqrt()).abs()))
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .unwrap();
+                let got = worst_left_out(&s, &r, &active, &mut Vec::new()).unwrap();
+                assert_eq!(got.0, want.0);
+                assert!(
+                    (got.1 - want.1).abs() < 1e-10 * want.1.max(1.0),
+                    "{got:?} vs {want:?}"
+                );
+            }
+        }
+        let not_pd = DMatrix::from_row_slice(3, 3, &[1.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+        assert!(worst_left_out(&not_pd, &DVector::zeros(3), &[0, 1, 2], &mut Vec::new()).is_none());
     }
 }
