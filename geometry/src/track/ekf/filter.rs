@@ -28,7 +28,8 @@ fn worst_left_out(
         for j in 0..=i {
             let sum = s[(active[i], active[j])] - (0..j).map(|p| l[i * k + p] * l[j * k + p]).sum::<f64>();
             if i == j {
-                if !(sum > 0.0) {
+                // Not positive definite (or not a number): no screen.
+                if sum.is_nan() || sum <= 0.0 {
                     return None;
                 }
                 l[i * k + i] = sum.sqrt();
