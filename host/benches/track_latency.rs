@@ -5,7 +5,8 @@
 //! early) in the same run, on the same bytes.
 //!
 //! `cargo bench -p lighthouse --bench track_latency` (criterion's time per iteration is the mean
-//! latency of one window; the bench also prints the median, 95th percentile and worst).
+//! latency of one window; the bench also prints the median, 90th and 99th percentiles and the
+//! worst; `LATENCY_DEBUG=1` prints every window with the pose it was paired with).
 //!
 //! How: a simulated wand recording (two stations, 8 sensors, with its stations file so that no
 //! OOTX block is needed) is cut into one chunk per window — a flash's frames and the sweep's
@@ -96,10 +97,12 @@ fn chunks(bytes: &[u8]) -> Vec<Chunk> {
 /// A running tracker, the board playing into it, and the latencies as they come.
 struct Session {
     child: Child,
-    /// (write instant, first sweep time) per window, in order.
-    writes: mpsc::Receiver<(Instant, f64)>,
+    /// (write instant, first sweep time, the next window's first sweep time) per window.
+    writes: mpsc::Receiver<(Instant, f64, f64)>,
     /// (arrival instant, pose time) per pose line.
     poses: mpsc::Receiver<(Instant, f64)>,
+    /// A pose read but not yet taken: it belongs to a later window.
+    held: Option<(Instant, f64)>,
     _pty: pty::Pty,
 }
 
@@ -143,7 +146,7 @@ impl Session {
             std::thread::sleep(Duration::from_millis(300));
             let t0 = Instant::now();
             let s0 = chunks.first().map_or(0.0, |c| c.end);
-            for c in chunks {
+            for (i, c) in chunks.iter().enumerate() {
                 let due = t0 + Duration::from_secs_f64((c.end - s0).max(0.0));
                 if let Some(wait) = due.checked_duration_since(Instant::now()) {
                     std::thread::sleep(wait);
@@ -157,7 +160,11 @@ impl Session {
                     }
                 }
                 if let Some(t) = c.first_sweep.filter(|&t| t >= s0 + SETTLE_S) {
-                    if wtx.send((Instant::now(), t)).is_err() {
+                    let next = chunks[i + 1..]
+                        .iter()
+                        .find_map(|c| c.first_sweep)
+                        .unwrap_or(f64::INFINITY);
+                    if wtx.send((Instant::now(), t, next)).is_err() {
                         return;
                     }
                 }
@@ -167,21 +174,33 @@ impl Session {
             child,
             writes,
             poses,
+            held: None,
             _pty: pty,
         }
     }
 
-    /// The next window's latency; `None` when the recording is played out.
-    fn next(&mut self) -> Option<Duration> {
-        let (written, first) = self.writes.recv().ok()?;
+    /// The next window's latency (`Some(None)`: the window gave no pose, its angles all
+    /// rejected or merged into a neighbour's); `None` when the recording is played out.
+    fn next(&mut self) -> Option<Option<Duration>> {
+        let (written, first, next) = self.writes.recv().ok()?;
         loop {
-            let (at, t) = self
-                .poses
-                .recv_timeout(PATIENCE)
-                .expect("a pose for every window");
+            let (at, t) = match self.held.take() {
+                Some(p) => p,
+                None => self.poses.recv_timeout(PATIENCE).expect("poses keep coming"),
+            };
+            if t >= next - 1e-4 {
+                self.held = Some((at, t));
+                return Some(None);
+            }
             // A pose of this window or a later one (the window's own may be gated out).
+            if std::env::var_os("LATENCY_DEBUG").is_some() {
+                eprintln!(
+                    "window at {first:.6} s, pose at {t:.6} s, {:?} after the write",
+                    at.saturating_duration_since(written)
+                );
+            }
             if t >= first - 1e-4 {
-                return Some(at.saturating_duration_since(written));
+                return Some(Some(at.saturating_duration_since(written)));
             }
         }
     }
@@ -201,6 +220,8 @@ struct Player {
     baseline: bool,
     session: Option<Session>,
     all: Vec<Duration>,
+    /// Windows that gave no pose of their own.
+    skipped: usize,
 }
 
 impl Player {
@@ -210,10 +231,11 @@ impl Player {
                 .session
                 .get_or_insert_with(|| Session::start(self.dir.path(), self.chunks, self.baseline));
             match s.next() {
-                Some(d) => {
+                Some(Some(d)) => {
                     self.all.push(d);
                     return d;
                 }
+                Some(None) => self.skipped += 1,
                 None => self.session = None,
             }
         }
@@ -225,6 +247,7 @@ impl Player {
             self.latency();
         }
         self.all.clear();
+        self.skipped = 0;
     }
 
     fn report(&self, name: &str) {
@@ -237,13 +260,14 @@ impl Player {
         let over = v.iter().filter(|d| d.as_secs_f64() > 1e-3).count();
         eprintln!(
             "{name}: {} windows, median {:.3} ms, 90th percentile {:.3} ms, 99th {:.3} ms, worst {:.3} ms; \
-             {over} over 1 ms ({:.1} %)",
+             {over} over 1 ms ({:.1} %); {} windows without a pose of their own",
             v.len(),
             q(0.5),
             q(0.9),
             q(0.99),
             q(1.0),
-            100.0 * over as f64 / v.len() as f64
+            100.0 * over as f64 / v.len() as f64,
+            self.skipped
         );
     }
 }
@@ -262,7 +286,7 @@ fn bench(c: &mut Criterion) {
     g.sampling_mode(SamplingMode::Flat)
         .sample_size(10)
         .warm_up_time(Duration::from_millis(20))
-        .measurement_time(Duration::from_millis(600));
+        .measurement_time(Duration::from_secs(3));
     let mut players = Vec::new();
     for (name, baseline) in [
         ("window taken when its sensors are in (current)", false),
@@ -274,6 +298,7 @@ fn bench(c: &mut Criterion) {
             baseline,
             session: None,
             all: Vec::new(),
+            skipped: 0,
         };
         for f in ["frame.toml", "stations.toml"] {
             std::fs::copy(dir.path().join(f), p.dir.path().join(f)).expect("the scene's files");

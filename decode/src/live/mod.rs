@@ -205,12 +205,12 @@ impl LiveDecoder {
         }
     }
 
-    /// The open window, once its flashes have said which station sweeps which axis, and the
-    /// channels it has hits of so far (handed out or not).
-    pub fn open_window(&self) -> Option<(&Window, impl Iterator<Item = u8> + '_)> {
+    /// The open window, once its flashes have said which station sweeps which axis, and its
+    /// hits so far (handed out or not), one per channel.
+    pub fn open_window(&self) -> Option<(&Window, impl Iterator<Item = &Hit> + '_)> {
         let open = self.open.as_ref()?;
         let w = open.decided.as_ref()?;
-        Some((w, open.hits.iter().map(|h| h.0.channel)))
+        Some((w, open.hits.iter().map(|h| &h.0)))
     }
 
     /// Hands out the open window's hits not handed out yet, in time order, without closing it:

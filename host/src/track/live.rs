@@ -10,8 +10,8 @@
 //! **Latency.** A window's pose is due when its sweep is over, but nothing on the line says so:
 //! the next thing is the next window's flash, most of a window later. So a window is taken as
 //! soon as every sensor that both of the same station's last two sweeps of the same axis hit is
-//! in ([`Expected`]): that is the moment the sweep's last pulse arrives, for an object that is
-//! not entering or leaving the view. Sensors that come later in the window are not lost: they
+//! in, or has been passed by the sweep ([`Expected`]): that is the moment the sweep's last pulse
+//! arrives, for an object that is not entering or leaving the view. Sensors that come later in the window are not lost: they
 //! follow when the window closes, at the next flash or after [`QUIET`] on the line, and join
 //! the set expected next time (a sensor that left the view leaves it the same way).
 //!
@@ -43,13 +43,13 @@ pub const QUIET: Duration = Duration::from_millis(20);
 /// The status line is redrawn this often.
 pub const STATUS_PERIOD: Duration = Duration::from_millis(250);
 
-/// One station's sweeps of one axis: the one handed out last (its number and channels, added
-/// to while its parts come) and the two before it, newest first.
+/// One station's sweeps of one axis: the one handed out last (its number, and its channels
+/// with their angles, added to while its parts come) and the two before it, newest first.
 #[derive(Debug, Default)]
 struct Sweeps {
     number: Option<u64>,
-    now: Vec<u8>,
-    before: [Vec<u8>; 2],
+    now: Vec<(u8, f64)>,
+    before: [Vec<(u8, f64)>; 2],
 }
 
 /// Per station and axis, the channels of its last sweeps.
@@ -58,6 +58,11 @@ struct Expected {
     /// `[slot][axis]`.
     sweeps: [[Sweeps; 2]; 2],
 }
+
+/// How far (radians) a sensor's angle may move between two sweeps of one kind (33 ms apart
+/// with two stations) and still be known to lie behind a later hit: 90 °/s of a hand's turn
+/// moves a sensor 5 cm off the centre by about 2 mrad, its sweep angle by no more.
+const PASSED_MARGIN: f64 = 0.02;
 
 impl Expected {
     /// A window's hits handed out (a window may come in parts).
@@ -71,13 +76,16 @@ impl Expected {
             now.clear();
             *number = Some(w.number);
         }
-        now.extend(hits.iter().map(|h| h.channel));
+        now.extend(hits.iter().map(|h| (h.channel, h.angle)));
     }
 
-    /// Whether the open window has hit every channel that both of the last two finished sweeps
-    /// of its kind hit (the last one alone while there is one): a sensor at the edge of the
-    /// view, seen in one sweep and not the next, does not hold a window up.
-    fn complete(&self, w: &Window, mut channels: impl Iterator<Item = u8>) -> bool {
+    /// Whether the open window is as complete as it will get: it has hit every channel that
+    /// both of the last two finished sweeps of its kind hit (the last one alone while there is
+    /// one), but for those whose last angle the sweep has already passed — a rotor sweeps its
+    /// angle upwards, so a sensor whose angle lies well below a hit already in is not coming
+    /// (occluded, or turned away). A sensor at the edge of the view, seen in one sweep and not
+    /// the next, holds nothing up either.
+    fn complete<'a>(&self, w: &Window, hits: impl Iterator<Item = &'a Hit>) -> bool {
         let Sweeps { number, now, before } = &self.sweeps[w.slot.index()][w.axis.index()];
         // The last finished sweeps: the one handed out last, unless that is this window's own
         // first part.
@@ -87,9 +95,17 @@ impl Expected {
             (now, &before[0])
         };
         let mut seen = [false; 256];
-        channels.by_ref().for_each(|c| seen[c as usize] = true);
-        let required = |c: &&u8| previous.is_empty() || previous.contains(c);
-        !last.is_empty() && last.iter().filter(required).all(|&c| seen[c as usize])
+        let mut reached = f64::NEG_INFINITY;
+        for h in hits {
+            seen[h.channel as usize] = true;
+            reached = reached.max(h.angle);
+        }
+        let required = |c: &&(u8, f64)| previous.is_empty() || previous.iter().any(|p| p.0 == c.0);
+        !last.is_empty()
+            && last
+                .iter()
+                .filter(required)
+                .all(|&(c, angle)| seen[c as usize] || angle + PASSED_MARGIN < reached)
     }
 }
 
@@ -269,7 +285,7 @@ pub fn run_from(
                 decoder.push(&b, &mut |e| events.push(e));
                 if decoder
                     .open_window()
-                    .is_some_and(|(w, channels)| opts.early_windows && expected.complete(w, channels))
+                    .is_some_and(|(w, hits)| opts.early_windows && expected.complete(w, hits))
                 {
                     decoder.flush_window(&mut |e| events.push(e));
                 }
@@ -402,6 +418,7 @@ mod tests {
         }
     }
 
+    /// Hits of the channels, each at its own angle (channel × 50 mrad: the sweep's order).
     fn hits(channels: &[u8]) -> Vec<Hit> {
         channels
             .iter()
@@ -409,7 +426,7 @@ mod tests {
                 time: 0.0,
                 channel,
                 axis: Axis::Theta,
-                angle: 0.0,
+                angle: channel as f64 * 0.05,
                 width: 1e-6,
                 slot: Slot::First,
                 window: 0,
@@ -417,35 +434,40 @@ mod tests {
             .collect()
     }
 
-    /// A window is complete when it has every channel the last finished sweep of the same
+    /// A window is complete when it has every channel the last finished sweeps of the same
     /// station and axis had — parts of one window add up, other stations and axes do not count,
-    /// and nothing is complete before one sweep of its kind has finished.
+    /// nothing is complete before one sweep of its kind has finished, and a sensor the sweep
+    /// has passed is not waited for.
     #[test]
     fn a_window_is_complete_with_the_channels_of_the_last_sweep_of_its_kind() {
         let mut e = Expected::default();
         let (a, b) = (Slot::First, Slot::Second);
         let w = |n| window(n, a, Axis::Theta);
-        assert!(!e.complete(&w(0), [1, 2, 3].into_iter()));
+        assert!(!e.complete(&w(0), hits(&[1, 2, 3]).iter()));
         // Window 0 in two parts.
         e.saw(&w(0), &hits(&[1, 2]));
         e.saw(&w(0), &hits(&[3]));
         e.saw(&window(1, b, Axis::Theta), &hits(&[7, 8, 9]));
-        assert!(!e.complete(&w(4), [1, 2].into_iter()));
-        assert!(e.complete(&w(4), [3, 1, 2].into_iter()));
-        assert!(e.complete(&w(4), [1, 2, 3, 4].into_iter()));
-        assert!(!e.complete(&window(4, a, Axis::Phi), [1, 2, 3].into_iter()));
+        assert!(!e.complete(&w(4), hits(&[1, 2]).iter()));
+        assert!(e.complete(&w(4), hits(&[3, 1, 2]).iter()));
+        assert!(e.complete(&w(4), hits(&[1, 2, 3, 4]).iter()));
+        assert!(!e.complete(&window(4, a, Axis::Phi), hits(&[1, 2, 3]).iter()));
         // Window 4's first part is out: the rest of it still answers to window 0.
         e.saw(&w(4), &hits(&[1, 2]));
-        assert!(!e.complete(&w(4), [1, 2].into_iter()));
-        assert!(e.complete(&w(4), [1, 2, 3].into_iter()));
+        assert!(!e.complete(&w(4), hits(&[1, 2]).iter()));
+        assert!(e.complete(&w(4), hits(&[1, 2, 3]).iter()));
         // Sensor 3 left the view: window 4 closed without it, and window 8 is complete without.
-        assert!(e.complete(&w(8), [1, 2].into_iter()));
+        assert!(e.complete(&w(8), hits(&[1, 2]).iter()));
         // Sensor 3 back in window 8: one sweep with it is not enough to wait for it …
         e.saw(&w(8), &hits(&[1, 2, 3]));
-        assert!(e.complete(&w(12), [1, 2].into_iter()));
+        assert!(e.complete(&w(12), hits(&[1, 2]).iter()));
         // … two are.
         e.saw(&w(12), &hits(&[1, 2, 3]));
-        assert!(!e.complete(&w(16), [1, 2].into_iter()));
-        assert!(e.complete(&w(16), [1, 2, 3].into_iter()));
+        assert!(!e.complete(&w(16), hits(&[1, 2]).iter()));
+        assert!(e.complete(&w(16), hits(&[1, 2, 3]).iter()));
+        // A sensor the sweep has passed is not waited for; one still ahead of it is.
+        e.saw(&w(16), &hits(&[1, 2, 3]));
+        assert!(e.complete(&w(20), hits(&[2, 3]).iter()));
+        assert!(!e.complete(&w(20), hits(&[1, 2]).iter()));
     }
 }
