@@ -89,16 +89,22 @@ fn wait_for_rows(out: &Path, n: usize) {
     }
 }
 
+/// A tracker on a pty fed half of a wand recording, once twenty poses are on disk (poses are
+/// written as they come, not at the end).
+fn tracking_halfway(dir: &Path) -> (pty::Pty, Child, std::path::PathBuf) {
+    let bytes = wand(dir);
+    let out = dir.join("poses.csv");
+    let mut pty = pty();
+    let child = track(dir, &pty.path, &out);
+    feed(&mut pty.master, &bytes[..bytes.len() / 2]);
+    wait_for_rows(&out, 20);
+    (pty, child, out)
+}
+
 #[test]
 fn port_vanishing_keeps_the_poses_so_far_and_exits_2() {
     let dir = tempfile::tempdir().unwrap();
-    let bytes = wand(dir.path());
-    let out = dir.path().join("poses.csv");
-    let mut pty = pty();
-    let child = track(dir.path(), &pty.path, &out);
-    feed(&mut pty.master, &bytes[..bytes.len() / 2]);
-    // Poses are on disk as they come, not at the end.
-    wait_for_rows(&out, 20);
+    let (pty, child, out) = tracking_halfway(dir.path());
     drop(pty.master);
     let o = finish(child);
     let err = String::from_utf8_lossy(&o.stderr);
@@ -122,12 +128,7 @@ fn port_vanishing_keeps_the_poses_so_far_and_exits_2() {
 #[test]
 fn ctrl_c_ends_cleanly_with_the_poses_on_disk() {
     let dir = tempfile::tempdir().unwrap();
-    let bytes = wand(dir.path());
-    let out = dir.path().join("poses.csv");
-    let mut pty = pty();
-    let child = track(dir.path(), &pty.path, &out);
-    feed(&mut pty.master, &bytes[..bytes.len() / 2]);
-    wait_for_rows(&out, 20);
+    let (_pty, child, out) = tracking_halfway(dir.path());
     kill(Pid::from_raw(child.id() as i32), Signal::SIGINT).unwrap();
     let o = finish(child);
     let err = String::from_utf8_lossy(&o.stderr);

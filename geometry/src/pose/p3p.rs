@@ -745,6 +745,12 @@ mod tests {
     use super::*;
     use crate::pose::testdata::*;
 
+    /// Three corners of the cube frame and their images at `truth`.
+    fn triplet(frame: &[Point<B>], truth: &BToC) -> ([Point<B>; 3], [ImagePoint; 3]) {
+        let obj = [frame[0], frame[3], frame[6]];
+        (obj, obj.map(|o| truth.project(&o)))
+    }
+
     #[test]
     fn quartic_roots_are_found() {
         // (x − 1)(x − 2)(x + 3)(x − 0.5) has four real roots.
@@ -809,12 +815,7 @@ mod tests {
         let mut worst = 0.0f64;
         for _ in 0..300 {
             let truth = random_pose(&mut rng);
-            let obj = [frame[0], frame[3], frame[6]];
-            let img = [
-                truth.project(&obj[0]),
-                truth.project(&obj[1]),
-                truth.project(&obj[2]),
-            ];
+            let (obj, img) = triplet(&frame, &truth);
             let sols = solve(&obj, &img);
             assert!(!sols.is_empty() && sols.len() <= 4);
             let best = sols
@@ -842,12 +843,7 @@ mod tests {
         let mut shortcut = 0;
         for i in 0..400 {
             let truth = random_pose(&mut rng);
-            let obj = [frame[0], frame[3], frame[6]];
-            let img = [
-                truth.project(&obj[0]),
-                truth.project(&obj[1]),
-                truth.project(&obj[2]),
-            ];
+            let (obj, img) = triplet(&frame, &truth);
             let all = solve(&obj, &img);
             let reference = match (i % 3, all.len()) {
                 (0, _) | (_, 0 | 1) => nudged(
@@ -974,8 +970,7 @@ mod tests {
         let (mut between, mut refused) = (0, 0);
         for i in 0..400 {
             let truth = random_pose(&mut rng);
-            let obj = [frame[0], frame[3], frame[6]];
-            let img = obj.map(|o| truth.project(&o));
+            let (obj, img) = triplet(&frame, &truth);
             let all = solve(&obj, &img);
             if all.len() < 2 {
                 continue;
