@@ -20,6 +20,14 @@ use crate::frames::{Point, Rotation, B};
 use crate::so3::{exp, nearest_rotation};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
+/// Relative cost decrease below which the adjustment has converged: the cost is a sum of
+/// thousands of squares, whose rounding is ~1e-13 of it, so smaller decreases are noise.
+const CONVERGED: f64 = 1e-12;
+
+/// Largest step entry (m or rad) below which a step only moves the unknowns by rounding
+/// (1e-10 m at a metre is ~1e-10 relative).
+const ROUNDING_STEP: f64 = 1e-10;
+
 /// The unknowns in the solver's (centred) coordinates.
 #[derive(Debug, Clone)]
 pub(super) struct State {
@@ -373,6 +381,7 @@ pub(super) fn solve(
             }
             Err(e) => return Err(e),
         };
+        let step = dpsi.iter().flatten().fold(db.amax(), |m, x| m.max(x.abs()));
         let trial = pb.apply(&st, &db, &dpsi);
         match pb.cost(&trial) {
             Some(c) if c <= cost => {
@@ -380,11 +389,13 @@ pub(super) fn solve(
                 st = trial;
                 cost = c;
                 lambda = (lambda / 10.0).max(1e-12);
-                let step = db.amax();
-                if decrease <= 1e-14 * cost.max(1e-300) || step < 1e-13 {
+                if decrease <= CONVERGED * cost.max(1e-300) || step < ROUNDING_STEP {
                     break;
                 }
             }
+            // A step this small that raises the cost is rounding at the minimum, not a sign
+            // that more damping would help: raising λ to its cap would only repeat it.
+            _ if step < ROUNDING_STEP => break,
             _ => {
                 lambda *= 10.0;
                 if lambda > 1e8 {
