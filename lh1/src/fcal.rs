@@ -51,12 +51,27 @@ impl Fcal {
     /// [`Fcal::distort`] and its Jacobian by the ideal angles.
     pub fn distort_with_jacobian(&self, ideal: [f64; 2]) -> Distorted {
         let [a0, a1] = ideal;
+        let trig = Trig {
+            tan: [a0.tan(), a1.tan()],
+            cos: [a0.cos(), a1.cos()],
+            sin: [a0.sin(), a1.sin()],
+        };
+        self.distort_trig(ideal, &trig, self.tilt_tangents())
+    }
+
+    /// `tan(tilt)` per rotor.
+    fn tilt_tangents(&self) -> [f64; 2] {
+        [(self.tilt[0] as f64).tan(), (self.tilt[1] as f64).tan()]
+    }
+
+    /// The forward model from the ideal angles and their trigonometry, which the callers get
+    /// in different ways (exactly, or from the tangents alone: see [`Fcal::correct`]).
+    fn distort_trig(&self, ideal: [f64; 2], trig: &Trig, tilt_tan: [f64; 2]) -> Distorted {
+        let [a0, a1] = ideal;
         let f = |v: f32| v as f64;
-        let (t0, t1) = (f(self.tilt[0]).tan(), f(self.tilt[1]).tan());
+        let [t0, t1] = tilt_tan;
         // s0 = tan(tilt0)·tan(a1)·cos(a0), v0 = a0 − phase0 − asin(s0).
-        let (tan0, tan1) = (a0.tan(), a1.tan());
-        let (cos0, cos1) = (a0.cos(), a1.cos());
-        let (sin0, sin1) = (a0.sin(), a1.sin());
+        let ([tan0, tan1], [cos0, cos1], [sin0, sin1]) = (trig.tan, trig.cos, trig.sin);
         let s0 = t0 * tan1 * cos0;
         let s1 = t1 * tan0 * cos1;
         let d_asin = |s: f64| 1.0 / (1.0 - s * s).max(f64::MIN_POSITIVE).sqrt();
@@ -69,9 +84,10 @@ impl Fcal {
         let (g0, g1) = (f(self.gibphase[0]) + v0, f(self.gibphase[1]) + v1);
         let (gm0, gm1) = (f(self.gibmag[0]), f(self.gibmag[1]));
         let (c0, c1) = (f(self.curve[0]), f(self.curve[1]));
-        let m0 = v0 + gm0 * g0.sin() + c0 * a1 * a1;
-        let m1 = v1 + gm1 * g1.sin() + c1 * a0 * a0;
-        let (w0, w1) = (1.0 + gm0 * g0.cos(), 1.0 + gm1 * g1.cos());
+        let ((sin_g0, cos_g0), (sin_g1, cos_g1)) = (g0.sin_cos(), g1.sin_cos());
+        let m0 = v0 + gm0 * sin_g0 + c0 * a1 * a1;
+        let m1 = v1 + gm1 * sin_g1 + c1 * a0 * a0;
+        let (w0, w1) = (1.0 + gm0 * cos_g0, 1.0 + gm1 * cos_g1);
         Distorted {
             angles: [m0, m1],
             jacobian: [
@@ -116,30 +132,64 @@ impl Fcal {
 
     /// The ideal angles whose distortion is `measured` (Newton's method on the forward model,
     /// started from `measured` shifted back by the phases).
+    ///
+    /// Every decoded angle goes through here, so each step takes the trigonometry from the
+    /// angles' tangents (`cos a = 1/√(1 + tan² a)`, `sin a = tan a · cos a`, exact for
+    /// `|a| < π/2`, where every angle a base station sweeps lies): 6 calls where the exact
+    /// form makes 10, and the tilts' tangents once. Newton converges quadratically, so once a
+    /// step is below [`NEWTON_DONE`] the next would be below rounding and is not taken.
     pub fn correct(&self, measured: [f64; 2]) -> [f64; 2] {
         if self.is_zero() {
             return measured;
         }
+        let tilt_tan = self.tilt_tangents();
         let mut a = [
             measured[0] + self.phase[0] as f64,
             measured[1] + self.phase[1] as f64,
         ];
         for _ in 0..30 {
-            let d = self.distort_with_jacobian(a);
+            let d = if a[0].abs() < TANGENT_RANGE && a[1].abs() < TANGENT_RANGE {
+                let tan = [a[0].tan(), a[1].tan()];
+                let cos = tan.map(|t| 1.0 / (1.0 + t * t).sqrt());
+                let trig = Trig {
+                    tan,
+                    cos,
+                    sin: [tan[0] * cos[0], tan[1] * cos[1]],
+                };
+                self.distort_trig(a, &trig, tilt_tan)
+            } else {
+                self.distort_with_jacobian(a)
+            };
             let r = [d.angles[0] - measured[0], d.angles[1] - measured[1]];
-            if r[0].abs() < 1e-15 && r[1].abs() < 1e-15 {
-                break;
-            }
             let [[j00, j01], [j10, j11]] = d.jacobian;
             let det = j00 * j11 - j01 * j10;
             if det.abs() < 1e-12 || !det.is_finite() {
                 break;
             }
-            a[0] -= (j11 * r[0] - j01 * r[1]) / det;
-            a[1] -= (-j10 * r[0] + j00 * r[1]) / det;
+            let step = [(j11 * r[0] - j01 * r[1]) / det, (-j10 * r[0] + j00 * r[1]) / det];
+            a[0] -= step[0];
+            a[1] -= step[1];
+            if step[0].abs() < NEWTON_DONE && step[1].abs() < NEWTON_DONE {
+                break;
+            }
         }
         a
     }
+}
+
+/// A Newton step below this (rad) leaves an error of order its square times the model's
+/// curvature (< 0.1): far below rounding.
+const NEWTON_DONE: f64 = 1e-9;
+
+/// Angles (rad) below which [`Fcal::correct`] takes cos and sin from the tangent (the sign of
+/// the cosine is then known); a station sweeps ±60°.
+const TANGENT_RANGE: f64 = 1.5;
+
+/// `tan`, `cos` and `sin` of the two ideal angles.
+struct Trig {
+    tan: [f64; 2],
+    cos: [f64; 2],
+    sin: [f64; 2],
 }
 
 #[cfg(test)]
@@ -199,8 +249,9 @@ mod tests {
         #[test]
         fn correct_inverts_distort(t in -1.0f64..1.0, p in -1.0f64..1.0) {
             let f = real();
+            // To rounding: the tangent-based steps and the early stop lose nothing.
             let back = f.correct(f.distort([t, p]));
-            prop_assert!((back[0] - t).abs() < 1e-12 && (back[1] - p).abs() < 1e-12);
+            prop_assert!((back[0] - t).abs() < 1e-14 && (back[1] - p).abs() < 1e-14, "{back:?}");
         }
 
         /// The one-axis form from tangents is the two-axis form, to rounding.
