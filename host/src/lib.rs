@@ -14,6 +14,7 @@ pub mod cli;
 pub mod decode_report;
 pub mod io;
 pub mod kappa_map;
+pub mod parallel;
 pub mod plot;
 pub mod stations;
 pub mod track;

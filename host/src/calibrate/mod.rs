@@ -113,8 +113,8 @@ impl BundleReport {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
     Legs,
-    /// Conic fits of one run (index into the runs).
-    Fit(usize),
+    /// The conic fits of every run.
+    Fits,
     Sensors,
 }
 
@@ -132,21 +132,31 @@ pub fn calibrate_decoded(
     let channels: Vec<u8> = frame.sensors.iter().map(|s| s.channel).collect();
     let session: Vec<(&str, &Decoded)> = runs.iter().map(|(l, d, _)| (*l, *d)).collect();
 
-    let mut summaries: Vec<RunSummary> = Vec::with_capacity(runs.len());
-    let mut tracks = Vec::new();
-    let mut run_samples: Vec<(usize, Vec<Sample>)> = Vec::with_capacity(runs.len());
-    for (ri, (leg, decoded, file)) in runs.iter().enumerate() {
-        progress(Stage::Fit(ri));
+    let mut indexed = Vec::with_capacity(runs.len());
+    for (leg, decoded, file) in runs {
         let Some(li) = frame.leg_index(leg) else {
             bail!("the frame has no leg \"{leg}\"");
         };
-        if summaries.iter().any(|s| s.leg == *leg) {
+        if indexed.iter().any(|(_, l, _, _)| l == leg) {
             bail!("leg \"{leg}\" has two recordings");
         }
+        indexed.push((li, *leg, *decoded, *file));
+    }
+    progress(Stage::Fits);
+    // The runs' samples and conic fits are independent: one run per core.
+    let per_run = crate::parallel::in_parallel(&indexed, |&(li, leg, decoded, file)| {
         let station = decoded.station_samples(&opts.samples, &session);
-        summaries.push(RunSummary::of(leg, *file, decoded, &station, &channels));
-        tracks.extend(tracks::fit_tracks(frame, li, &station.samples, opts));
-        run_samples.push((li, station.samples));
+        let summary = RunSummary::of(leg, file, decoded, &station, &channels);
+        let fitted = tracks::fit_tracks(frame, li, &station.samples, opts);
+        (summary, fitted, (li, station.samples))
+    });
+    let mut summaries: Vec<RunSummary> = Vec::with_capacity(runs.len());
+    let mut tracks = Vec::new();
+    let mut run_samples: Vec<(usize, Vec<Sample>)> = Vec::with_capacity(runs.len());
+    for (summary, fitted, samples) in per_run {
+        summaries.push(summary);
+        tracks.extend(fitted);
+        run_samples.push(samples);
     }
 
     // Nothing survived the link (or no sensor saw the station): one message with what the

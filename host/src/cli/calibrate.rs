@@ -122,7 +122,7 @@ pub fn run(args: Args) -> Result<i32> {
     let cal = calibrate_recordings(&frame, &recs, &opts, &mut |st| {
         match st {
             Stage::Legs => bar.set_message("leg positions"),
-            Stage::Fit(i) => bar.set_message(format!("ellipses of leg {}", recs[i].leg)),
+            Stage::Fits => bar.set_message("ellipses of every leg"),
             Stage::Sensors => bar.set_message("sensor positions"),
         }
         bar.inc(1);

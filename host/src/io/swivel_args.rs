@@ -148,12 +148,16 @@ pub fn load_one(arg: &SwivelArg) -> Result<SwivelRecording, SwivelArgError> {
     })
 }
 
-/// Parses the arguments, then reads and decodes every recording (in argument order), and
-/// checks that each holds usable samples and every sensor of the frame is seen.
+/// Parses the arguments, then reads and decodes every recording, and checks that each holds
+/// usable samples and every sensor of the frame is seen.
+///
+/// The recordings are decoded on as many threads as the machine has cores (a calibration's
+/// four legs are four independent decodes, each a third of a command's time); results and
+/// the error reported, the first in argument order, are those of decoding them in turn.
 pub fn load(args: &[String], frame: &FrameSpec) -> Result<Vec<SwivelRecording>, SwivelArgError> {
-    let recs: Vec<SwivelRecording> = parse(args, frame)?
-        .iter()
-        .map(load_one)
+    let parsed = parse(args, frame)?;
+    let recs: Vec<SwivelRecording> = crate::parallel::in_parallel(&parsed, load_one)
+        .into_iter()
         .collect::<Result<_, _>>()?;
     check_usable(&recs)?;
     check_seen(frame, &recs)?;

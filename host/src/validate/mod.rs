@@ -171,11 +171,13 @@ pub fn validate_leg(
 /// Validates decoded runs `(leg name, decoded recording)`: the function behind
 /// `lighthouse validate`, for tests that hold recordings in memory.
 pub fn validate_decoded(frame: &FrameSpec, runs: &[(&str, &Decoded)], opts: &Options) -> Result<Validation> {
-    let mut legs = Vec::with_capacity(runs.len());
-    for (leg, decoded) in runs {
+    // The legs are independent: one per core.
+    let legs = crate::parallel::in_parallel(runs, |(leg, decoded)| {
         let station = decoded.station_samples(&opts.samples, runs);
-        legs.push(validate_leg(frame, leg, &station, &opts.path)?);
-    }
+        validate_leg(frame, leg, &station, &opts.path)
+    })
+    .into_iter()
+    .collect::<Result<Vec<_>>>()?;
     Ok(Validation {
         pairing: opts.samples.pairing,
         legs,
