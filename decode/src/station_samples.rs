@@ -121,9 +121,16 @@ pub fn correct_fcal(samples: &mut [Sample], fcal: &lighthouse_lh1::Fcal) {
     if fcal.is_zero() {
         return;
     }
+    // Per channel, the last correction (ideal − measured): the next sweep's starts there.
+    let mut last: Vec<Option<[f64; 2]>> = vec![None; 256];
     for s in samples {
         for x in &mut s.sensors {
-            let [t, p] = fcal.correct([x.theta, x.phi]);
+            let m = [x.theta, x.phi];
+            let [t, p] = match last[x.channel as usize] {
+                Some([dt, dp]) => fcal.correct_from(m, [m[0] + dt, m[1] + dp]),
+                None => fcal.correct(m),
+            };
+            last[x.channel as usize] = Some([t - m[0], p - m[1]]);
             x.theta = t;
             x.phi = p;
         }

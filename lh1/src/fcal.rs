@@ -139,14 +139,22 @@ impl Fcal {
     /// form makes 10, and the tilts' tangents once. Newton converges quadratically, so once a
     /// step is below [`NEWTON_DONE`] the next would be below rounding and is not taken.
     pub fn correct(&self, measured: [f64; 2]) -> [f64; 2] {
+        let start = [
+            measured[0] + self.phase[0] as f64,
+            measured[1] + self.phase[1] as f64,
+        ];
+        self.correct_from(measured, start)
+    }
+
+    /// [`Fcal::correct`] with Newton started at `start`. A stream of angles of one sensor
+    /// moves little between sweeps, and so does its correction: started from the last one's
+    /// (`start = measured + previous ideal − previous measured`), Newton needs a step less.
+    pub fn correct_from(&self, measured: [f64; 2], start: [f64; 2]) -> [f64; 2] {
         if self.is_zero() {
             return measured;
         }
         let tilt_tan = self.tilt_tangents();
-        let mut a = [
-            measured[0] + self.phase[0] as f64,
-            measured[1] + self.phase[1] as f64,
-        ];
+        let mut a = start;
         for _ in 0..30 {
             let d = if a[0].abs() < TANGENT_RANGE && a[1].abs() < TANGENT_RANGE {
                 let tan = [a[0].tan(), a[1].tan()];
@@ -246,6 +254,16 @@ mod tests {
     }
 
     proptest! {
+        /// Started near the answer (a neighbouring sweep's correction), the same to rounding.
+        #[test]
+        fn correct_from_a_neighbour_is_correct(t in -1.0f64..1.0, p in -1.0f64..1.0, dt in -0.01f64..0.01, dp in -0.01f64..0.01) {
+            let f = real();
+            let (m0, m) = (f.distort([t + dt, p + dp]), f.distort([t, p]));
+            let start = [m[0] + (t + dt - m0[0]), m[1] + (p + dp - m0[1])];
+            let back = f.correct_from(m, start);
+            prop_assert!((back[0] - t).abs() < 1e-14 && (back[1] - p).abs() < 1e-14, "{back:?}");
+        }
+
         #[test]
         fn correct_inverts_distort(t in -1.0f64..1.0, p in -1.0f64..1.0) {
             let f = real();
