@@ -15,6 +15,8 @@
 //! * [`bytes`]: the seam to the gateware (software model or rust-hdl simulation).
 //! * [`experiment`]: [`simulate`] a scene and [`Experiment::write`] its files.
 //! * [`link`]: a lossy serial link (changed bytes, lost runs) between the board and the host.
+//! * [`uart_line`]: the UART line itself, read by a receiver set to another baud rate.
+//! * [`pins`]: faults between a sensor and its input pin (dead, stuck, inverted).
 //!
 //! Conventions (`shared/spec/lighthouse-v1.md`): table frame W with the table top at z = 0 and
 //! z up; frame C of a station with +z out of its front face and +y up when it stands upright;
@@ -29,11 +31,13 @@ pub mod experiment;
 pub mod light;
 pub mod link;
 pub mod motion;
+pub mod pins;
 pub mod render;
 mod rng;
 pub mod rotor;
 pub mod scene;
 pub mod station;
+pub mod uart_line;
 
 pub use bytes::{Backend, PinPulse};
 pub use error::SimError;

@@ -400,7 +400,13 @@ impl World<'_> {
             Motion::Free(_) => None,
         };
         let time_base = self.time_base();
-        let pulses = self.to_pins(&time_base, per_channel);
+        let until = clear_of_status(time_base.tick(duration).floor() as u64);
+        let pulses = crate::pins::apply(
+            &scene.faults,
+            self.to_pins(&time_base, per_channel),
+            |t| time_base.tick(t).ceil().max(0.0) as u64,
+            until,
+        );
         Run {
             leg: label,
             file,
@@ -408,7 +414,7 @@ impl World<'_> {
             hits,
             windows,
             duration,
-            until: clear_of_status(time_base.tick(duration).floor() as u64),
+            until,
             anchor_c,
             motion,
             time_base,

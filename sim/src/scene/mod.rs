@@ -106,6 +106,11 @@
 //! active_high = false
 //! glitch_ticks = 3
 //! fifo_depth_log2 = 8
+//!
+//! [[fault]]                           # an input's fault (optional, any number; `pins`)
+//! channels = [2]                      # gateware inputs, sensors of the frame or not
+//! kind = "dark"                       # "dark" (dead), "lit" (stuck lit) or "inverted"
+//! from = 0.0                          # world seconds from reset at which it begins
 //! ```
 //!
 //! With `[free]`, the frame needs no legs (`[[frame.leg]]` may be left out) and the stations
@@ -174,6 +179,9 @@ pub struct Scene {
     pub measurement: Measurement,
     #[serde(default)]
     pub gateware: GatewareSpec,
+    /// Faults of the inputs (a dead, stuck or inverted sensor), for bring-up checks.
+    #[serde(default, rename = "fault", skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<crate::pins::PinFault>,
 }
 
 fn default_seed() -> u64 {

@@ -244,6 +244,27 @@ impl Scene {
                 self.gateware_sensors()
             ));
         }
+        for (k, fault) in self.faults.iter().enumerate() {
+            if fault.channels.is_empty() {
+                return bad(format!("fault[{k}]: channels is empty"));
+            }
+            if let Some(c) = fault
+                .channels
+                .iter()
+                .find(|&&c| c as usize >= self.gateware_sensors())
+            {
+                return bad(format!(
+                    "fault[{k}]: channel {c} is not an input of the gateware ({} inputs)",
+                    self.gateware_sensors()
+                ));
+            }
+            if !(fault.from.is_finite() && fault.from >= 0.0) {
+                return bad(format!(
+                    "fault[{k}]: from {} must be a time from reset, ≥ 0 s",
+                    fault.from
+                ));
+            }
+        }
         Ok(())
     }
 }
