@@ -55,6 +55,11 @@ impl UartLine {
         )
     }
 
+    /// The mean idle time after each frame, sender bit times.
+    pub fn idle_bits_per_frame(&self) -> f64 {
+        self.idle_bits_per_frame
+    }
+
     /// The sender's true bit rate.
     pub fn tx_baud(&self) -> f64 {
         self.tx_baud

@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod calibrate;
+pub mod check;
 pub mod decode;
 pub mod demo;
 pub mod export;
@@ -35,6 +36,8 @@ pub enum Command {
     Simulate(simulate::Args),
     /// Record the raw byte stream of the capture board from a serial port.
     Record(record::Args),
+    /// Bring-up report on the board and its link: baud rate, STATUS, channels, base stations, faults.
+    Check(check::Args),
     /// Decode a recording: pulses, flashes, base-station info and sweep angles.
     Decode(decode::Args),
     /// Swivel-point (leg) positions from the hand-measured distances.
@@ -62,6 +65,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Gateware(a) => gateware::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Record(a) => record::run(a),
+        Command::Check(a) => check::run(a),
         Command::Decode(a) => decode::run(a),
         Command::Legs(a) => legs::run(a),
         Command::Calibrate(a) => calibrate::run(a),

@@ -389,7 +389,8 @@ pub fn record_from(
     })
 }
 
-fn describe_read_error(e: &std::io::Error) -> String {
+/// The system's reason for a failed read, in words.
+pub(crate) fn describe_read_error(e: &std::io::Error) -> String {
     match e.kind() {
         ErrorKind::BrokenPipe => format!("the far end hung up ({e})"),
         _ => format!("read failed: {e}"),
