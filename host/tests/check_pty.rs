@@ -428,3 +428,54 @@ fn a_recording_gives_the_same_report_without_a_search() {
     assert_eq!(fault_lines(&file), fault_lines(&o));
     assert!(Path::new(&rec).exists());
 }
+
+#[test]
+fn what_prevents_a_check_is_one_error_line_and_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("missing.lhs");
+    let empty = dir.path().join("empty.lhs");
+    std::fs::write(&empty, b"").unwrap();
+    let m = missing.to_str().unwrap();
+    let cases: [(&[&str], &str); 6] = [
+        (&["check"], "--port"),
+        (&["check", "--file", m], "cannot read"),
+        (
+            &["check", "--port", "/dev/no-such-tty"],
+            "cannot open serial port /dev/no-such-tty",
+        ),
+        (
+            &["check", "--file", m, "--baud", "115200"],
+            "--baud applies to --port only",
+        ),
+        (&["check", "--port", "/dev/null", "--seconds", "0"], "--seconds"),
+        (
+            &["check", "--port", "/dev/null", "--file", m],
+            "cannot be used with",
+        ),
+    ];
+    for (args, says) in cases {
+        let o = Command::new(env!("CARGO_BIN_EXE_lighthouse"))
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.starts_with("error: ") && err.contains(says),
+            "{args:?}: {err}"
+        );
+    }
+    // An empty recording is checked (nothing in it is a finding, not an error).
+    let o = Command::new(env!("CARGO_BIN_EXE_lighthouse"))
+        .args(["check", "--file"])
+        .arg(&empty)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("fault: the recording is empty"),
+        "{}",
+        text(&o)
+    );
+}

@@ -55,6 +55,14 @@ pub fn judge(f: &Facts, link: &Link) -> Vec<Fault> {
     let mut out = Vec::new();
     out.extend(link.faults());
     if f.good_frames == 0 {
+        if f.bytes == 0 && !link.searched() {
+            out.push(Fault::new(
+                "no-bytes",
+                "the recording is empty".to_string(),
+                "a recorder that received nothing: the board not sending, or the wrong port",
+                "run `lighthouse check --port PORT` on the board itself",
+            ));
+        }
         if f.bytes > 0 && !link.searched() {
             out.push(Fault::new(
                 "no-frames",
@@ -228,5 +236,140 @@ fn light(f: &Facts, out: &mut Vec<Fault>) {
             "one station's flashes decoded in both slots (its light reflected, or a decoding fault)",
             "remove reflective surfaces near the stations and check again; send the recording in if it persists",
         ));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::check::link::{Link, Probe};
+    use crate::check::Report;
+    use lighthouse_sim::pins::{PinFault, PinFaultKind};
+    use lighthouse_wire::{decode_all, Frame};
+
+    /// Three seconds of the paper scene's first leg, with `faults` on its inputs.
+    fn stream(faults: Vec<PinFault>) -> Vec<u8> {
+        let mut s = lighthouse_sim::Scene::paper();
+        s.swivel.legs = Some(vec!["l1".into()]);
+        s.faults = faults;
+        let opts = lighthouse_sim::SimOptions {
+            duration: Some(3.0),
+            ..Default::default()
+        };
+        lighthouse_sim::simulate(&s, &opts)
+            .unwrap()
+            .recordings
+            .remove(0)
+            .1
+    }
+
+    fn file() -> Link {
+        Link::File { path: "r.lhs".into() }
+    }
+
+    fn kinds(r: &Report) -> Vec<&'static str> {
+        r.faults.iter().map(|f| f.kind).collect()
+    }
+
+    /// The stream's frames re-encoded after `edit` (None drops the frame).
+    fn reencode(bytes: &[u8], mut edit: impl FnMut(Frame) -> Option<Frame>) -> Vec<u8> {
+        let (frames, _) = decode_all(bytes);
+        let mut out = Vec::new();
+        for f in frames.into_iter().filter_map(&mut edit) {
+            f.encode_into(&mut out);
+        }
+        out
+    }
+
+    #[test]
+    fn a_clean_stream_has_no_fault_and_one_inverted_sensor_is_named_alone() {
+        let clean = Report::new(file(), &stream(Vec::new()));
+        assert!(clean.faults.is_empty(), "{}", clean.text());
+        assert_eq!(clean.exit_code(), 0);
+        let r = Report::new(
+            file(),
+            &stream(vec![PinFault {
+                channels: vec![2],
+                kind: PinFaultKind::Inverted,
+                from: 0.0,
+            }]),
+        );
+        assert_eq!(kinds(&r), ["inverted"], "{}", r.text());
+        assert!(r.faults[0]
+            .line()
+            .starts_with("fault: channel 2 is lit most of the time"));
+        assert_eq!(r.exit_code(), 1);
+        let c = &r.facts.channels[2];
+        assert!(c.long_pulses * 2 >= c.pulses && c.flashes == 0, "{c:?}");
+    }
+
+    #[test]
+    fn missing_status_another_version_and_lost_pulses_are_named() {
+        let bytes = stream(Vec::new());
+        let no_status = reencode(&bytes, |f| matches!(f, Frame::Pulse(_)).then_some(f));
+        let r = Report::new(file(), &no_status);
+        assert_eq!(kinds(&r), ["no-status"], "{}", r.text());
+        assert!(r.text().contains("board          unknown (no STATUS frame)"));
+
+        let v2 = reencode(&bytes, |f| match f {
+            Frame::Status(mut s) => {
+                s.version = 2;
+                Some(Frame::Status(s))
+            }
+            p => Some(p),
+        });
+        assert_eq!(kinds(&Report::new(file(), &v2)), ["version"]);
+
+        let mut n = 0;
+        let dropping = reencode(&bytes, |f| match f {
+            Frame::Status(mut s) => {
+                n += 5;
+                s.dropped = n;
+                Some(Frame::Status(s))
+            }
+            p => Some(p),
+        });
+        let r = Report::new(file(), &dropping);
+        assert_eq!(kinds(&r), ["dropped"], "{}", r.text());
+        let statuses = r.facts.status_frames as u32;
+        assert!(r.faults[0]
+            .what
+            .contains(&format!("dropped {} pulses", 5 * (statuses - 1))));
+    }
+
+    #[test]
+    fn the_link_search_names_silence_noise_and_an_unexpected_rate() {
+        let probe = |baud, bytes, good| Probe {
+            baud,
+            bytes,
+            good_frames: good,
+            bad_frames: bytes / 20,
+            seconds: 0.5,
+        };
+        let port = |probes: Vec<Probe>, found, asked| Link::Port {
+            port: "/dev/ttyUSB0".into(),
+            asked,
+            probes,
+            found,
+            wall_seconds: 2.0,
+        };
+        let silent = port(vec![probe(1_000_000, 0, 0), probe(115_200, 0, 0)], None, None);
+        assert_eq!(Report::new(silent, &[]).faults[0].kind, "no-bytes");
+        let noise = port(vec![probe(1_000_000, 900, 0)], None, None);
+        let r = Report::new(noise, &[]);
+        assert_eq!(kinds(&r), ["wrong-baud"]);
+        assert!(r.faults[0].what.starts_with("900 bytes but no rate decodes"));
+        let other = port(
+            vec![probe(1_000_000, 900, 0), probe(115_200, 900, 80)],
+            Some(115_200),
+            None,
+        );
+        let r = Report::new(other, &stream(Vec::new()));
+        assert_eq!(kinds(&r), ["wrong-baud"]);
+        assert!(r.faults[0].fix.contains("--baud 115200"));
+        assert!(r
+            .text()
+            .starts_with("lighthouse check: /dev/ttyUSB0 at 115,200 baud (tried 1,000,000: 0 intact/s"));
+        assert_eq!(crate::check::link::thousands(2_000_000), "2,000,000");
+        assert_eq!(crate::check::link::thousands(999), "999");
     }
 }
