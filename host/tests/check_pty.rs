@@ -309,7 +309,10 @@ fn a_dead_and_a_stuck_channel_are_named_apart() {
         lines[0].starts_with("fault: channel 1 saw no pulse at all while channels 0, 2, 3 saw flashes"),
         "{lines:?}"
     );
-    assert!(lines[1].starts_with("fault: channel 2 stopped at "), "{lines:?}");
+    assert!(
+        lines[1].starts_with("fault: channel 2 stopped (2 at "),
+        "{lines:?}"
+    );
     // It stopped where its light stuck (0.5 s after reset; the check started a little later).
     let last = |c: usize| r["facts"]["channels"][c]["last"].as_f64().unwrap();
     assert!(last(2) < 0.5 && last(0) > 2.0, "stopped at {} s", last(2));
@@ -354,7 +357,7 @@ fn two_base_stations_are_reported_with_their_ids() {
     for id in truth {
         assert!(line.contains(&format!("0x{id:08X}")), "{line}");
     }
-    println!("{line}");
+    println!("{out}");
 }
 
 #[test]
@@ -478,4 +481,40 @@ fn what_prevents_a_check_is_one_error_line_and_exit_2() {
         "{}",
         text(&o)
     );
+}
+
+#[test]
+fn ctrl_c_ends_the_check_early_with_the_report_so_far() {
+    use nix::sys::signal::{kill, Signal};
+    use nix::unistd::Pid;
+    let (b, _) = board(&Scene::paper(), 12.0);
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("c.json");
+    let p = pty::pty();
+    let done = Arc::new(AtomicBool::new(false));
+    let child = Command::new(env!("CARGO_BIN_EXE_lighthouse"))
+        .args(["check", "--seconds", "10", "--port"])
+        .arg(&p.path)
+        .arg("--json")
+        .arg(&json)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let feeder = feed(p.master, b, None, done.clone());
+    std::thread::sleep(Duration::from_millis(1000));
+    kill(Pid::from_raw(child.id() as i32), Signal::SIGINT).unwrap();
+    let o = finish(child);
+    done.store(true, Ordering::SeqCst);
+    feeder.join().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.lines().next().unwrap().ends_with(" — stopped by Ctrl-C"),
+        "{out}"
+    );
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let secs = r["facts"]["seconds"].as_f64().unwrap();
+    assert!(secs > 1.0 && secs < 9.0, "{secs} s of the board's clock");
 }

@@ -190,29 +190,58 @@ fn light(f: &Facts, out: &mut Vec<Fault>) {
             format!(
                 "{} saw no pulse at all while {} saw flashes",
                 channels(&dead),
-                channels(&lit)
+                if lit.len() <= 4 {
+                    channels(&lit)
+                } else {
+                    format!("{} other channels", lit.len())
+                }
             ),
             "no sensor on that input, a sensor unpowered or unplugged, or its input stuck lit or dark since \
              power-on (the wire cannot tell these apart: a pulse is sent only when its light ends)",
             "check the sensor's plug, supply and signal wire to that header pin; an unused input can be left so",
         ));
     }
-    let end = lit.iter().filter_map(|c| c.last).fold(0.0, f64::max);
-    let stuck: Vec<&ChannelFacts> = f
+    let no_flash: Vec<&ChannelFacts> = f
         .channels
         .iter()
-        .filter(|c| c.pulses > 0 && !inverted.contains(c))
+        .filter(|c| c.pulses > 0 && c.flashes == 0 && !inverted.contains(c))
+        .collect();
+    if !no_flash.is_empty() {
+        let pulses: Vec<String> = no_flash
+            .iter()
+            .map(|c| format!("{} on {}", c.pulses, c.channel))
+            .collect();
+        out.push(Fault::new(
+            "no-flash",
+            format!(
+                "{} saw pulses ({}) but no sync flash while others saw flashes",
+                channels(&no_flash),
+                pulses.join(", ")
+            ),
+            "a sensor that sees no base station (facing away, covered), or noise on an input with no sensor",
+            "face that sensor to a station; an unused input can be tied to its dark level",
+        ));
+    }
+    let end = lit.iter().filter_map(|c| c.last).fold(0.0, f64::max);
+    let stuck: Vec<&ChannelFacts> = lit
+        .iter()
+        .copied()
+        .filter(|c| !inverted.contains(c))
         .filter(|c| c.last.is_some_and(|t| end - t >= STUCK_AFTER_S))
         .collect();
-    for c in stuck {
+    if !stuck.is_empty() {
+        let times: Vec<String> = stuck
+            .iter()
+            .map(|c| format!("{} at {:.2} s", c.channel, c.last.unwrap_or(0.0)))
+            .collect();
         out.push(Fault::new(
             "stuck",
             format!(
-                "channel {} stopped at {:.2} s while others saw flashes until {end:.2} s",
-                c.channel,
-                c.last.unwrap_or(0.0)
+                "{} stopped ({}) while others saw flashes until {end:.2} s",
+                channels(&stuck),
+                times.join(", ")
             ),
-            "its input stuck lit or dark (a loose contact, a sensor saturated by sunlight or a lamp), or the \
+            "an input stuck lit or dark (a loose contact, a sensor saturated by sunlight or a lamp), or the \
              sensor turned away from the base stations",
             "check that sensor's wiring and shade it from strong light; keep the object still and facing a station",
         ));
@@ -351,6 +380,7 @@ mod tests {
             probes,
             found,
             wall_seconds: 2.0,
+            interrupted: false,
         };
         let silent = port(vec![probe(1_000_000, 0, 0), probe(115_200, 0, 0)], None, None);
         assert_eq!(Report::new(silent, &[]).faults[0].kind, "no-bytes");

@@ -50,6 +50,8 @@ pub enum Link {
         found: Option<u32>,
         /// Wall-clock seconds the whole check listened.
         wall_seconds: f64,
+        /// Ctrl-C ended the check early (the search, or the collection, is incomplete).
+        interrupted: bool,
     },
 }
 
@@ -64,8 +66,17 @@ impl Link {
         match self {
             Link::File { path } => format!("recording {}", path.display()),
             Link::Port {
-                port, found, probes, ..
+                port,
+                found,
+                probes,
+                interrupted,
+                ..
             } => {
+                let stopped = if *interrupted {
+                    " — stopped by Ctrl-C"
+                } else {
+                    ""
+                };
                 let tried: Vec<String> = probes
                     .iter()
                     .map(|p| {
@@ -78,8 +89,12 @@ impl Link {
                     })
                     .collect();
                 match found {
-                    Some(b) => format!("{port} at {} baud (tried {})", thousands(*b), tried.join("; ")),
-                    None => format!("{port}: no rate decodes (tried {})", tried.join("; ")),
+                    Some(b) => format!(
+                        "{port} at {} baud (tried {}){stopped}",
+                        thousands(*b),
+                        tried.join("; ")
+                    ),
+                    None => format!("{port}: no rate decodes (tried {}){stopped}", tried.join("; ")),
                 }
             }
         }

@@ -149,6 +149,7 @@ pub fn listen(opts: &PortOptions, stop: &AtomicBool) -> Result<(Link, Vec<u8>)> 
             probes,
             found: None,
             wall_seconds: start.elapsed().as_secs_f64(),
+            interrupted: stop.load(Ordering::SeqCst),
         };
         return Ok((link, Vec::new()));
     };
@@ -172,6 +173,7 @@ pub fn listen(opts: &PortOptions, stop: &AtomicBool) -> Result<(Link, Vec<u8>)> 
         probes,
         found: Some(baud),
         wall_seconds: start.elapsed().as_secs_f64(),
+        interrupted: stop.load(Ordering::SeqCst),
     };
     Ok((link, c.bytes))
 }
