@@ -163,6 +163,73 @@ mod tests {
     }
 
     #[test]
+    fn scenes_take_faults_and_refuse_bad_ones() {
+        let with =
+            |extra: &str| crate::Scene::from_toml_str(&format!("{}\n{extra}", crate::scene::PAPER_TOML));
+        let s = with("[[fault]]\nchannels = [1, 3]\nkind = \"lit\"\nfrom = 2.5").unwrap();
+        assert_eq!(
+            s.faults,
+            [fault(&[1, 3], PinFaultKind::Lit, 2.5)],
+            "parsed as written"
+        );
+        for (bad, says) in [
+            ("[[fault]]\nchannels = []\nkind = \"dark\"", "channels is empty"),
+            (
+                "[[fault]]\nchannels = [4]\nkind = \"dark\"",
+                "channel 4 is not an input",
+            ),
+            (
+                "[[fault]]\nchannels = [0]\nkind = \"dark\"\nfrom = -1.0",
+                "from -1",
+            ),
+            ("[[fault]]\nchannels = [0]\nkind = \"stuck\"", "unknown variant"),
+        ] {
+            let e = with(bad).unwrap_err().to_string();
+            assert!(e.contains(says), "{bad}: {e}");
+        }
+    }
+
+    /// What the docs promise: a lit input sends nothing (its light never ends), an inverted one
+    /// sends the gaps, and the other inputs are untouched.
+    #[test]
+    fn through_the_gateware_a_lit_input_is_silent_and_an_inverted_one_long() {
+        let params = crate::bytes::Params::with_sensors(3);
+        let pulses: Vec<PinPulse> = (0..40u64)
+            .flat_map(|k| (0..3).map(move |c| p(c, 100_000 + k * 400_000, 105_000 + k * 400_000)))
+            .collect();
+        let until = 20_000_000;
+        let faulty = apply(
+            &[
+                fault(&[1], PinFaultKind::Lit, 0.0),
+                fault(&[2], PinFaultKind::Inverted, 0.0),
+            ],
+            pulses,
+            |s| s as u64,
+            until,
+        );
+        let bytes = crate::bytes::make_bytes(&params, &faulty, until, crate::Backend::Model).unwrap();
+        let (frames, _) = lighthouse_wire::decode_all(&bytes);
+        let widths = |c: u8| -> Vec<u16> {
+            frames
+                .iter()
+                .filter_map(|f| match f {
+                    lighthouse_wire::Frame::Pulse(q) if q.channel == c => Some(q.width),
+                    _ => None,
+                })
+                .collect()
+        };
+        assert_eq!(widths(0), vec![5_000; 40]);
+        assert!(widths(1).is_empty());
+        let inverted = widths(2);
+        assert_eq!(
+            inverted.len(),
+            40,
+            "the dark before each pulse, the last gap never ends"
+        );
+        assert!(inverted.iter().all(|&w| w == 0xFFFF), "{inverted:?}");
+    }
+
+    #[test]
     fn a_fault_on_an_input_without_a_sensor_applies_too() {
         let out = apply(
             &[fault(&[7], PinFaultKind::Lit, 0.0)],
