@@ -66,12 +66,14 @@ fn board(scene: &Scene, seconds: f64) -> (Board, lighthouse_sim::Experiment) {
 }
 
 /// Feeds `b` into the master at [`PACE`] × real time, re-reading the receiver's rate every few
-/// bytes; after `close_after` board seconds the master is closed (the port vanishes). Once
-/// the stream is over the master is held open until `done`.
+/// bytes. `tuned` is raised once the receiver is at the board's rate (the check has found it);
+/// `close_after` board seconds later the master is closed (the port vanishes). Once the stream
+/// is over the master is held open until `done`.
 fn feed(
     mut master: File,
     b: Board,
     close_after: Option<f64>,
+    tuned: Arc<AtomicBool>,
     done: Arc<AtomicBool>,
 ) -> std::thread::JoinHandle<()> {
     let Board { bytes, mut line } = b;
@@ -79,6 +81,7 @@ fn feed(
         let start = Instant::now();
         let tx = line.tx_baud();
         let mut line_bits = 0.0;
+        let mut tuned_at = None;
         for chunk in bytes.chunks(16) {
             if done.load(Ordering::SeqCst) {
                 return;
@@ -87,7 +90,11 @@ fn feed(
             let out = line.send(chunk, rx);
             line_bits += line_time_bits(chunk, &line);
             let board_time = line_bits / tx;
-            if close_after.is_some_and(|c| board_time >= c) {
+            if tuned_at.is_none() && (rx / tx - 1.0).abs() < 0.02 {
+                tuned_at = Some(board_time);
+                tuned.store(true, Ordering::SeqCst);
+            }
+            if close_after.is_some_and(|c| tuned_at.is_some_and(|t| board_time - t >= c)) {
                 drop(master);
                 return;
             }
@@ -138,7 +145,8 @@ fn check(b: Board, args: &[&str], close_after: Option<f64>) -> (Output, Option<s
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let feeder = feed(p.master, b, close_after, done.clone());
+    let tuned = Arc::new(AtomicBool::new(false));
+    let feeder = feed(p.master, b, close_after, tuned, done.clone());
     let out = finish(child);
     done.store(true, Ordering::SeqCst);
     feeder.join().unwrap();
@@ -502,8 +510,14 @@ fn ctrl_c_ends_the_check_early_with_the_report_so_far() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let feeder = feed(p.master, b, None, done.clone());
-    std::thread::sleep(Duration::from_millis(1000));
+    let tuned = Arc::new(AtomicBool::new(false));
+    let feeder = feed(p.master, b, None, tuned.clone(), done.clone());
+    let deadline = Instant::now() + PATIENCE;
+    while !tuned.load(Ordering::SeqCst) {
+        assert!(Instant::now() < deadline, "the check never set the board's rate");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(600));
     kill(Pid::from_raw(child.id() as i32), Signal::SIGINT).unwrap();
     let o = finish(child);
     done.store(true, Ordering::SeqCst);
