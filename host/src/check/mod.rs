@@ -167,3 +167,39 @@ impl Report {
         t
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_recording_is_checked_whole_or_over_its_first_seconds_of_the_boards_clock() {
+        let mut s = lighthouse_sim::Scene::paper();
+        s.swivel.legs = Some(vec!["l1".into()]);
+        let opts = lighthouse_sim::SimOptions {
+            duration: Some(3.0),
+            ..Default::default()
+        };
+        let bytes = lighthouse_sim::simulate(&s, &opts)
+            .unwrap()
+            .recordings
+            .remove(0)
+            .1;
+        let dir = tempfile::tempdir().unwrap();
+        let rec = dir.path().join("r.lhs");
+        std::fs::write(&rec, &bytes).unwrap();
+        let whole = check_file(&rec, None).unwrap();
+        assert_eq!(whole.facts.bytes, bytes.len() as u64);
+        assert!(whole.facts.seconds > 2.9, "{}", whole.facts.seconds);
+        let part = check_file(&rec, Some(1.0)).unwrap();
+        // Cut at the first 256-byte chunk past one second: a few ms over at most.
+        assert!(
+            (1.0..1.05).contains(&part.facts.seconds),
+            "{}",
+            part.facts.seconds
+        );
+        assert!(part.faults.is_empty() && whole.faults.is_empty());
+        let err = check_file(&dir.path().join("none.lhs"), None).unwrap_err();
+        assert!(format!("{err:#}").starts_with("cannot read "), "{err:#}");
+    }
+}
