@@ -845,6 +845,41 @@ fn cases() -> Vec<Case> {
         ),
     ]);
 
+    // check: bad arguments, and a port or file that cannot be read (a report with faults is
+    // exit 1, not an error: see host/tests/check_pty.rs).
+    all.extend([
+        case(
+            "check: neither --port nor --file",
+            "check",
+            &["the following required arguments were not provided"],
+        ),
+        case(
+            "check: --seconds 0",
+            "check --file l1.lhs --seconds 0",
+            &["--seconds must be in (0, 3600], not 0"],
+        ),
+        case(
+            "check: --baud 0",
+            "check --port /dev/lighthouse-no-such-port --baud 0",
+            &["--baud must be positive"],
+        ),
+        case(
+            "check: --baud with --file",
+            "check --file l1.lhs --baud 115200",
+            &["--baud applies to --port only (a recording has no baud rate)"],
+        ),
+        case(
+            "check: no such port",
+            "check --port /dev/lighthouse-no-such-port",
+            &["cannot open serial port /dev/lighthouse-no-such-port"],
+        ),
+        case(
+            "check: no such file",
+            "check --file nope.lhs",
+            &["cannot read nope.lhs"],
+        ),
+    ]);
+
     // record (no port needed to be refused) and demo.
     all.extend([
         case(
