@@ -10,6 +10,7 @@ use rust_hdl::prelude::*;
 use crate::blocks::ticker;
 use crate::blocks::top::Top;
 use crate::dispatch::with_top;
+use crate::waves::{Trace, TraceError};
 use crate::{GatewareParams, ParamError, PinPulse};
 
 /// Upper bound of settle iterations per clock phase; the design is acyclic and settles in a
@@ -160,7 +161,7 @@ pub fn try_simulate_top(
     until: u64,
 ) -> Result<Vec<u8>, ParamError> {
     params.validate()?;
-    Ok(with_top!(params, run_top, pulses, None, true, until))
+    Ok(with_top!(params, run_untraced, pulses, None, true, until))
 }
 
 /// [`simulate_top`] stepping every tick (no jumps over quiet time): the per-cycle cost for the
@@ -170,7 +171,7 @@ pub fn simulate_top_stepped(params: &GatewareParams, pulses: &[PinPulse], until:
     params
         .validate()
         .unwrap_or_else(|e| panic!("simulate_top_stepped: {e}"));
-    with_top!(params, run_top, pulses, None, false, until)
+    with_top!(params, run_untraced, pulses, None, false, until)
 }
 
 /// [`simulate_top`] with `reset_n` (KEY0) held low at the edges `reset` (ticks of the run, as
@@ -185,23 +186,121 @@ pub fn try_simulate_top_with_reset(
     until: u64,
 ) -> Result<Vec<u8>, ParamError> {
     params.validate()?;
-    Ok(with_top!(params, run_top, pulses, Some(reset), true, until))
+    Ok(with_top!(params, run_untraced, pulses, Some(reset), true, until))
 }
 
-fn run_top<const F: usize, const FP1: usize>(
+/// [`simulate_top`] that also writes a VCD of the run to `vcd` (see `waves.rs` for the signals
+/// and the time axis), for a developer to open in GTKWave. The run jumps over quiet time as the
+/// untraced one does; no traced signal changes during a jump, so every change in the file
+/// carries its true time. The bytes are those of [`simulate_top`].
+pub fn try_simulate_top_traced<W: std::io::Write>(
+    params: &GatewareParams,
+    pulses: &[PinPulse],
+    until: u64,
+    vcd: &mut W,
+) -> Result<Vec<u8>, TraceError> {
+    traced(params, pulses, until, true, vcd)
+}
+
+/// [`try_simulate_top_traced`] stepping every tick: the reference its jumps are checked
+/// against.
+#[doc(hidden)]
+pub fn try_simulate_top_traced_stepped<W: std::io::Write>(
+    params: &GatewareParams,
+    pulses: &[PinPulse],
+    until: u64,
+    vcd: &mut W,
+) -> Result<Vec<u8>, TraceError> {
+    traced(params, pulses, until, false, vcd)
+}
+
+fn traced<W: std::io::Write>(
+    params: &GatewareParams,
+    pulses: &[PinPulse],
+    until: u64,
+    jumps: bool,
+    vcd: &mut W,
+) -> Result<Vec<u8>, TraceError> {
+    params.validate()?;
+    let (bytes, written) = with_top!(params, run_traced, pulses, jumps, until, vcd);
+    written?;
+    vcd.flush()?;
+    Ok(bytes)
+}
+
+fn run_untraced<const F: usize, const FP1: usize>(
     params: &GatewareParams,
     pulses: &[PinPulse],
     reset: Option<std::ops::Range<u64>>,
     jumps: bool,
     until: u64,
 ) -> Vec<u8> {
+    run_top::<F, FP1, Unwatched>(params, pulses, reset, jumps, until, |_| Unwatched).0
+}
+
+fn run_traced<const F: usize, const FP1: usize>(
+    params: &GatewareParams,
+    pulses: &[PinPulse],
+    jumps: bool,
+    until: u64,
+    vcd: &mut dyn std::io::Write,
+) -> (Vec<u8>, std::io::Result<()>) {
+    let (bytes, trace) =
+        run_top::<F, FP1, Trace<&mut dyn std::io::Write>>(params, pulses, None, jumps, until, |top| {
+            Trace::new(vcd, top, params.sensors, params.clock_hz)
+        });
+    // The end of cycle `until`: the next rising edge.
+    (bytes, trace.finish(2 * (until + 2)))
+}
+
+/// What a run shows an observer: the design after each settle, at its time in half clock
+/// periods from the power-up edge (the rising edge of tick k at 2(k + 1), its inputs one
+/// half period earlier).
+trait Watch {
+    fn settled(&mut self, top: &dyn Block, half: u64);
+    /// A further condition on a jump over quiet time.
+    fn may_jump(&self, top: &dyn Block) -> bool;
+}
+
+/// The untraced run: nothing to watch, so the loop compiles to what it was without a tracer.
+struct Unwatched;
+
+impl Watch for Unwatched {
+    #[inline(always)]
+    fn settled(&mut self, _top: &dyn Block, _half: u64) {}
+    #[inline(always)]
+    fn may_jump(&self, _top: &dyn Block) -> bool {
+        true
+    }
+}
+
+impl<W: std::io::Write> Watch for Trace<W> {
+    fn settled(&mut self, top: &dyn Block, half: u64) {
+        self.sample(top, half);
+    }
+    /// Every change in the file at its true time: no register but the free-running counters
+    /// may be about to change.
+    fn may_jump(&self, top: &dyn Block) -> bool {
+        crate::waves::registers_hold(top)
+    }
+}
+
+fn run_top<const F: usize, const FP1: usize, O: Watch>(
+    params: &GatewareParams,
+    pulses: &[PinPulse],
+    reset: Option<std::ops::Range<u64>>,
+    jumps: bool,
+    until: u64,
+    watch: impl FnOnce(&Top<F, FP1>) -> O,
+) -> (Vec<u8>, O) {
     let mut top = Top::<F, FP1>::new(params);
     top.connect_all();
+    let mut watch = watch(&top);
     let mut pins = PinDriver::new(params, pulses);
     let mut rx = UartRx::new(params.divisor());
     top.reset_n.next = true;
     // Tick -1: pins idle.
-    step(&mut top, pins.idle_raw);
+    step(&mut top, pins.idle_raw, &mut watch, 0);
     let mut k = 0;
     let mut quiet = 0;
     while k <= until {
@@ -233,7 +332,7 @@ fn run_top<const F: usize, const FP1: usize>(
         match target {
             // A FIFO write takes two cycles to show as not-empty: trust the idle state only
             // after it held for QUIET_TICKS ticks in a row.
-            Ok(Some(to)) if quiet >= QUIET_TICKS => {
+            Ok(Some(to)) if quiet >= QUIET_TICKS && watch.may_jump(&top) => {
                 // Only the tick counter and the UART's baud counter move until `to`.
                 let moved = to - k;
                 let counter = &mut top.ticker.counter.q;
@@ -242,22 +341,26 @@ fn run_top<const F: usize, const FP1: usize>(
                     top.uart.baud.q.next = (top.uart.baud.q.val().to_u64() + moved).into();
                 }
                 assert!(simulate(&mut top, MAX_SETTLE), "design did not settle");
+                // The state of cycle `to - 1`, as if its edge had been stepped.
+                watch.settled(&top, 2 * to);
                 k = to;
                 continue;
             }
             Ok(_) => quiet += 1,
             Err(NotQuiet) => quiet = 0,
         }
-        step(&mut top, raw);
+        step(&mut top, raw, &mut watch, k + 1);
         rx.sample(k, top.uart_tx.val());
         k += 1;
     }
     let byte_ticks = params.byte_ticks();
-    rx.bytes
+    let bytes = rx
+        .bytes
         .iter()
         .filter(|(t, _, _)| t - 1 + byte_ticks <= until)
         .map(|&(_, b, _)| b)
-        .collect()
+        .collect();
+    (bytes, watch)
 }
 
 /// Ticks that are stepped in full before an edge at which something happens.
@@ -340,17 +443,27 @@ fn skip_target<const F: usize, const FP1: usize>(
 /// Some state other than the free-running counters is about to change.
 struct NotQuiet;
 
-/// One clock period: inputs change with the falling edge, then the rising edge.
-fn step<const F: usize, const FP1: usize>(top: &mut Top<F, FP1>, raw: u64) {
+/// One clock period: inputs change with the falling edge, then the rising edge, the one
+/// `edge` periods after the power-up edge (tick `edge - 1`).
+fn step<const F: usize, const FP1: usize, O: Watch>(
+    top: &mut Top<F, FP1>,
+    raw: u64,
+    watch: &mut O,
+    edge: u64,
+) {
     top.sensors.next = raw.into();
     top.clock.next = Clock { clk: false };
     assert!(
         simulate(top, MAX_SETTLE),
         "design did not settle (combinational loop?)"
     );
+    if edge > 0 {
+        watch.settled(top, 2 * edge - 1);
+    }
     top.clock.next = Clock { clk: true };
     assert!(
         simulate(top, MAX_SETTLE),
         "design did not settle (combinational loop?)"
     );
+    watch.settled(top, 2 * edge);
 }

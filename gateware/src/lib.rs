@@ -4,7 +4,8 @@
 //! * [`blocks`]: the rust-hdl blocks and the top level.
 //! * [`board`]: the DE0-Nano's pins and headers, read from the tables in `constraints/`.
 //! * [`params`]: generation parameters and their limits.
-//! * [`simulate_top`]: the real top level in a single-threaded stepping loop.
+//! * [`simulate_top`]: the real top level in a single-threaded stepping loop;
+//!   [`try_simulate_top_traced`] also writes its waveforms (VCD) for GTKWave.
 //! * [`model_bytes`]: a fast event-driven software model that gives the identical bytes.
 //! * [`verilog`] and [`write_project`]: Verilog and a Quartus project for the DE0-Nano.
 //!
@@ -19,12 +20,17 @@ mod harness;
 mod model;
 pub mod params;
 pub mod project;
+mod waves;
 
 pub use emit::{verilog, EmitError, PROJECT};
-pub use harness::{simulate_top, simulate_top_stepped, try_simulate_top, try_simulate_top_with_reset};
+pub use harness::{
+    simulate_top, simulate_top_stepped, try_simulate_top, try_simulate_top_traced,
+    try_simulate_top_traced_stepped, try_simulate_top_with_reset,
+};
 pub use model::{model_bytes, try_model_bytes, FIFO_LATENCY, FRAME_PREP_CYCLES};
 pub use params::{GatewareParams, ParamError};
 pub use project::write_project;
+pub use waves::{traced_names, TraceError};
 
 /// Light on a pin, in ticks of the gateware clock AFTER polarity: the input shows light at clock
 /// edge k iff start <= k < end. Pulses of one channel never overlap. Ticks count from reset (0).

@@ -2,6 +2,8 @@
 
 use std::process::Command;
 
+pub mod vcd_read;
+
 /// Whether `name` is installed. A missing tool makes the calling test skip with a printed
 /// reason, or fail when `LIGHTHOUSE_REQUIRE_EDA=1` (as CI sets it).
 pub fn tool(name: &str) -> bool {
