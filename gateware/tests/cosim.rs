@@ -8,7 +8,7 @@ use lighthouse_gateware::{model_bytes, simulate_top, write_project, GatewarePara
 use lighthouse_wire::{decode_all, Frame};
 
 mod common;
-use common::tool;
+use common::{assert_bytes_eq, tool};
 
 fn pulse(channel: u8, start: u64, end: u64) -> PinPulse {
     PinPulse { channel, start, end }
@@ -43,6 +43,12 @@ module tb;
   integer k, fd_in, fd_out, r, next_t, t0, off, bitn, busy;
   reg [63:0] next_v;
   reg [7:0] val;
+  // `vvp sim.vvp +vcd`: the board wrapper's ports as icarus.vcd (rising edge of tick k at
+  // 20(k + 1) + 10 ns, 10 ns after the rust-hdl waveform's).
+  initial if ($test$plusargs("vcd")) begin
+    $dumpfile("icarus.vcd");
+    $dumpvars(1, dut);
+  end
   initial begin
     fd_in = $fopen("stim.txt", "r");
     fd_out = $fopen("bytes.txt", "w");
@@ -130,6 +136,24 @@ fn icarus(dir: &Path, verilog: &Path, p: &GatewareParams, pulses: &[PinPulse], u
         .collect()
 }
 
+/// Reruns the simulation `icarus` built in `dir` with its ports dumped, and copies the dump to
+/// `<target>/tmp/<name>.vcd` (the temporary directory goes when the test fails).
+fn icarus_waves(dir: &Path, name: &str) -> std::path::PathBuf {
+    let out = Command::new("vvp")
+        .current_dir(dir)
+        .args(["-n", "sim.vvp", "+vcd"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "vvp +vcd: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}.vcd"));
+    std::fs::copy(dir.join("icarus.vcd"), &path).unwrap();
+    path
+}
+
 fn pulses_of(bytes: &[u8]) -> (Vec<(u8, u32, u16)>, Vec<u32>) {
     let (frames, stats) = decode_all(bytes);
     assert_eq!(stats.bad_frames(), 0, "{stats:?}");
@@ -176,9 +200,15 @@ fn icarus_matches_rust_hdl_bit_for_bit() {
     std::fs::write(&v, lighthouse_gateware::verilog(&p).unwrap()).unwrap();
     let ica = icarus(dir.path(), &v, &p, &s, until);
     let sim = simulate_top(&p, &s, until);
-    assert_eq!(ica.len(), sim.len());
-    assert!(ica == sim, "Icarus and rust-hdl byte streams differ");
-    assert!(model_bytes(&p, &s, until) == sim, "model differs");
+    if ica != sim {
+        eprintln!(
+            "Icarus's waveform: {}",
+            icarus_waves(dir.path(), "cosim-icarus").display()
+        );
+    }
+    assert_bytes_eq("Icarus vs rust-hdl", &ica, &sim, &p, &s, until);
+    let model = model_bytes(&p, &s, until);
+    assert_bytes_eq("model vs rust-hdl", &model, &sim, &p, &s, until);
     let (got, _) = pulses_of(&ica);
     assert_eq!(
         &got[..4],
@@ -213,6 +243,42 @@ fn eight_sensor_project_runs_under_icarus() {
     let (got, dropped) = pulses_of(&bytes);
     let mut want: Vec<(u8, u32, u16)> = (0..8).map(|c| (c, 1_001, 5_000)).collect();
     want.extend((0..8).map(|c| (c, 20_001 + 1_500 * c as u32, 250)));
+    if got != want {
+        eprintln!(
+            "Icarus's waveform: {}",
+            icarus_waves(dir.path(), "cosim8-icarus").display()
+        );
+        let path = common::waves_of_run("cosim8-rust-hdl", &p, &s, until);
+        eprintln!("rust-hdl's waveform: {}", path.display());
+    }
     assert_eq!(got, want);
     assert_eq!(dropped, vec![0]);
+}
+
+/// The dump a failing comparison leaves (`icarus_waves`) holds the board's UART line: read
+/// back, it gives the bytes Icarus sent.
+#[test]
+fn icarus_dumps_its_ports_for_a_failing_comparison() {
+    if !tool("iverilog") {
+        return;
+    }
+    let p = GatewareParams {
+        baud: 2_500_000,
+        ..GatewareParams::with_sensors(2)
+    };
+    let s = [pulse(0, 100, 400), pulse(1, 150, 420)];
+    let until = 6_000;
+    let dir = tempfile::tempdir().unwrap();
+    let v = dir.path().join("dut.v");
+    std::fs::write(&v, lighthouse_gateware::verilog(&p).unwrap()).unwrap();
+    let bytes = icarus(dir.path(), &v, &p, &s, until);
+    let w = common::vcd_read::Waves::read(&icarus_waves(dir.path(), "icarus-dump-check"));
+    let period = w.units_per_second / p.clock_hz as u64;
+    let line = w.bit("tb.dut.uart_tx");
+    // Icarus's edge of tick k is at 20(k + 1) + 10 ns; the stream's last cycle ends at the
+    // edge after `until`.
+    let end = (until + 2) * period + period / 2;
+    let from_line = common::vcd_read::uart_bytes(&line, p.divisor() as u64 * period, end);
+    assert!(bytes.len() > 10);
+    assert_eq!(from_line, bytes);
 }

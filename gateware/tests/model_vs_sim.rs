@@ -4,6 +4,8 @@
 use lighthouse_gateware::{model_bytes, simulate_top, GatewareParams, PinPulse};
 use lighthouse_wire::{decode_all, Frame};
 
+mod common;
+
 fn pulse(channel: u8, start: u64, end: u64) -> PinPulse {
     PinPulse { channel, start, end }
 }
@@ -11,8 +13,7 @@ fn pulse(channel: u8, start: u64, end: u64) -> PinPulse {
 fn check(p: &GatewareParams, pulses: &[PinPulse], until: u64) -> Vec<Frame> {
     let sim = simulate_top(p, pulses, until);
     let model = model_bytes(p, pulses, until);
-    assert_eq!(model.len(), sim.len(), "byte counts differ");
-    assert!(model == sim, "byte streams differ");
+    common::assert_bytes_eq("model vs rust-hdl", &model, &sim, p, pulses, until);
     let (frames, stats) = decode_all(&sim);
     assert_eq!(stats.bad_frames(), 0, "{stats:?}");
     frames

@@ -10,8 +10,8 @@ use lighthouse_gateware::{
 };
 
 mod common;
-use common::tool;
 use common::vcd_read::{gtkwave_facts, uart_bytes, Waves};
+use common::{assert_bytes_eq, tool};
 
 fn pulse(channel: u8, start: u64, end: u64) -> PinPulse {
     PinPulse { channel, start, end }
@@ -153,6 +153,36 @@ fn a_write_error_is_reported_not_a_panic() {
     };
     let e = try_simulate_top_traced(&bad, &[], 5_000, &mut Vec::new()).unwrap_err();
     assert!(matches!(e, TraceError::Params(_)), "{e}");
+}
+
+/// A comparison that fails leaves the run's waveform where its message says, and that file
+/// holds the run (its UART line gives the right bytes).
+#[test]
+fn a_byte_mismatch_leaves_the_waveform_and_says_where() {
+    let p = GatewareParams {
+        baud: 2_500_000,
+        ..GatewareParams::with_sensors(2)
+    };
+    let s = [pulse(0, 100, 400), pulse(1, 150, 420)];
+    let until = 6_000;
+    let right = simulate_top(&p, &s, until);
+    let mut wrong = right.clone();
+    wrong[3] ^= 1;
+    assert_bytes_eq("same", &right, &right, &p, &s, until);
+    let failed = std::panic::catch_unwind(|| {
+        assert_bytes_eq("demo", &wrong, &right, &p, &s, until);
+    })
+    .unwrap_err();
+    let message = failed.downcast_ref::<String>().unwrap();
+    assert!(message.contains("first difference at byte 3"), "{message}");
+    let path = message
+        .split("waveform of the rust-hdl run: ")
+        .nth(1)
+        .and_then(|rest| rest.split(" (").next())
+        .unwrap();
+    let w = Waves::read(Path::new(path));
+    let bit = p.divisor() as u64 * (w.units_per_second / p.clock_hz as u64);
+    assert_eq!(uart_bytes(&w.bit("top.uart_tx"), bit, w.end), right);
 }
 
 /// GTKWave (headless, under a virtual X server) loads the file, lists every traced signal and
