@@ -26,6 +26,7 @@ fn bench(c: &mut Criterion) {
         turns: None,
         duration: None,
         gateware: false,
+        vcd: None,
         hits: false,
         corrupt: 0.0,
         drop_runs: 0.0,

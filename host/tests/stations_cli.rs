@@ -58,6 +58,7 @@ fn wand_scene_station_one_against_the_truth() {
         turns: None,
         duration: Some(8.0),
         gateware: false,
+        vcd: None,
         hits: false,
         corrupt: 0.0,
         drop_runs: 0.0,

@@ -21,6 +21,7 @@ fn simulate(dir: &Path, seconds: Option<f64>) {
         turns: None,
         duration: seconds,
         gateware: false,
+        vcd: None,
         hits: false,
         corrupt: 0.0,
         drop_runs: 0.0,

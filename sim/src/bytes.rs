@@ -40,3 +40,21 @@ pub fn make_bytes(
         Backend::Gateware => lighthouse_gateware::simulate_top(params, pulses, until),
     })
 }
+
+/// [`make_bytes`] by the rust-hdl simulation, which also writes its waveforms to the file
+/// `vcd` (a VCD for GTKWave: the top level's ports and the signals that explain the bytes).
+pub fn make_bytes_traced(
+    params: &Params,
+    pulses: &[PinPulse],
+    until: u64,
+    vcd: &std::path::Path,
+) -> Result<Vec<u8>, crate::error::SimError> {
+    use crate::error::SimError;
+    validate_params(params).map_err(SimError::Gateware)?;
+    let file = std::fs::File::create(vcd).map_err(|e| SimError::io(vcd, e))?;
+    let mut out = std::io::BufWriter::new(file);
+    lighthouse_gateware::try_simulate_top_traced(params, pulses, until, &mut out).map_err(|e| match e {
+        lighthouse_gateware::TraceError::Params(e) => SimError::Gateware(format!("gateware parameters: {e}")),
+        lighthouse_gateware::TraceError::Io(e) => SimError::io(vcd, e),
+    })
+}

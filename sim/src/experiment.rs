@@ -2,7 +2,7 @@
 //! user's frame file, and the truth to grade a calibration or a tracker against.
 
 use std::borrow::Cow;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use lighthouse_geometry::frames::{Direction, Point, Rotation, Table, B, C, W};
 use lighthouse_geometry::rig::FrameSpec;
@@ -12,13 +12,14 @@ use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 
 use crate::body::Body;
-use crate::bytes::{make_bytes, Backend};
+use crate::bytes::{make_bytes, make_bytes_traced, Backend};
 use crate::error::SimError;
 use crate::motion::{FreePath, Motion, SwivelMotion, Turns};
 use crate::render::{Run, RunSpec, World};
 use crate::rng::{stream, Stream};
 use crate::scene::{BiasSpec, Scene};
 use crate::station::{build_stations, Station};
+use crate::waves::waves_name;
 
 /// How to run a scene.
 #[derive(Clone, Debug, Default)]
@@ -294,6 +295,22 @@ fn first_stamp(bytes: &[u8]) -> Option<u64> {
 
 /// Runs the scene: one swivel run per leg.
 pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError> {
+    Ok(simulate_with_waves(scene, opts, None)?.0)
+}
+
+/// [`simulate`] that also writes the gateware's waveforms of each run (a VCD for GTKWave) to
+/// [`waves_name`]`(waves, run)`, and gives those paths in run order. The waveforms come from the
+/// rust-hdl simulation, so `opts.gateware` must be set.
+pub fn simulate_with_waves(
+    scene: &Scene,
+    opts: &SimOptions,
+    waves: Option<&Path>,
+) -> Result<(Experiment, Vec<PathBuf>), SimError> {
+    if waves.is_some() && !opts.gateware {
+        return Err(SimError::Options(
+            "waveforms come from the rust-hdl simulation of the gateware: use it (--gateware)".into(),
+        ));
+    }
     let prep = Prepared::new(scene, opts)?;
     let (seed, turns, legs) = (prep.seed, prep.turns, &prep.labels);
     let (body, stations) = (&prep.body, &prep.stations);
@@ -313,6 +330,7 @@ pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError
     let bar = progress_bar(opts.progress && slow, legs.len() as u64 * 2);
     let mut runs = Vec::with_capacity(legs.len());
     let mut recordings = Vec::with_capacity(legs.len());
+    let mut written = Vec::new();
     for (i, leg) in legs.iter().enumerate() {
         if let Some(b) = &bar {
             b.set_message(format!("{leg}: light"));
@@ -322,7 +340,15 @@ pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError
             b.inc(1);
             b.set_message(format!("{leg}: {} pulses → bytes", run.pulses.len()));
         }
-        let bytes = make_bytes(&params, &run.pulses, run.until, backend)?;
+        let bytes = match waves {
+            Some(base) => {
+                let path = waves_name(base, &run.file, legs.len());
+                let bytes = make_bytes_traced(&params, &run.pulses, run.until, &path)?;
+                written.push(path);
+                bytes
+            }
+            None => make_bytes(&params, &run.pulses, run.until, backend)?,
+        };
         run.time_base.origin = first_stamp(&bytes).unwrap_or(0);
         if let Some(b) = &bar {
             b.inc(1);
@@ -403,14 +429,15 @@ pub fn simulate(scene: &Scene, opts: &SimOptions) -> Result<Experiment, SimError
             .collect(),
         bias: scene.sensors.bias.clone(),
     };
-    Ok(Experiment {
+    let experiment = Experiment {
         frame,
         recordings,
         truth,
         runs,
         stations: stations_spec(stations),
         trajectory_rate: scene.free.as_ref().map_or(1000.0, |f| f.truth_rate),
-    })
+    };
+    Ok((experiment, written))
 }
 
 /// The header of a track CSV (the host's `io::track_csv` reads it).

@@ -12,7 +12,8 @@
 //! * [`light`], [`rotor`]: the light as a real recording shows it — weakly lit sensors rising
 //!   late or missing flashes, stations whose flash trains wander and whose sweeps jitter.
 //! * [`render`]: one run → pin pulses plus the truth of every flash and hit.
-//! * [`bytes`]: the seam to the gateware (software model or rust-hdl simulation).
+//! * [`bytes`]: the seam to the gateware (software model or rust-hdl simulation, the latter
+//!   optionally with its waveforms: [`simulate_with_waves`], named by [`waves_name`]).
 //! * [`experiment`]: [`simulate`] a scene and [`Experiment::write`] its files.
 //! * [`link`]: a lossy serial link (changed bytes, lost runs) between the board and the host.
 //!
@@ -34,13 +35,15 @@ mod rng;
 pub mod rotor;
 pub mod scene;
 pub mod station;
+mod waves;
 
 pub use bytes::{Backend, PinPulse};
 pub use error::SimError;
 pub use experiment::{
-    hits_name, pin_pulses, recording_name, simulate, stations_spec, trajectory_csv, Experiment, SimOptions,
-    Truth, STATIONS_FILE, TRACK_CSV_HEADER, TRAJECTORY_FILE,
+    hits_name, pin_pulses, recording_name, simulate, simulate_with_waves, stations_spec, trajectory_csv,
+    Experiment, SimOptions, Truth, STATIONS_FILE, TRACK_CSV_HEADER, TRAJECTORY_FILE,
 };
 pub use link::{damage, Damaged, LinkFaults};
 pub use render::{Hit, Run, TimeBase, WindowTruth};
 pub use scene::Scene;
+pub use waves::waves_name;

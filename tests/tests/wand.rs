@@ -20,6 +20,7 @@ fn simulate_wand(dir: &Path) {
         turns: None,
         duration: None,
         gateware: false,
+        vcd: None,
         hits: false,
         corrupt: 0.0,
         drop_runs: 0.0,

@@ -1,7 +1,7 @@
 //! `lighthouse simulate`: a thin layer over `lighthouse_sim`.
 
 use anyhow::Context;
-use lighthouse_sim::{damage, simulate, LinkFaults, Scene, SimOptions};
+use lighthouse_sim::{damage, simulate_with_waves, LinkFaults, Scene, SimOptions};
 use std::io::IsTerminal;
 
 #[derive(Debug, clap::Args)]
@@ -25,6 +25,13 @@ pub struct Args {
     /// (every clock cycle is stepped: seconds per 50 ms of recording), so use it with --duration.
     #[arg(long)]
     pub gateware: bool,
+    /// With --gateware: also write the gateware's waveforms as a VCD file for GTKWave (the top
+    /// level's ports, each channel's conditioned input and capture, the FIFO level, the framer
+    /// state, the UART line; 1 ns units). A scene with several recordings gets one file each,
+    /// named FILE-<recording>.vcd (FILE with the recording's name before the extension). It
+    /// shows what the board sent, before --corrupt or --drop-runs.
+    #[arg(long, value_name = "FILE")]
+    pub vcd: Option<std::path::PathBuf>,
     /// Also write the true angle of every sweep hit as DIR/<recording>.hits.csv (swivel-<leg>.hits.csv,
     /// wand.hits.csv).
     #[arg(long)]
@@ -106,6 +113,9 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
     if args.turns == Some(0) {
         anyhow::bail!("--turns must be at least 1");
     }
+    if args.vcd.is_some() && !args.gateware {
+        anyhow::bail!("--vcd needs --gateware (the waveforms are the rust-hdl simulation's)");
+    }
     let scene = load_scene(&args.scene)?;
     let opts = SimOptions {
         seed: args.seed,
@@ -114,7 +124,7 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
         gateware: args.gateware,
         progress: std::io::stderr().is_terminal(),
     };
-    let mut ex = simulate(&scene, &opts)?;
+    let (mut ex, waves) = simulate_with_waves(&scene, &opts, args.vcd.as_deref())?;
     let link = if args.corrupt != 0.0 || args.drop_runs != 0.0 {
         Some(apply_link(&mut ex, args.corrupt, args.drop_runs)?)
     } else {
@@ -169,6 +179,9 @@ pub fn run(args: Args) -> anyhow::Result<i32> {
         names.push("link.json".into());
     }
     println!("wrote {}/{{{}}}", args.out.display(), names.join(", "));
+    for w in &waves {
+        println!("wrote {} (gtkwave {0})", w.display());
+    }
     Ok(0)
 }
 
