@@ -4,7 +4,7 @@
 //! rust-hdl 0.46's own tracer (`write_vcd_header`, `write_vcd_dump`, `write_vcd_change`, as
 //! `Simulation::run_traced` uses them) dumps every signal of every block in 1 ps units: on this
 //! top level that includes the tick counter and its copies in every channel, all changing in
-//! every cycle (hundreds of megabytes for 10 ms), and those counters are exactly the registers
+//! every cycle (some 150 MB per 10 ms at N = 4), and those counters are exactly the registers
 //! the harness advances without stepping over quiet time, so such a dump would show them
 //! jumping. Its probe keeps its writer private, so neither the selection nor the timescale can
 //! be changed from outside. This module uses the same machinery on its own terms: rust-hdl's

@@ -69,12 +69,16 @@ fn traced_run_jumps_over_quiet_time_and_writes_what_stepping_every_tick_writes()
     let t = std::time::Instant::now();
     let (stepped_bytes, stepped_vcd) = traced(&p, &s, until, true);
     write_temp("busy.vcd", &vcd);
+    let stepping = t.elapsed();
+    let t = std::time::Instant::now();
+    let untraced = simulate_top(&p, &s, until);
     eprintln!(
-        "{until} ticks traced: {jumping:.2?} jumping, {:.2?} stepping every tick, {} bytes of VCD",
+        "{until} ticks: untraced {:.2?}; traced {jumping:.2?} jumping, {stepping:.2?} stepping \
+         every tick; {} bytes of VCD",
         t.elapsed(),
         vcd.len()
     );
-    assert!(bytes == simulate_top(&p, &s, until), "tracing changed the bytes");
+    assert!(bytes == untraced, "tracing changed the bytes");
     assert!(stepped_bytes == bytes);
     if stepped_vcd != vcd {
         write_temp("busy-stepped.vcd", &stepped_vcd);
