@@ -11,7 +11,8 @@
 //! `Probe` walk over the block tree, each signal's own `Atom::vcd` value, and the `vcd` crate
 //! rust-hdl writes with, keeping the signals that explain the bytes (the ports, each channel's
 //! conditioned input and capture, the FIFO, the framer, the UART) under the hierarchy's names.
-//! None of them changes while the harness jumps, so every change carries its true time.
+//! None of them changes while the harness jumps, and a traced run jumps only once every other
+//! register holds too ([`registers_hold`]), so every change carries its true time.
 //!
 //! Time: 0 is the power-up edge (tick −1), the rising edge of tick k is at (k + 1) clock
 //! periods, and inputs change half a period before the edge that samples them. The file's last

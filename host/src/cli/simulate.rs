@@ -28,8 +28,8 @@ pub struct Args {
     /// With --gateware: also write the gateware's waveforms as a VCD file for GTKWave (the top
     /// level's ports, each channel's conditioned input and capture, the FIFO level, the framer
     /// state, the UART line; 1 ns units). A scene with several recordings gets one file each,
-    /// named FILE-<recording>.vcd (FILE with the recording's name before the extension). It
-    /// shows what the board sent, before --corrupt or --drop-runs.
+    /// the recording's name added to FILE's (waves.vcd → waves-swivel-l1.vcd, …). It shows
+    /// what the board sent, before --corrupt or --drop-runs.
     #[arg(long, value_name = "FILE")]
     pub vcd: Option<std::path::PathBuf>,
     /// Also write the true angle of every sweep hit as DIR/<recording>.hits.csv (swivel-<leg>.hits.csv,
