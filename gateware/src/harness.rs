@@ -191,8 +191,9 @@ pub fn try_simulate_top_with_reset(
 
 /// [`simulate_top`] that also writes a VCD of the run to `vcd` (see `waves.rs` for the signals
 /// and the time axis), for a developer to open in GTKWave. The run jumps over quiet time as the
-/// untraced one does; no traced signal changes during a jump, so every change in the file
-/// carries its true time. The bytes are those of [`simulate_top`].
+/// untraced one does, but only once every register but the free-running counters holds, so
+/// nothing the file shows changes during a jump and every change carries its true time. The
+/// bytes are those of [`simulate_top`].
 pub fn try_simulate_top_traced<W: std::io::Write>(
     params: &GatewareParams,
     pulses: &[PinPulse],
