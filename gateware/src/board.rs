@@ -232,7 +232,7 @@ mod tests {
     #[test]
     fn pin_map_is_complete_and_unique() {
         let map = pin_map();
-        assert_eq!(map.len(), 1 + 1 + 8 + 1 + 32);
+        assert_eq!(map.len(), 1 + 2 + 8 + 1 + 32);
         let mut pins: Vec<_> = map.iter().map(|p| p.pin.clone()).collect();
         pins.sort();
         pins.dedup();

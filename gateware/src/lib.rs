@@ -23,7 +23,7 @@ pub mod project;
 pub use emit::{verilog, EmitError, PROJECT};
 pub use harness::{simulate_top, simulate_top_stepped, try_simulate_top, try_simulate_top_with_reset};
 pub use model::{model_bytes, try_model_bytes, FIFO_LATENCY, FRAME_PREP_CYCLES};
-pub use params::{GatewareParams, ParamError};
+pub use params::{GatewareParams, ParamError, SelfTestMode};
 pub use project::write_project;
 
 /// Light on a pin, in ticks of the gateware clock AFTER polarity: the input shows light at clock

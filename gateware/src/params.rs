@@ -4,6 +4,7 @@
 //! UART divisor must fit its counter and leave the framer time to prepare each byte, and a
 //! STATUS frame must always fit between two rollovers so that none is ever skipped.
 
+use lighthouse_lh1::selftest::SELF_TEST_CLOCK_HZ;
 use thiserror::Error;
 
 pub use crate::blocks::channel::MAX_GLITCH_TICKS;
@@ -24,6 +25,21 @@ pub struct GatewareParams {
     pub glitch_ticks: u32,
     /// Tick rate of the clock input.
     pub clock_hz: u32,
+    /// Whether the build has the self-test generator (`blocks/self_test.rs`) in front of the
+    /// sensor pins. Off: the emitted Verilog is exactly that of a build without it.
+    pub self_test: SelfTestMode,
+}
+
+/// When the self-test generator drives the channels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SelfTestMode {
+    /// No generator in the build.
+    #[default]
+    Off,
+    /// While KEY1 is held.
+    Key1,
+    /// Always: the sensor pins are not read.
+    Always,
 }
 
 impl Default for GatewareParams {
@@ -35,6 +51,7 @@ impl Default for GatewareParams {
             fifo_depth_log2: 8,
             glitch_ticks: 3,
             clock_hz: 50_000_000,
+            self_test: SelfTestMode::Off,
         }
     }
 }
@@ -75,6 +92,8 @@ pub enum ParamError {
     FifoDepth(usize),
     #[error("glitch_ticks {0} is outside 1..={MAX_GLITCH_TICKS} (the filter keeps its last G samples)")]
     Glitch(u32),
+    #[error("the self-test pattern is defined in ticks of a {SELF_TEST_CLOCK_HZ} Hz clock, not {0} Hz")]
+    SelfTestClock(u32),
 }
 
 impl GatewareParams {
@@ -120,6 +139,9 @@ impl GatewareParams {
         }
         if !(1..=MAX_GLITCH_TICKS).contains(&self.glitch_ticks) {
             return Err(ParamError::Glitch(self.glitch_ticks));
+        }
+        if self.self_test != SelfTestMode::Off && self.clock_hz != SELF_TEST_CLOCK_HZ {
+            return Err(ParamError::SelfTestClock(self.clock_hz));
         }
         Ok(())
     }
@@ -182,6 +204,11 @@ mod tests {
             ..Default::default()
         };
         p.validate().unwrap();
+        let e = bad(|p| {
+            p.self_test = SelfTestMode::Key1;
+            p.clock_hz = 48_000_000;
+        });
+        assert_eq!(e, ParamError::SelfTestClock(48_000_000));
     }
 
     #[test]

@@ -11,7 +11,7 @@ use lighthouse_wire::{PULSE_WIRE_LEN, STATUS_PERIOD_BITS, STATUS_WIRE_LEN};
 
 use crate::board::{self, PinAssignment};
 use crate::emit::{verilog, EmitError, PROJECT};
-use crate::GatewareParams;
+use crate::{GatewareParams, SelfTestMode};
 
 const QSF: &str = include_str!("../../constraints/de0_nano.qsf.in");
 const SDC: &str = include_str!("../../constraints/de0_nano.sdc.in");
@@ -21,10 +21,12 @@ const QPF: &str = include_str!("../../constraints/de0_nano.qpf.in");
 /// sweep pulse per 8.333 ms window (wire-format spec, "Bandwidth").
 pub const LH1_PULSES_PER_SENSOR_S: u64 = 240;
 
-/// Pins this build uses: everything but the sensor inputs beyond the channel count.
+/// Pins this build uses: everything but the sensor inputs beyond the channel count, and KEY1
+/// only in a self-test build.
 fn used_pins(params: &GatewareParams) -> Vec<PinAssignment> {
     board::pin_map()
         .into_iter()
+        .filter(|p| p.signal != "key1_n" || params.self_test != SelfTestMode::Off)
         .filter(|p| {
             match p
                 .signal
@@ -39,8 +41,13 @@ fn used_pins(params: &GatewareParams) -> Vec<PinAssignment> {
 }
 
 fn summary(p: &GatewareParams) -> String {
+    let self_test = match p.self_test {
+        SelfTestMode::Off => "",
+        SelfTestMode::Key1 => ", self-test pattern while KEY1 is held",
+        SelfTestMode::Always => ", self-test pattern always (sensor pins not read)",
+    };
     format!(
-        "{} sensors, {} baud (divisor {}), {}, FIFO {} pulses, glitch filter {} ticks, clock {} Hz",
+        "{} sensors, {} baud (divisor {}), {}, FIFO {} pulses, glitch filter {} ticks, clock {} Hz{self_test}",
         p.sensors,
         p.baud,
         p.divisor(),
@@ -82,6 +89,15 @@ fn qsf(params: &GatewareParams) -> String {
         }
     }
     fill(QSF, params).replace("@PINS@\n", &pins)
+}
+
+/// The timing constraints; KEY1 of a self-test build enters a two-flop synchroniser too.
+fn sdc(params: &GatewareParams) -> String {
+    let mut s = fill(SDC, params);
+    if params.self_test != SelfTestMode::Off {
+        s.push_str("# Self-test build: KEY1 enters a two-flop synchroniser as KEY0 does.\nset_false_path -from [get_ports {key1_n}]\n");
+    }
+    s
 }
 
 /// Bytes per second one sensor lit by one LH1 base station puts on the wire.
@@ -221,6 +237,9 @@ fn readme(params: &GatewareParams) -> String {
         "## LEDs\n\nLED[k] (k = 0..6) lights for 42–84 ms after light on any channel c with \
          c mod 7 = k. LED[7] stays on after the first dropped pulse until KEY0 resets the board.\n"
     );
+    if params.self_test != SelfTestMode::Off {
+        s.push_str(&self_test_section(params));
+    }
     let _ = writeln!(
         s,
         "## Bandwidth\n\nAt {} baud the link carries {} bytes/s; an LH1 base station gives every \
@@ -236,6 +255,34 @@ fn readme(params: &GatewareParams) -> String {
     s
 }
 
+/// The generated README's section on the self-test pattern, from its definition.
+fn self_test_section(params: &GatewareParams) -> String {
+    use lighthouse_lh1::selftest::{SELF_TEST, SELF_TEST_ID};
+    use lighthouse_lh1::Axis;
+    let (when, hold) = if params.self_test == SelfTestMode::Always {
+        ("always (the sensor pins are not read)", "")
+    } else {
+        ("while KEY1 is held", " while KEY1 is held")
+    };
+    let deg = |axis, c| SELF_TEST.angle(axis, c).to_degrees();
+    let last = params.sensors as u8 - 1;
+    format!(
+        "## Self-test\n\nIn this build the self-test pattern drives every channel {when}: one LH1 \
+         base station in mode A, OOTX id 0x{SELF_TEST_ID:08X}, a window of {} ticks, channel c swept \
+         at θ = {:.3}° + c·{:.3}° and φ = {:.3}° + c·{:.3}° (channel {last}: θ = {:.3}°, φ = {:.3}°). \
+         It enters before the synchronisers, as pin levels of this build's polarity. Record at least \
+         8 s{hold} (`lighthouse record --port PORT --out selftest.lhs --seconds 10`): \
+         `lighthouse decode selftest.lhs` then ends with `self-test pattern: OK, …`.\n\n",
+        SELF_TEST.window_ticks(),
+        deg(Axis::Theta, 0),
+        deg(Axis::Theta, 1) - deg(Axis::Theta, 0),
+        deg(Axis::Phi, 0),
+        deg(Axis::Phi, 1) - deg(Axis::Phi, 0),
+        deg(Axis::Theta, last),
+        deg(Axis::Phi, last),
+    )
+}
+
 /// Writes `<PROJECT>.v/.qpf/.qsf/.sdc` and `README.md` into `dir`; returns their paths.
 pub fn write_project(params: &GatewareParams, dir: &Path) -> Result<Vec<PathBuf>, EmitError> {
     params.validate()?;
@@ -248,7 +295,7 @@ pub fn write_project(params: &GatewareParams, dir: &Path) -> Result<Vec<PathBuf>
         (format!("{PROJECT}.v"), verilog(params)?),
         (format!("{PROJECT}.qpf"), fill(QPF, params)),
         (format!("{PROJECT}.qsf"), qsf(params)),
-        (format!("{PROJECT}.sdc"), fill(SDC, params)),
+        (format!("{PROJECT}.sdc"), sdc(params)),
         ("README.md".to_string(), readme(params)),
     ];
     let mut staged = Vec::new();
@@ -273,6 +320,26 @@ pub fn write_project(params: &GatewareParams, dir: &Path) -> Result<Vec<PathBuf>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_self_test_build_assigns_key1_and_says_what_it_generates() {
+        let mut p = GatewareParams::with_sensors(4);
+        let plain = qsf(&p);
+        assert!(!plain.contains("key1_n") && !sdc(&p).contains("key1_n"));
+        p.self_test = SelfTestMode::Key1;
+        let q = qsf(&p);
+        assert!(q.contains("set_location_assignment PIN_E1 -to key1_n"), "{q}");
+        // Only the KEY1 lines and the summary differ from the build without self-test.
+        let extra: Vec<&str> = q.lines().filter(|l| !plain.lines().any(|m| m == *l)).collect();
+        assert_eq!(extra.len(), 3, "{extra:?}");
+        assert!(sdc(&p).contains("set_false_path -from [get_ports {key1_n}]"));
+        let r = readme(&p);
+        assert!(
+            r.contains("## Self-test") && r.contains("0x5E1F7E57") && r.contains("| `key1_n` | E1 |"),
+            "{r}"
+        );
+        assert!(r.contains("θ = -4.387° + c·0.225°"), "{r}");
+    }
 
     #[test]
     fn project_files_are_complete() {

@@ -1,6 +1,8 @@
 //! Facts of the HTC Vive base station 1.0 (LH1) signal that both the simulator (which makes
 //! it) and the host (which decodes it) rely on, written once: timing, sync-pulse codes, the OOTX
-//! bit stream, the base-station info block and the factory-calibration model.
+//! bit stream, the base-station info block and the factory-calibration model; and the
+//! gateware's self-test pattern ([`selftest`]), which the gateware makes and the decoder
+//! recognises.
 //!
 //! See `shared/spec/lighthouse-v1.md`.
 
@@ -8,6 +10,7 @@ pub mod fcal;
 pub mod info;
 pub mod names;
 pub mod ootx;
+pub mod selftest;
 pub mod sync;
 
 pub use fcal::Fcal;

@@ -28,10 +28,12 @@ use super::gather::Gather;
 use super::grant::Grant;
 use super::leds::LedStretcher;
 use super::reset_sync::ResetSync;
+use super::self_test::SelfTest;
 use super::status::StatusScheduler;
 use super::ticker::Ticker;
 use super::uart::UartTx;
-use crate::GatewareParams;
+use crate::{GatewareParams, SelfTestMode};
+use lighthouse_lh1::selftest::SELF_TEST;
 
 #[derive(LogicBlock)]
 pub struct Top<const F: usize, const FP1: usize> {
@@ -141,5 +143,64 @@ impl<const F: usize, const FP1: usize> Logic for Top<F, FP1> {
         self.leds.rollover.next = self.ticker.led_rollover.val();
         self.leds.any_dropped.next = self.drops.any_dropped.val();
         self.led.next = self.leds.led.val();
+    }
+}
+
+/// The top level of a `--self-test` build: [`Top`] with the self-test generator in front of
+/// its sensor pins. While the generator is active the core sees the generated light as pin
+/// levels of the build's polarity (so it passes the synchronisers, the polarity and the glitch
+/// filters as a sensor's light would); otherwise it sees the pins. A build without self-test
+/// uses [`Top`] alone, so its Verilog does not change.
+#[derive(LogicBlock)]
+pub struct SelfTestTop<const F: usize, const FP1: usize> {
+    pub clock: Signal<In, Clock>,
+    /// KEY0, low while pressed.
+    pub reset_n: Signal<In, Bit>,
+    /// KEY1, low while pressed: the generator drives the channels while it is held.
+    pub key1_n: Signal<In, Bit>,
+    pub sensors: Signal<In, Bits<32>>,
+    pub uart_tx: Signal<Out, Bit>,
+    pub led: Signal<Out, Bits<8>>,
+    /// The pin level of darkness on every input.
+    dark: Constant<Bits<32>>,
+    pub generator: SelfTest,
+    pub core: Top<F, FP1>,
+}
+
+impl<const F: usize, const FP1: usize> SelfTestTop<F, FP1> {
+    /// The self-test top level for validated parameters with `self_test` on.
+    pub fn new(params: &GatewareParams) -> Self {
+        let always = match params.self_test {
+            SelfTestMode::Off => panic!("SelfTestTop needs a self-test mode"),
+            SelfTestMode::Key1 => false,
+            SelfTestMode::Always => true,
+        };
+        let dark: u64 = if params.active_high { 0 } else { 0xFFFF_FFFF };
+        Self {
+            clock: Default::default(),
+            reset_n: Default::default(),
+            key1_n: Default::default(),
+            sensors: Default::default(),
+            uart_tx: Default::default(),
+            led: Default::default(),
+            dark: Constant::new(dark.into()),
+            generator: SelfTest::new(&SELF_TEST, always),
+            core: Top::new(params),
+        }
+    }
+}
+
+impl<const F: usize, const FP1: usize> Logic for SelfTestTop<F, FP1> {
+    #[hdl_gen]
+    fn update(&mut self) {
+        clock!(self, clock, generator, core);
+        self.generator.key_n.next = self.key1_n.val();
+        self.core.reset_n.next = self.reset_n.val();
+        self.core.sensors.next = self.sensors.val();
+        if self.generator.active.val() {
+            self.core.sensors.next = self.generator.light.val() ^ self.dark.val();
+        }
+        self.uart_tx.next = self.core.uart_tx.val();
+        self.led.next = self.core.led.val();
     }
 }
