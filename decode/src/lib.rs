@@ -16,6 +16,7 @@
 //! * [`stations`]: OOTX frames of each base station into its info block;
 //! * [`station_samples`]: one station's samples with its factory calibration undone — what the
 //!   calibration, validation and tracking pipelines start from;
+//! * [`self_test`]: whether a recording is the gateware's self-test pattern, as generated;
 //! * [`live`]: the same stages, causally, for a live link (each window's hits as soon as it is
 //!   over).
 //!
@@ -28,6 +29,7 @@ pub mod live;
 pub mod period;
 pub mod pulses;
 pub mod samples;
+pub mod self_test;
 pub mod slots;
 pub mod station_samples;
 pub mod stations;
@@ -55,6 +57,8 @@ pub struct Decoded {
     pub clock_hz: f64,
     /// Pulses lost in the gateware's queue (the latest STATUS `dropped`).
     pub dropped: u32,
+    /// Sensor inputs the gateware reports (STATUS frames), if any came.
+    pub sensors: Option<u8>,
     /// Pulses in stream order, with 64-bit rise ticks.
     pub pulses: Vec<Pulse>,
     /// Tick of the first intact frame: time zero of every `time` in this struct.
@@ -125,6 +129,7 @@ pub fn decode_pulses(p: Pulses) -> Decoded {
         stats: p.stats,
         clock_hz: p.clock_hz,
         dropped: p.dropped,
+        sensors: p.sensors,
         origin: p.origin(),
         flashes,
         mode: layout.mode,

@@ -37,6 +37,9 @@ pub struct DecodeReport {
     /// With `--frame`: each station's sensors against the others' pose.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub sensor_agreement: Vec<AgreementReport>,
+    /// When the recording is the gateware's self-test pattern: whether it came through.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub self_test: Option<lighthouse_decode::self_test::SelfTestVerdict>,
 }
 
 /// One sensor of one station in `decode --frame`: how far its angles stay from the pose of the
@@ -139,6 +142,7 @@ impl DecodeReport {
             hits: d.hits.len(),
             rejected_pulses: d.rejected,
             sensor_agreement: Vec::new(),
+            self_test: lighthouse_decode::self_test::check(d),
         }
     }
 
@@ -268,6 +272,9 @@ impl DecodeReport {
                     a.sensor.samples
                 );
             }
+        }
+        if let Some(v) = &self.self_test {
+            let _ = writeln!(t, "{}", v.line());
         }
         t
     }

@@ -65,3 +65,53 @@ fn impossible_parameters_are_one_line_errors() {
         assert!(!out.exists(), "{args:?} left an output directory");
     }
 }
+
+#[test]
+fn self_test_builds_add_key1_and_the_generator() {
+    let dir = tempfile::tempdir().unwrap();
+    let name = lighthouse_gateware::PROJECT;
+    let plain = dir.path().join("plain");
+    let o = lighthouse(&["gateware", "--sensors", "4", "--out", plain.to_str().unwrap()]);
+    assert!(o.status.success());
+    let plain_v = std::fs::read_to_string(plain.join(format!("{name}.v"))).unwrap();
+    assert!(!plain_v.contains("key1_n"));
+    for (flag, note) in [
+        ("--self-test", "while KEY1 (key1_n) is held"),
+        ("--self-test=key1", "while KEY1 (key1_n) is held"),
+        ("--self-test=always", "always on"),
+    ] {
+        let out = dir.path().join(flag.trim_start_matches('-').replace('=', "_"));
+        let o = lighthouse(&["gateware", "--sensors", "4", flag, "--out", out.to_str().unwrap()]);
+        assert!(
+            o.status.success(),
+            "{flag}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("self-test:"),
+            "{flag}"
+        );
+        let v = std::fs::read_to_string(out.join(format!("{name}.v"))).unwrap();
+        assert!(v.lines().next().unwrap().contains(note), "{flag}");
+        assert!(
+            v.contains("input wire key1_n,") && v.contains("module top$generator("),
+            "{flag}"
+        );
+        let qsf = std::fs::read_to_string(out.join(format!("{name}.qsf"))).unwrap();
+        assert!(qsf.contains("PIN_E1 -to key1_n"), "{flag}");
+    }
+    let o = lighthouse(&[
+        "gateware",
+        "--sensors",
+        "4",
+        "--self-test=sometimes",
+        "--out",
+        plain.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.starts_with("error: ") && err.trim_end().lines().count() == 1,
+        "{err}"
+    );
+}

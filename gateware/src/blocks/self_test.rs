@@ -20,6 +20,8 @@
 use lighthouse_lh1::selftest::SelfTestPattern;
 use rust_hdl::prelude::*;
 
+use crate::PinPulse;
+
 /// Units a window can have (the unit and window counters are this wide).
 const COUNTER_BITS: u32 = 10;
 /// OOTX bits the ROM can hold (the bit index is 9 bits wide).
@@ -162,6 +164,25 @@ impl Logic for SelfTest {
             }
         }
     }
+}
+
+/// The pattern's light on channels `0..channels` as the capture's pin pulses ([`PinPulse`]:
+/// the first synchroniser flop samples light at edges `start..end`), for a generator active
+/// from power-up, up to generator cycle `until`: what the software model is given to predict a
+/// self-test build's bytes. Light in generator cycles `g..h` is sampled at edges `g − 1 ..
+/// h − 1` (generator cycle 0 is the period before the first edge, edge −1 of the behaviour
+/// contract), so the capture stamps it `rise = g`.
+pub fn pin_pulses(pattern: &SelfTestPattern, channels: usize, until: u64) -> Vec<PinPulse> {
+    assert!(pattern.flash_unit > 0, "light from power-up has no pin pulse");
+    pattern
+        .lights(channels as u8, until)
+        .into_iter()
+        .map(|l| PinPulse {
+            channel: l.channel,
+            start: l.start - 1,
+            end: l.end - 1,
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -590,6 +590,7 @@ impl Scene {
             fifo_depth_log2: g.fifo_depth_log2,
             glitch_ticks: g.glitch_ticks,
             clock_hz: g.clock_hz,
+            ..bytes::Params::default()
         }
     }
 }

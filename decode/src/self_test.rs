@@ -1,0 +1,148 @@
+//! Recognising the gateware's self-test pattern (`lighthouse_lh1::selftest`) in a decoded
+//! recording, and saying whether it came through as generated.
+//!
+//! A recording is the pattern when a base station's OOTX frame carries the pattern's id. It
+//! came through when the link lost nothing (no bad frame, no dropped pulse, no lost flash), the
+//! station's info block is the pattern's, and every channel the gateware reports has sweep hits
+//! on both axes, each within one clock tick of the pattern's angle. The first and the last
+//! window the station swept are not judged: KEY1 pressed or released, or a recording started
+//! or stopped, in the middle of a window cuts its pulses.
+
+use crate::Decoded;
+use lighthouse_lh1::selftest::{self_test_info, SELF_TEST, SELF_TEST_ID};
+use lighthouse_lh1::Axis;
+
+/// What the self-test check found.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SelfTestVerdict {
+    /// Pulses in the recording.
+    pub pulses: u64,
+    /// Bad frames in the recording.
+    pub bad_frames: u64,
+    /// Channels judged (the gateware's sensor count, or the channels seen).
+    pub channels: usize,
+    /// Sweep hits compared with the pattern's angles.
+    pub hits_checked: usize,
+    /// The largest difference from a generated angle, radians.
+    pub max_angle_error: f64,
+    /// What differs from the pattern, one phrase each; empty when it came through.
+    pub problems: Vec<String>,
+}
+
+impl SelfTestVerdict {
+    pub fn ok(&self) -> bool {
+        self.problems.is_empty()
+    }
+
+    /// `self-test pattern: OK, N pulses, 0 bad frames, angles as generated`, or `FAIL, …`
+    /// with what differs.
+    pub fn line(&self) -> String {
+        if self.ok() {
+            format!(
+                "self-test pattern: OK, {} pulses, {} bad frames, angles as generated",
+                self.pulses, self.bad_frames
+            )
+        } else {
+            format!("self-test pattern: FAIL, {}", self.problems.join("; "))
+        }
+    }
+}
+
+/// Judged problems per kind at most (a broken channel would otherwise fill the line).
+const MAX_REPORTED: usize = 4;
+
+/// The verdict on a recording of the self-test pattern, or `None` when no base station in it
+/// sent the pattern's id.
+pub fn check(d: &Decoded) -> Option<SelfTestVerdict> {
+    let station = d
+        .base_stations
+        .iter()
+        .find(|b| b.info.as_ref().is_some_and(|i| i.id == SELF_TEST_ID))?;
+    let mut problems = Vec::new();
+    let bad_frames = d.stats.bad_frames();
+    if bad_frames > 0 {
+        problems.push(format!("{bad_frames} bad frames"));
+    }
+    if d.dropped > 0 {
+        problems.push(format!("{} pulses dropped in the gateware", d.dropped));
+    }
+    if d.base_stations.len() > 1 {
+        problems.push("flashes of a second base station".to_string());
+    }
+    if station.info.as_ref() != Some(&self_test_info()) {
+        problems.push("its info block differs from the pattern's".to_string());
+    }
+    if station.bad_frames > 0 {
+        problems.push(format!("{} broken OOTX frames", station.bad_frames));
+    }
+    if station.lost_flashes > 0 {
+        problems.push(format!("{} flashes lost", station.lost_flashes));
+    }
+    let swept: Vec<u64> = d
+        .windows
+        .iter()
+        .filter(|w| w.slot == station.slot)
+        .map(|w| w.number)
+        .collect();
+    let judged = |n: u64| swept.first() != Some(&n) && swept.last() != Some(&n);
+    let channels = d
+        .sensors
+        .map(usize::from)
+        .unwrap_or_else(|| d.pulses_per_channel().len());
+    // One tick, in angle: the sweep turns π in a window.
+    let tick = std::f64::consts::PI / SELF_TEST.window_ticks() as f64;
+    let (mut hits_checked, mut max_angle_error) = (0, 0.0f64);
+    let mut missing = Vec::new();
+    let mut off = Vec::new();
+    for c in 0..channels as u8 {
+        for axis in [Axis::Theta, Axis::Phi] {
+            let want = SELF_TEST.angle(axis, c);
+            let errors: Vec<f64> = d
+                .hits
+                .iter()
+                .filter(|h| h.slot == station.slot && h.channel == c && h.axis == axis && judged(h.window))
+                .map(|h| h.angle - want)
+                .collect();
+            hits_checked += errors.len();
+            let worst = errors
+                .iter()
+                .copied()
+                .fold(0.0f64, |m, e| if e.abs() > m.abs() { e } else { m });
+            max_angle_error = max_angle_error.max(worst.abs());
+            if errors.is_empty() {
+                missing.push(format!("channel {c} has no {} hits", axis_name(axis)));
+            } else if worst.abs() > tick {
+                let n = errors.iter().filter(|e| e.abs() > tick).count();
+                off.push(format!(
+                    "channel {c} {} angle off by {:+.1} µrad ({:+.1} ticks) in {n} of {} windows",
+                    axis_name(axis),
+                    worst * 1e6,
+                    worst / tick,
+                    errors.len()
+                ));
+            }
+        }
+    }
+    for list in [missing, off] {
+        let more = list.len().saturating_sub(MAX_REPORTED);
+        problems.extend(list.into_iter().take(MAX_REPORTED));
+        if more > 0 {
+            problems.push(format!("{more} more like it"));
+        }
+    }
+    Some(SelfTestVerdict {
+        pulses: d.stats.pulses,
+        bad_frames,
+        channels,
+        hits_checked,
+        max_angle_error,
+        problems,
+    })
+}
+
+fn axis_name(axis: Axis) -> &'static str {
+    match axis {
+        Axis::Theta => "θ",
+        Axis::Phi => "φ",
+    }
+}

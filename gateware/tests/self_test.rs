@@ -1,0 +1,335 @@
+//! A `--self-test` build's Verilog under Icarus Verilog (and, for a whole OOTX frame, under
+//! Verilator): the generated pattern, through the whole capture path, gives exactly the bytes
+//! the software model predicts for the pattern's definition (`lighthouse_lh1::selftest`) as
+//! pin pulses, and the pattern decodes as one base station with the pattern's id and angles.
+//! Skips (with a message) when a tool is missing, unless LIGHTHOUSE_REQUIRE_EDA=1.
+
+use std::path::Path;
+use std::process::Command;
+
+use lighthouse_gateware::blocks::self_test::pin_pulses;
+use lighthouse_gateware::{model_bytes, verilog, GatewareParams, PinPulse, SelfTestMode, PROJECT};
+use lighthouse_lh1::selftest::{self_test_info, SELF_TEST, SELF_TEST_ID};
+use lighthouse_lh1::{Axis, OotxDecoder, SyncCode};
+use lighthouse_wire::{decode_all, Frame};
+
+mod common;
+use common::tool;
+
+/// Drives KEY1 held (low) until tick `@RELEASE@`, the sensor pins from `stim.txt` (tick and
+/// pin word per change), and writes every UART byte with the tick of its start bit.
+const TESTBENCH: &str = r#"`timescale 1ns/1ps
+module tb;
+  reg clock = 0;
+  reg reset_n = 1;
+  reg key1_n = 0;
+  reg [@MSB@:0] sensors = @IDLE@;
+  wire uart_tx;
+  wire [7:0] led;
+  @PROJECT@ dut(.clock(clock), .reset_n(reset_n), .key1_n(key1_n), .sensors(sensors), .uart_tx(uart_tx), .led(led));
+  integer k, fd_in, fd_out, r, next_t, t0, off, bitn, busy;
+  reg [63:0] next_v;
+  reg [7:0] val;
+  initial begin
+    fd_in = $fopen("stim.txt", "r");
+    fd_out = $fopen("bytes.txt", "w");
+    r = $fscanf(fd_in, "%d %h\n", next_t, next_v);
+    if (r != 2) next_t = -2;
+    busy = 0;
+    for (k = -1; k <= @UNTIL@; k = k + 1) begin
+      if (k == @RELEASE@) key1_n = 1;
+      while (next_t >= 0 && next_t <= k) begin
+        sensors = next_v[@MSB@:0];
+        r = $fscanf(fd_in, "%d %h\n", next_t, next_v);
+        if (r != 2) next_t = -2;
+      end
+      #10 clock = 1;
+      #5;
+      if (k >= 0) begin
+        if (busy == 0) begin
+          if (uart_tx == 0) begin busy = 1; t0 = k; val = 0; end
+        end else begin
+          off = k - t0;
+          if (off >= @HALF@ && (off - @HALF@) % @DIV@ == 0) begin
+            bitn = (off - @HALF@) / @DIV@;
+            if (bitn >= 1 && bitn <= 8 && uart_tx) val = val | (8'd1 << (bitn - 1));
+            if (bitn == 9) begin
+              $fwrite(fd_out, "%0d %0d\n", t0, val);
+              busy = 0;
+            end
+          end
+        end
+      end
+      #5 clock = 0;
+    end
+    $fclose(fd_out);
+    $finish;
+  end
+endmodule
+"#;
+
+/// Runs the build's Verilog under Icarus; `sensors` are pulses on the real pins (pin polarity
+/// applied here), KEY1 is held until `release`. Returns the bytes finished by `until`.
+fn icarus(p: &GatewareParams, sensors: &[PinPulse], release: u64, until: u64) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let dir: &Path = dir.path();
+    std::fs::write(dir.join("dut.v"), verilog(p).unwrap()).unwrap();
+    let idle = if p.active_high { 0 } else { (1u64 << p.sensors) - 1 };
+    let mut ticks: Vec<u64> = sensors.iter().flat_map(|q| [q.start, q.end]).collect();
+    ticks.sort_unstable();
+    ticks.dedup();
+    let stim: String = ticks
+        .iter()
+        .map(|&k| {
+            let light = sensors
+                .iter()
+                .filter(|q| q.start <= k && k < q.end)
+                .fold(0u64, |acc, q| acc | 1 << q.channel);
+            format!("{k} {:x}\n", light ^ idle)
+        })
+        .collect();
+    std::fs::write(dir.join("stim.txt"), stim).unwrap();
+    let tb = TESTBENCH
+        .replace("@MSB@", &(p.sensors - 1).to_string())
+        .replace("@IDLE@", &format!("{}'h{idle:x}", p.sensors))
+        .replace("@PROJECT@", PROJECT)
+        .replace("@UNTIL@", &until.to_string())
+        .replace("@RELEASE@", &release.to_string())
+        .replace("@HALF@", &(p.divisor() / 2).to_string())
+        .replace("@DIV@", &p.divisor().to_string());
+    std::fs::write(dir.join("tb.v"), tb).unwrap();
+    let run = |cmd: &mut Command| {
+        let out = cmd.current_dir(dir).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    run(Command::new("iverilog").args(["-g2005", "-o", "sim.vvp", "tb.v", "dut.v"]));
+    run(Command::new("vvp").args(["-n", "sim.vvp"]));
+    let text = std::fs::read_to_string(dir.join("bytes.txt")).unwrap();
+    text.lines()
+        .map(|l| {
+            let f: Vec<u64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            (f[0], f[1] as u8)
+        })
+        .filter(|(t, _)| t - 1 + p.byte_ticks() <= until)
+        .map(|(_, b)| b)
+        .collect()
+}
+
+/// The build's parameters without the generator: what the model is run with.
+fn without(p: &GatewareParams) -> GatewareParams {
+    GatewareParams {
+        self_test: SelfTestMode::Off,
+        ..p.clone()
+    }
+}
+
+/// Default suite: two windows (θ and φ) of the pattern while KEY1 is held, then KEY1 released
+/// and the sensor pins read again. A sensor pulse while the key is held is not seen.
+#[test]
+fn icarus_key1_build_gives_the_model_bytes_of_the_pattern_then_the_pins() {
+    if !tool("iverilog") {
+        return;
+    }
+    let p = GatewareParams {
+        self_test: SelfTestMode::Key1,
+        ..GatewareParams::with_sensors(4)
+    };
+    // Released in the dark after window 0's θ sweep; its last pulse goes out by tick ~223,000.
+    let release = 205_000;
+    let until = 240_000;
+    let ignored = PinPulse {
+        channel: 2,
+        start: 100_000,
+        end: 100_300,
+    };
+    let after = PinPulse {
+        channel: 1,
+        start: release + 5_000,
+        end: release + 5_400,
+    };
+    let t = std::time::Instant::now();
+    let bytes = icarus(&p, &[ignored, after], release, until);
+    eprintln!("Icarus: {until} ticks in {:?}", t.elapsed());
+    let mut want = pin_pulses(&SELF_TEST, p.sensors, release);
+    want.push(after);
+    assert_eq!(want.len(), 2 * 4 + 1);
+    assert!(
+        bytes == model_bytes(&without(&p), &want, until),
+        "Icarus differs from the model"
+    );
+    // The stream itself: the flash of window 0's code, the θ sweep where defined.
+    let (frames, stats) = decode_all(&bytes);
+    assert_eq!(stats.bad_frames(), 0);
+    let pulses: Vec<(u8, u32, u16)> = frames
+        .iter()
+        .filter_map(|f| match f {
+            Frame::Pulse(q) => Some((q.channel, q.rise, q.width)),
+            Frame::Status(_) => None,
+        })
+        .collect();
+    let bits = SELF_TEST.ootx_bits();
+    let unit = SELF_TEST.unit_ticks;
+    {
+        let window = 0u64;
+        let w = SELF_TEST.window_ticks();
+        let code = SELF_TEST.code(window, &bits);
+        let flash = (window * w) as u32 + unit;
+        let len = (SELF_TEST.flash_units(code) * unit) as u16;
+        for c in 0..4u8 {
+            assert!(pulses.contains(&(c, flash, len)), "window {window} flash on {c}");
+            let rise = (window * w) as u32 + SELF_TEST.channel_unit(code.axis, c) * unit;
+            assert!(
+                pulses.contains(&(c, rise, unit as u16)),
+                "window {window} sweep on {c}"
+            );
+        }
+        let (nearest, _) = SyncCode::nearest(len as f64 / 50e6);
+        assert_eq!(nearest, code);
+    }
+    assert_eq!(pulses.last(), Some(&(1, (after.start + 1) as u32, 400)));
+    assert!(!pulses.iter().any(|q| q.1 == 100_001));
+    assert_eq!(pulses.len(), 2 * 4 + 1);
+}
+
+/// Verilator's harness for the long run: KEY1 released, sensors dark, the UART line sampled
+/// mid-bit; prints every byte as `tick value`.
+const MAIN_CPP: &str = r#"
+#include "Vlighthouse_capture.h"
+#include <cstdio>
+int main() {
+    Vlighthouse_capture top;
+    top.reset_n = 1; top.key1_n = 1; top.sensors = @IDLE@; top.clock = 0; top.eval();
+    long t0 = 0; int busy = 0, val = 0;
+    for (long k = -1; k <= @UNTIL@; ++k) {
+        top.clock = 1; top.eval();
+        if (k >= 0) {
+            if (!busy) {
+                if (!top.uart_tx) { busy = 1; t0 = k; val = 0; }
+            } else {
+                long off = k - t0;
+                if (off >= @HALF@ && (off - @HALF@) % @DIV@ == 0) {
+                    long bitn = (off - @HALF@) / @DIV@;
+                    if (bitn >= 1 && bitn <= 8 && top.uart_tx) val |= 1 << (bitn - 1);
+                    if (bitn == 9) { printf("%ld %d\n", t0, val); busy = 0; }
+                }
+            }
+        }
+        top.clock = 0; top.eval();
+    }
+    return 0;
+}
+"#;
+
+/// Runs the build's Verilog under Verilator with KEY1 released and the sensors dark; returns
+/// the bytes finished by `until`.
+fn verilator(p: &GatewareParams, until: u64) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let dir: &Path = dir.path();
+    std::fs::write(dir.join(format!("{PROJECT}.v")), verilog(p).unwrap()).unwrap();
+    let idle = if p.active_high { 0 } else { (1u64 << p.sensors) - 1 };
+    let main = MAIN_CPP
+        .replace("@IDLE@", &format!("{idle:#x}"))
+        .replace("@UNTIL@", &until.to_string())
+        .replace("@HALF@", &(p.divisor() / 2).to_string())
+        .replace("@DIV@", &p.divisor().to_string());
+    std::fs::write(dir.join("main.cpp"), main).unwrap();
+    let out = Command::new("verilator")
+        .current_dir(dir)
+        .args([
+            "--cc",
+            "--exe",
+            "--build",
+            "-O3",
+            "-Wno-fatal",
+            "-Wno-WIDTH",
+            "-Wno-UNUSED",
+        ])
+        .args(["--top-module", PROJECT])
+        .arg(format!("{PROJECT}.v"))
+        .arg("main.cpp")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(dir.join("obj_dir").join(format!("V{PROJECT}")))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| {
+            let f: Vec<u64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            (f[0], f[1] as u8)
+        })
+        .filter(|(t, _)| t - 1 + p.byte_ticks() <= until)
+        .map(|(_, b)| b)
+        .collect()
+}
+
+/// The acceptance run: a whole OOTX frame of the always-on pattern, 359 windows (150 M ticks).
+/// Icarus runs this design at about 7,000 ticks/s (six hours for the frame), so the run is
+/// Verilator's; the default suite has Icarus on the first window (above) and the whole frame
+/// through the software model (host test `self_test`). The bytes are the model's, they decode
+/// to one base station with the pattern's id, its OOTX frame's CRC holds, and every angle is
+/// within one tick of the generated one.
+#[test]
+#[ignore = "150 M ticks under Verilator (about 1-2 minutes with its build); run with --ignored"]
+fn verilator_always_build_sends_a_whole_ootx_frame_that_decodes_as_the_pattern() {
+    if !tool("verilator") {
+        return;
+    }
+    let p = GatewareParams {
+        self_test: SelfTestMode::Always,
+        ..GatewareParams::with_sensors(4)
+    };
+    let bits = SELF_TEST.ootx_bits();
+    let w = SELF_TEST.window_ticks();
+    let until = (bits.len() as u64 + 1) * w;
+    let t = std::time::Instant::now();
+    let bytes = verilator(&p, until);
+    eprintln!("Verilator: {until} ticks in {:?} (build included)", t.elapsed());
+    let want = pin_pulses(&SELF_TEST, p.sensors, until);
+    assert!(
+        bytes == model_bytes(&without(&p), &want, until),
+        "Verilator differs from the model"
+    );
+    // The flashes' data bits, in order, are a whole OOTX frame with a good CRC.
+    let (frames, stats) = decode_all(&bytes);
+    assert_eq!(stats.bad_frames(), 0);
+    let mut flashes: Vec<(u32, u16)> = frames
+        .iter()
+        .filter_map(|f| match f {
+            Frame::Pulse(q) if q.channel == 0 && q.width > 2_000 => Some((q.rise, q.width)),
+            _ => None,
+        })
+        .collect();
+    flashes.sort_unstable();
+    assert_eq!(flashes.len(), bits.len() + 1);
+    let mut ootx = OotxDecoder::new();
+    let mut got = Vec::new();
+    for (n, &(rise, width)) in flashes.iter().enumerate() {
+        assert_eq!(rise as u64, n as u64 * w + SELF_TEST.unit_ticks as u64);
+        let (code, _) = SyncCode::nearest(width as f64 / 50e6);
+        assert_eq!(code.axis, Axis::from_bit(n % 2 == 1));
+        if let Some(frame) = ootx.push(code.data) {
+            got.push(frame.expect("the pattern's OOTX frame is whole and its CRC holds"));
+        }
+    }
+    assert_eq!(got.len(), 1);
+    let info = lighthouse_lh1::BaseStationInfo::from_payload(&got[0]).unwrap();
+    assert_eq!(info, self_test_info());
+    assert_eq!(info.id, SELF_TEST_ID);
+    // The decoder recognises it: one station with the pattern's id, every angle within a tick.
+    let decoded = lighthouse_decode::decode_recording(&bytes);
+    let verdict = lighthouse_decode::self_test::check(&decoded).expect("recognised as the pattern");
+    eprintln!(
+        "{} (largest angle error {:.2} µrad, {} hits)",
+        verdict.line(),
+        verdict.max_angle_error * 1e6,
+        verdict.hits_checked
+    );
+    assert!(verdict.ok(), "{}", verdict.line());
+    assert_eq!(verdict.channels, 4);
+    // One axis a window, the first and the last window not judged.
+    assert_eq!(verdict.hits_checked, 4 * (bits.len() + 1 - 2));
+    assert!(verdict.max_angle_error <= std::f64::consts::PI / w as f64);
+}
