@@ -4,13 +4,13 @@
 use std::path::Path;
 use std::process::Command;
 
-use lighthouse_gateware::{verilog, GatewareParams};
+use lighthouse_gateware::{verilog, GatewareParams, SelfTestMode};
 
 mod common;
 use common::tool;
 
 fn write_verilog(dir: &Path, p: &GatewareParams) -> std::path::PathBuf {
-    let path = dir.join(format!("capture{}.v", p.sensors));
+    let path = dir.join(format!("capture{}_{:?}.v", p.sensors, p.self_test));
     std::fs::write(&path, verilog(p).unwrap()).unwrap();
     path
 }
@@ -21,8 +21,16 @@ fn verilator_lint_has_no_errors() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    for n in [4, 8, 16, 32] {
-        let v = write_verilog(dir.path(), &GatewareParams::with_sensors(n));
+    let builds = [4, 8, 16, 32]
+        .map(GatewareParams::with_sensors)
+        .into_iter()
+        .chain([
+            self_test(8, SelfTestMode::Key1),
+            self_test(32, SelfTestMode::Always),
+        ]);
+    for p in builds {
+        let n = p.sensors;
+        let v = write_verilog(dir.path(), &p);
         let out = Command::new("verilator")
             .args([
                 "--lint-only",
@@ -36,7 +44,11 @@ fn verilator_lint_has_no_errors() {
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(out.status.success() && !err.contains("%Error"), "N={n}: {err}");
+        assert!(
+            out.status.success() && !err.contains("%Error"),
+            "N={n} {:?}: {err}",
+            p.self_test
+        );
     }
 }
 
@@ -97,24 +109,55 @@ fn yosys_fits_32_channels_in_2500_luts() {
     assert!(luts <= 2_500, "32-channel build uses {luts} LUT cells");
 }
 
-/// The table of gateware/README.md ("Resources"):
+fn self_test(n: usize, mode: SelfTestMode) -> GatewareParams {
+    GatewareParams {
+        self_test: mode,
+        ..GatewareParams::with_sensors(n)
+    }
+}
+
+/// Issue 14's budget: the self-test generator (KEY1 build, the larger: it keeps the pins'
+/// path) does not push the 32-channel build past 2,500 LUT cells.
+#[test]
+fn yosys_fits_32_channels_with_the_self_test_in_2500_luts() {
+    if !tool("yosys") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let t = std::time::Instant::now();
+    let (luts, ffs, latches, log) = synth(dir.path(), &self_test(32, SelfTestMode::Key1));
+    eprintln!(
+        "N=32 with self-test: {luts} LUT cells, {ffs} flip-flops, {latches} latches ({:?})",
+        t.elapsed()
+    );
+    assert_eq!(latches, 0, "{log}");
+    assert!(luts > 1_000, "implausibly few cells: {log}");
+    assert!(luts <= 2_500, "32-channel self-test build uses {luts} LUT cells");
+}
+
+/// The table of gateware/README.md ("Resources"), each N without the self-test generator,
+/// with it on KEY1 and with it always on:
 /// `cargo test -p lighthouse-gateware --test eda -- --ignored --nocapture`.
 #[test]
-#[ignore = "the full Yosys sweep (N = 4, 8, 16, 32); run with --ignored"]
+#[ignore = "the full Yosys sweep (N = 4, 8, 16, 32, without and with self-test); run with --ignored"]
 fn yosys_cell_counts() {
     if !tool("yosys") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    for n in [4, 8, 16, 32] {
-        let (luts, ffs, latches, log) = synth(dir.path(), &GatewareParams::with_sensors(n));
+    let builds = [4, 8, 16, 32]
+        .into_iter()
+        .flat_map(|n| [SelfTestMode::Off, SelfTestMode::Key1, SelfTestMode::Always].map(|m| self_test(n, m)));
+    for p in builds {
+        let n = p.sensors;
+        let (luts, ffs, latches, log) = synth(dir.path(), &p);
         let rams = log
             .lines()
             .filter(|l| l.trim_start().starts_with("altsyncram"))
             .filter_map(|l| l.split_whitespace().nth(1).and_then(|n| n.parse::<usize>().ok()))
             .next_back()
             .unwrap_or(0);
-        eprintln!("| {n} | {luts} | {ffs} | {rams} |");
+        eprintln!("| {n} | {:?} | {luts} | {ffs} | {rams} |", p.self_test);
         assert_eq!(latches, 0, "{log}");
         assert_eq!(rams, 2, "the FIFO is not on block RAM: {log}");
         assert!(luts > 0, "{log}");

@@ -123,41 +123,26 @@ fn without(p: &GatewareParams) -> GatewareParams {
     }
 }
 
-/// Default suite: two windows (θ and φ) of the pattern while KEY1 is held, then KEY1 released
-/// and the sensor pins read again. A sensor pulse while the key is held is not seen.
-#[test]
-fn icarus_key1_build_gives_the_model_bytes_of_the_pattern_then_the_pins() {
-    if !tool("iverilog") {
-        return;
-    }
+/// A KEY1 build under Icarus: KEY1 held from power-up until `release`, a sensor pulse while
+/// it is held (not seen) and one after (seen). The bytes are the model's for the pattern's
+/// definition up to `release` plus the later pulse, and the pattern's pulses are where the
+/// definition puts them: each flash with its window's code, and each sweep pulse.
+fn key1_build(release: u64, until: u64, held: PinPulse, after: PinPulse) {
     let p = GatewareParams {
         self_test: SelfTestMode::Key1,
         ..GatewareParams::with_sensors(4)
     };
-    // Released in the dark after window 0's θ sweep; its last pulse goes out by tick ~223,000.
-    let release = 205_000;
-    let until = 240_000;
-    let ignored = PinPulse {
-        channel: 2,
-        start: 100_000,
-        end: 100_300,
-    };
-    let after = PinPulse {
-        channel: 1,
-        start: release + 5_000,
-        end: release + 5_400,
-    };
     let t = std::time::Instant::now();
-    let bytes = icarus(&p, &[ignored, after], release, until);
+    let bytes = icarus(&p, &[held, after], release, until);
     eprintln!("Icarus: {until} ticks in {:?}", t.elapsed());
     let mut want = pin_pulses(&SELF_TEST, p.sensors, release);
+    assert!(want.iter().all(|q| q.end < release), "KEY1 released in the dark");
+    let generated = want.len();
     want.push(after);
-    assert_eq!(want.len(), 2 * 4 + 1);
     assert!(
         bytes == model_bytes(&without(&p), &want, until),
         "Icarus differs from the model"
     );
-    // The stream itself: the flash of window 0's code, the θ sweep where defined.
     let (frames, stats) = decode_all(&bytes);
     assert_eq!(stats.bad_frames(), 0);
     let pulses: Vec<(u8, u32, u16)> = frames
@@ -167,28 +152,62 @@ fn icarus_key1_build_gives_the_model_bytes_of_the_pattern_then_the_pins() {
             Frame::Status(_) => None,
         })
         .collect();
-    let bits = SELF_TEST.ootx_bits();
-    let unit = SELF_TEST.unit_ticks;
-    {
-        let window = 0u64;
-        let w = SELF_TEST.window_ticks();
+    assert_eq!(pulses.len(), generated + 1);
+    let (bits, unit, w) = (
+        SELF_TEST.ootx_bits(),
+        SELF_TEST.unit_ticks,
+        SELF_TEST.window_ticks(),
+    );
+    for window in 0..release.div_ceil(w) {
         let code = SELF_TEST.code(window, &bits);
         let flash = (window * w) as u32 + unit;
         let len = (SELF_TEST.flash_units(code) * unit) as u16;
+        assert_eq!(SyncCode::nearest(len as f64 / 50e6).0, code);
         for c in 0..4u8 {
             assert!(pulses.contains(&(c, flash, len)), "window {window} flash on {c}");
             let rise = (window * w) as u32 + SELF_TEST.channel_unit(code.axis, c) * unit;
-            assert!(
-                pulses.contains(&(c, rise, unit as u16)),
-                "window {window} sweep on {c}"
-            );
+            if (rise as u64) < release {
+                assert!(
+                    pulses.contains(&(c, rise, unit as u16)),
+                    "window {window} sweep on {c}"
+                );
+            }
         }
-        let (nearest, _) = SyncCode::nearest(len as f64 / 50e6);
-        assert_eq!(nearest, code);
     }
-    assert_eq!(pulses.last(), Some(&(1, (after.start + 1) as u32, 400)));
-    assert!(!pulses.iter().any(|q| q.1 == 100_001));
-    assert_eq!(pulses.len(), 2 * 4 + 1);
+    assert_eq!(
+        pulses.last(),
+        Some(&(after.channel, (after.start + 1) as u32, 400))
+    );
+    assert!(!pulses.iter().any(|q| q.1 as u64 == held.start + 1));
+}
+
+/// Default suite (about 45,000 ticks): window 0's flash, then KEY1 released.
+#[test]
+fn icarus_key1_build_sends_the_first_flash_then_reads_the_pins() {
+    if !tool("iverilog") {
+        return;
+    }
+    let pulse = |channel, start: u64| PinPulse {
+        channel,
+        start,
+        end: start + 400,
+    };
+    key1_build(8_000, 45_000, pulse(2, 5_000), pulse(1, 10_000));
+}
+
+/// The same through window 0's θ sweep (240,000 ticks, about a minute under Icarus).
+#[test]
+#[ignore = "240,000 ticks under Icarus (about a minute); run with --ignored"]
+fn icarus_key1_build_sends_the_first_window_then_reads_the_pins() {
+    if !tool("iverilog") {
+        return;
+    }
+    let pulse = |channel, start: u64| PinPulse {
+        channel,
+        start,
+        end: start + 400,
+    };
+    key1_build(205_000, 240_000, pulse(2, 100_000), pulse(1, 210_000));
 }
 
 /// Verilator's harness for the long run: KEY1 released, sensors dark, the UART line sampled

@@ -204,3 +204,84 @@ impl<const F: usize, const FP1: usize> Logic for SelfTestTop<F, FP1> {
         self.led.next = self.core.led.val();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::blocks::self_test::pin_pulses;
+
+    /// Steps a self-test top level from power-up to tick `until` with KEY1 held until
+    /// `release` and the pins dark, and returns the UART bytes finished by then (sampled
+    /// mid-bit, as the Icarus testbenches do).
+    fn run(p: &GatewareParams, release: i64, until: i64) -> Vec<u8> {
+        let mut top = SelfTestTop::<4, 5>::new(p);
+        top.connect_all();
+        let div = p.divisor() as i64;
+        let (mut start, mut val, mut bytes) = (None::<i64>, 0u8, Vec::new());
+        for k in -1..=until {
+            top.reset_n.next = true;
+            top.key1_n.next = k >= release;
+            top.sensors.next = 0xFFFF_FFFFu64.into();
+            top.clock.next = Clock { clk: false };
+            assert!(simulate(&mut top, 1_000));
+            top.clock.next = Clock { clk: true };
+            assert!(simulate(&mut top, 1_000));
+            if k < 0 {
+                continue;
+            }
+            let line = top.uart_tx.val();
+            match start {
+                None if !line => (start, val) = (Some(k), 0),
+                None => {}
+                Some(t0) => {
+                    let off = k - t0 - div / 2;
+                    if off >= 0 && off % div == 0 {
+                        let bit = off / div;
+                        if (1..=8).contains(&bit) && line {
+                            val |= 1 << (bit - 1);
+                        }
+                        if bit == 9 {
+                            if t0 - 1 + 10 * div <= until {
+                                bytes.push(val);
+                            }
+                            start = None;
+                        }
+                    }
+                }
+            }
+        }
+        bytes
+    }
+
+    /// The first flash of the pattern, in rust-hdl, through the whole top level: the bytes of
+    /// the software model given the pattern's definition as pin pulses, on KEY1 and always.
+    #[test]
+    fn the_first_flash_leaves_as_the_model_predicts() {
+        for mode in [SelfTestMode::Key1, SelfTestMode::Always] {
+            let p = GatewareParams {
+                fifo_depth_log2: 4,
+                self_test: mode,
+                ..GatewareParams::with_sensors(4)
+            };
+            let until = 40_000u64;
+            let bytes = run(&p, until as i64, until as i64);
+            let plain = GatewareParams {
+                self_test: SelfTestMode::Off,
+                ..p.clone()
+            };
+            let want = crate::model_bytes(&plain, &pin_pulses(&SELF_TEST, 4, until), until);
+            assert!(bytes == want, "{mode:?}");
+            // A STATUS and the four flash pulses went out.
+            let (frames, stats) = lighthouse_wire::decode_all(&bytes);
+            assert_eq!((frames.len(), stats.bad_frames()), (5, 0), "{mode:?}");
+        }
+        // KEY1 released before the first flash: no pattern, only the STATUS.
+        let p = GatewareParams {
+            fifo_depth_log2: 4,
+            self_test: SelfTestMode::Key1,
+            ..GatewareParams::with_sensors(4)
+        };
+        let (frames, _) = lighthouse_wire::decode_all(&run(&p, 100, 30_000));
+        assert_eq!(frames.len(), 1);
+    }
+}
