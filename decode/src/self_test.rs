@@ -146,3 +146,57 @@ fn axis_name(axis: Axis) -> &'static str {
         Axis::Phi => "φ",
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lighthouse_wire::recording::encode_pulses;
+    use lighthouse_wire::Pulse;
+
+    /// The pattern's pulses as the gateware stamps them (rise = the generator cycle the light
+    /// starts in), for 370 windows on `channels` channels, minus those `drop` refuses.
+    fn recording(channels: u8, drop: impl Fn(&Pulse) -> bool) -> Vec<u8> {
+        let until = 370 * SELF_TEST.window_ticks();
+        let pulses: Vec<Pulse> = SELF_TEST
+            .lights(channels, until)
+            .into_iter()
+            .map(|l| Pulse {
+                channel: l.channel,
+                rise: l.start,
+                width: (l.end - l.start) as u16,
+            })
+            .filter(|p| !drop(p))
+            .collect();
+        encode_pulses(&pulses, 50_000_000, channels)
+    }
+
+    #[test]
+    fn the_pattern_is_recognised_and_ok() {
+        let d = crate::decode_recording(&recording(6, |_| false));
+        let v = check(&d).expect("the pattern's id");
+        assert!(v.ok(), "{}", v.line());
+        assert_eq!(v.channels, 6);
+        // One axis per window, the first and the last not judged.
+        assert_eq!(v.hits_checked, 6 * (370 - 2));
+        assert!(v.max_angle_error < 1e-9, "{}", v.max_angle_error);
+        assert_eq!(
+            v.line(),
+            format!(
+                "self-test pattern: OK, {} pulses, 0 bad frames, angles as generated",
+                2 * 6 * 370
+            )
+        );
+    }
+
+    #[test]
+    fn a_silent_channel_is_named_and_other_recordings_are_not_the_pattern() {
+        // Channel 2 never reports a φ sweep (the gateware reports 6 inputs).
+        let w = SELF_TEST.window_ticks();
+        let d = crate::decode_recording(&recording(6, |p| {
+            p.channel == 2 && (p.rise / w) % 2 == 1 && p.width as u32 == SELF_TEST.unit_ticks
+        }));
+        let v = check(&d).unwrap();
+        assert_eq!(v.line(), "self-test pattern: FAIL, channel 2 has no φ hits");
+        assert!(check(&crate::decode_recording(&[])).is_none());
+    }
+}
