@@ -57,6 +57,10 @@ pub struct Decoded {
     pub clock_hz: f64,
     /// Pulses lost in the gateware's queue (the latest STATUS `dropped`).
     pub dropped: u32,
+    /// The first STATUS's `dropped` (the counter runs from the gateware's reset).
+    pub dropped_at_start: u32,
+    /// Bad frames cut by the recording's start or end (see [`Pulses::cut_frames`]).
+    pub cut_frames: u64,
     /// Sensor inputs the gateware reports (STATUS frames), if any came.
     pub sensors: Option<u8>,
     /// Pulses in stream order, with 64-bit rise ticks.
@@ -129,6 +133,8 @@ pub fn decode_pulses(p: Pulses) -> Decoded {
         stats: p.stats,
         clock_hz: p.clock_hz,
         dropped: p.dropped,
+        dropped_at_start: p.dropped_at_start,
+        cut_frames: p.cut_frames,
         sensors: p.sensors,
         origin: p.origin(),
         flashes,

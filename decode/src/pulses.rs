@@ -11,6 +11,12 @@ pub struct Pulses {
     pub clock_hz: f64,
     /// Latest STATUS `dropped` counter.
     pub dropped: u32,
+    /// The first STATUS's `dropped` counter (the count runs from the gateware's reset, so
+    /// `dropped − dropped_at_start` is what was lost while recording).
+    pub dropped_at_start: u32,
+    /// Bad frames that the recording's start or end cut (the bytes before the first delimiter,
+    /// a partial frame at the end), not the link's fault; counted in `stats` too.
+    pub cut_frames: u64,
     /// Number of sensor inputs the gateware reports.
     pub sensors: Option<u8>,
     /// Stamp of the first intact frame (time zero).
@@ -55,6 +61,9 @@ pub fn collect(bytes: &[u8]) -> Pulses {
                 if clock.is_none() && clock_hz > 0 {
                     clock = Some(clock_hz as f64);
                 }
+                if out.sensors.is_none() {
+                    out.dropped_at_start = dropped;
+                }
                 out.dropped = out.dropped.max(dropped);
                 out.sensors = Some(sensors);
                 now
@@ -65,6 +74,11 @@ pub fn collect(bytes: &[u8]) -> Pulses {
     });
     d.finish();
     out.stats = *d.stats();
+    let cut_first = bytes
+        .iter()
+        .position(|&b| b == lighthouse_wire::DELIMITER)
+        .is_some_and(|i| lighthouse_wire::decode_all(&bytes[..=i]).1.bad_frames() == 1);
+    out.cut_frames = cut_first as u64 + out.stats.truncated;
     out.clock_hz = clock.unwrap_or(DE0_NANO_CLOCK_HZ as f64);
     out
 }

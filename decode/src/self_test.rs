@@ -2,7 +2,8 @@
 //! recording, and saying whether it came through as generated.
 //!
 //! A recording is the pattern when a base station's OOTX frame carries the pattern's id. It
-//! came through when the link lost nothing (no bad frame, no dropped pulse, no lost flash), the
+//! came through when the link lost nothing (no bad frame but those that the recording's start
+//! and end cut, no pulse dropped while recording, no lost flash), the
 //! station's info block is the pattern's, and every channel the gateware reports has sweep hits
 //! on both axes, each within one clock tick of the pattern's angle. The first and the last
 //! window the station swept are not judged: KEY1 pressed or released, or a recording started
@@ -17,7 +18,7 @@ use lighthouse_lh1::Axis;
 pub struct SelfTestVerdict {
     /// Pulses in the recording.
     pub pulses: u64,
-    /// Bad frames in the recording.
+    /// Bad frames in the recording, less those that its start or end cut.
     pub bad_frames: u64,
     /// Channels judged (the gateware's sensor count, or the channels seen).
     pub channels: usize,
@@ -59,12 +60,13 @@ pub fn check(d: &Decoded) -> Option<SelfTestVerdict> {
         .iter()
         .find(|b| b.info.as_ref().is_some_and(|i| i.id == SELF_TEST_ID))?;
     let mut problems = Vec::new();
-    let bad_frames = d.stats.bad_frames();
+    let bad_frames = d.stats.bad_frames() - d.cut_frames;
     if bad_frames > 0 {
         problems.push(format!("{bad_frames} bad frames"));
     }
-    if d.dropped > 0 {
-        problems.push(format!("{} pulses dropped in the gateware", d.dropped));
+    let dropped = d.dropped - d.dropped_at_start;
+    if dropped > 0 {
+        problems.push(format!("{dropped} pulses dropped in the gateware"));
     }
     if d.base_stations.len() > 1 {
         problems.push("flashes of a second base station".to_string());
@@ -198,5 +200,32 @@ mod tests {
         let v = check(&d).unwrap();
         assert_eq!(v.line(), "self-test pattern: FAIL, channel 2 has no φ hits");
         assert!(check(&crate::decode_recording(&[])).is_none());
+    }
+
+    #[test]
+    fn frames_cut_by_the_recording_are_no_link_error() {
+        let bytes = recording(3, |_| false);
+        // Started in the middle of the second frame and stopped in the middle of the last.
+        let first = bytes.iter().position(|&b| b == 0).unwrap();
+        let second = first + 1 + bytes[first + 1..].iter().position(|&b| b == 0).unwrap();
+        let cut = &bytes[second - 4..bytes.len() - 5];
+        let d = crate::decode_recording(cut);
+        assert_eq!((d.stats.bad_frames(), d.cut_frames), (2, 2));
+        let v = check(&d).unwrap();
+        assert!(v.ok(), "{}", v.line());
+        assert_eq!(v.bad_frames, 0);
+        // A frame broken in the middle is the link's.
+        let mut broken = cut.to_vec();
+        let mut mid = broken.len() / 2;
+        while matches!(broken[mid], 0x00 | 0x80) {
+            mid += 1;
+        }
+        broken[mid] ^= 0x80;
+        let v = check(&crate::decode_recording(&broken)).unwrap();
+        assert!(
+            v.line().starts_with("self-test pattern: FAIL, 1 bad frames"),
+            "{}",
+            v.line()
+        );
     }
 }
