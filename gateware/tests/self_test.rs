@@ -285,13 +285,13 @@ fn verilator(p: &GatewareParams, until: u64) -> Vec<u8> {
 }
 
 /// The acceptance run: a whole OOTX frame of the always-on pattern, 359 windows (150 M ticks).
-/// Icarus runs this design at about 7,000 ticks/s (six hours for the frame), so the run is
-/// Verilator's; the default suite has Icarus on the first window (above) and the whole frame
+/// Icarus runs this design at 4,000–7,000 ticks/s (six to ten hours for the frame), so the run
+/// is Verilator's; the default suite has Icarus on the first flash (above) and the whole frame
 /// through the software model (host test `self_test`). The bytes are the model's, they decode
 /// to one base station with the pattern's id, its OOTX frame's CRC holds, and every angle is
 /// within one tick of the generated one.
 #[test]
-#[ignore = "150 M ticks under Verilator (about 1-2 minutes with its build); run with --ignored"]
+#[ignore = "150 M ticks under Verilator (20-45 s with its build); run with --ignored"]
 fn verilator_always_build_sends_a_whole_ootx_frame_that_decodes_as_the_pattern() {
     if !tool("verilator") {
         return;
