@@ -9,6 +9,7 @@ use thiserror::Error;
 use crate::blocks::top::{SelfTestTop, Top};
 use crate::dispatch::with_top;
 use crate::{GatewareParams, ParamError, SelfTestMode};
+use lighthouse_lh1::selftest::{SelfTestPattern, SELF_TEST};
 
 /// Why emission failed.
 #[derive(Debug, Error)]
@@ -28,15 +29,33 @@ pub fn verilog(params: &GatewareParams) -> Result<String, EmitError> {
     params.validate()?;
     let core = match params.self_test {
         SelfTestMode::Off => with_top!(params, core_verilog),
-        SelfTestMode::Key1 | SelfTestMode::Always => with_top!(params, self_test_verilog),
+        SelfTestMode::Key1 | SelfTestMode::Always => with_top!(params, self_test_verilog, &SELF_TEST),
     };
     Ok(format!("{}\n{}", wrapper(params), core))
 }
 
-fn self_test_verilog<const F: usize, const FP1: usize>(params: &GatewareParams) -> String {
-    let mut top = SelfTestTop::<F, FP1>::new(params);
+fn self_test_verilog<const F: usize, const FP1: usize>(
+    params: &GatewareParams,
+    pattern: &SelfTestPattern,
+) -> String {
+    let mut top = SelfTestTop::<F, FP1>::with_pattern(params, pattern);
     top.connect_all();
     generate_verilog(&top)
+}
+
+/// [`verilog`] of a self-test build generating `pattern` instead of
+/// `lighthouse_lh1::selftest::SELF_TEST`: for simulations that need a whole OOTX frame in a
+/// short run (the decoder knows only the real pattern).
+#[doc(hidden)]
+pub fn verilog_with_pattern(params: &GatewareParams, pattern: &SelfTestPattern) -> Result<String, EmitError> {
+    params.validate()?;
+    assert_ne!(
+        params.self_test,
+        SelfTestMode::Off,
+        "a pattern needs a self-test build"
+    );
+    let core = with_top!(params, self_test_verilog, pattern);
+    Ok(format!("{}\n{}", wrapper(params), core))
 }
 
 fn core_verilog<const F: usize, const FP1: usize>(params: &GatewareParams) -> String {

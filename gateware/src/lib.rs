@@ -20,7 +20,7 @@ mod model;
 pub mod params;
 pub mod project;
 
-pub use emit::{verilog, EmitError, PROJECT};
+pub use emit::{verilog, verilog_with_pattern, EmitError, PROJECT};
 pub use harness::{simulate_top, simulate_top_stepped, try_simulate_top, try_simulate_top_with_reset};
 pub use model::{model_bytes, try_model_bytes, FIFO_LATENCY, FRAME_PREP_CYCLES};
 pub use params::{GatewareParams, ParamError, SelfTestMode};

@@ -71,9 +71,14 @@ endmodule
 /// Runs the build's Verilog under Icarus; `sensors` are pulses on the real pins (pin polarity
 /// applied here), KEY1 is held until `release`. Returns the bytes finished by `until`.
 fn icarus(p: &GatewareParams, sensors: &[PinPulse], release: u64, until: u64) -> Vec<u8> {
+    icarus_on(p, &verilog(p).unwrap(), sensors, release, until)
+}
+
+/// [`icarus`] on the given Verilog of the build `p`.
+fn icarus_on(p: &GatewareParams, verilog: &str, sensors: &[PinPulse], release: u64, until: u64) -> Vec<u8> {
     let dir = tempfile::tempdir().unwrap();
     let dir: &Path = dir.path();
-    std::fs::write(dir.join("dut.v"), verilog(p).unwrap()).unwrap();
+    std::fs::write(dir.join("dut.v"), verilog).unwrap();
     let idle = if p.active_high { 0 } else { (1u64 << p.sensors) - 1 };
     let mut ticks: Vec<u64> = sensors.iter().flat_map(|q| [q.start, q.end]).collect();
     ticks.sort_unstable();
@@ -208,6 +213,67 @@ fn icarus_key1_build_sends_the_first_window_then_reads_the_pins() {
         end: start + 400,
     };
     key1_build(205_000, 240_000, pulse(2, 100_000), pulse(1, 210_000));
+}
+
+/// A whole OOTX frame under Icarus, on the real pattern's OOTX frame and shape shrunk in time
+/// (units of 40 ticks, 100 units a window: 4,000 ticks; one channel at 3.125 Mbaud, so the
+/// link keeps up): 359 windows, 1.44 M ticks. The bytes are the model's for the shrunk
+/// definition, and the flashes' data bits (read from their lengths in units) are a whole OOTX
+/// frame with a good CRC and the pattern's info block. The decoder knows only the real timing:
+/// the real pattern's whole frame runs under Verilator (below).
+#[test]
+#[ignore = "1.44 M ticks under Icarus (136 s here); run with --ignored"]
+fn icarus_always_build_sends_a_whole_ootx_frame_of_the_pattern_shrunk_in_time() {
+    if !tool("iverilog") {
+        return;
+    }
+    let shrunk = lighthouse_lh1::selftest::SelfTestPattern {
+        unit_ticks: 40,
+        window_units: 100,
+        sweep_unit: [20, 60],
+        ..SELF_TEST
+    };
+    let p = GatewareParams {
+        self_test: SelfTestMode::Always,
+        baud: 3_125_000,
+        ..GatewareParams::with_sensors(1)
+    };
+    let bits = shrunk.ootx_bits();
+    let w = shrunk.window_ticks();
+    let until = (bits.len() as u64 + 1) * w;
+    let v = lighthouse_gateware::verilog_with_pattern(&p, &shrunk).unwrap();
+    let t = std::time::Instant::now();
+    let bytes = icarus_on(&p, &v, &[], until, until);
+    eprintln!("Icarus: {until} ticks in {:?}", t.elapsed());
+    let want = pin_pulses(&shrunk, p.sensors, until);
+    assert!(
+        bytes == model_bytes(&without(&p), &want, until),
+        "Icarus differs from the model"
+    );
+    let (frames, stats) = decode_all(&bytes);
+    assert_eq!(stats.bad_frames(), 0);
+    let flashes: Vec<(u32, u16)> = frames
+        .iter()
+        .filter_map(|f| match f {
+            Frame::Pulse(q) if q.width as u32 > shrunk.unit_ticks => Some((q.rise, q.width)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(flashes.len(), bits.len() + 1);
+    let mut ootx = OotxDecoder::new();
+    let mut got = Vec::new();
+    for (n, &(rise, width)) in flashes.iter().enumerate() {
+        assert_eq!(rise as u64, n as u64 * w + shrunk.unit_ticks as u64);
+        let index = (width as u32 / shrunk.unit_ticks - shrunk.sync_units) as u8;
+        let code = SyncCode::from_index(index);
+        assert_eq!(code.axis, Axis::from_bit(n % 2 == 1));
+        if let Some(frame) = ootx.push(code.data) {
+            got.push(frame.expect("the pattern's OOTX frame is whole and its CRC holds"));
+        }
+    }
+    assert_eq!(got.len(), 1);
+    let info = lighthouse_lh1::BaseStationInfo::from_payload(&got[0]).unwrap();
+    assert_eq!(info, self_test_info());
 }
 
 /// Verilator's harness for the long run: KEY1 released, sensors dark, the UART line sampled

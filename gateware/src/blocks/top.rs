@@ -33,7 +33,7 @@ use super::status::StatusScheduler;
 use super::ticker::Ticker;
 use super::uart::UartTx;
 use crate::{GatewareParams, SelfTestMode};
-use lighthouse_lh1::selftest::SELF_TEST;
+use lighthouse_lh1::selftest::{SelfTestPattern, SELF_TEST};
 
 #[derive(LogicBlock)]
 pub struct Top<const F: usize, const FP1: usize> {
@@ -170,6 +170,12 @@ pub struct SelfTestTop<const F: usize, const FP1: usize> {
 impl<const F: usize, const FP1: usize> SelfTestTop<F, FP1> {
     /// The self-test top level for validated parameters with `self_test` on.
     pub fn new(params: &GatewareParams) -> Self {
+        Self::with_pattern(params, &SELF_TEST)
+    }
+
+    /// The same generating another pattern: tests shrink the real one in time so that a whole
+    /// OOTX frame fits a short simulation.
+    pub fn with_pattern(params: &GatewareParams, pattern: &SelfTestPattern) -> Self {
         let always = match params.self_test {
             SelfTestMode::Off => panic!("SelfTestTop needs a self-test mode"),
             SelfTestMode::Key1 => false,
@@ -184,7 +190,7 @@ impl<const F: usize, const FP1: usize> SelfTestTop<F, FP1> {
             uart_tx: Default::default(),
             led: Default::default(),
             dark: Constant::new(dark.into()),
-            generator: SelfTest::new(&SELF_TEST, always),
+            generator: SelfTest::new(pattern, always),
             core: Top::new(params),
         }
     }
