@@ -22,13 +22,13 @@ pub mod params;
 pub mod project;
 mod waves;
 
-pub use emit::{verilog, EmitError, PROJECT};
+pub use emit::{verilog, verilog_with_pattern, EmitError, PROJECT};
 pub use harness::{
     simulate_top, simulate_top_stepped, try_simulate_top, try_simulate_top_traced,
     try_simulate_top_traced_stepped, try_simulate_top_with_reset,
 };
 pub use model::{model_bytes, try_model_bytes, FIFO_LATENCY, FRAME_PREP_CYCLES};
-pub use params::{GatewareParams, ParamError};
+pub use params::{GatewareParams, ParamError, SelfTestMode};
 pub use project::write_project;
 pub use waves::{traced_names, TraceError};
 
