@@ -357,7 +357,8 @@ fn verilator(p: &GatewareParams, until: u64) -> Vec<u8> {
 /// to one base station with the pattern's id, its OOTX frame's CRC holds, and every angle is
 /// within one tick of the generated one.
 #[test]
-#[ignore = "150 M ticks under Verilator (20-45 s with its build); run with --ignored"]
+// 150 M ticks under Verilator: ~19 s with its build on an idle 2-core machine, in the default
+// suite because it is the acceptance run (Icarus would take hours: see gateware/README.md).
 fn verilator_always_build_sends_a_whole_ootx_frame_that_decodes_as_the_pattern() {
     if !tool("verilator") {
         return;

@@ -23,16 +23,22 @@ fn pattern(sensors: usize) -> (GatewareParams, Vec<PinPulse>, u64) {
     (p.clone(), pin_pulses(&SELF_TEST, sensors, until), until)
 }
 
-fn decode(dir: &Path, bytes: &[u8]) -> String {
+/// `lighthouse <args> selftest.lhs` on `bytes`: its exit code and standard output.
+fn run(dir: &Path, args: &[&str], bytes: &[u8]) -> (Option<i32>, String) {
     let f = dir.join("selftest.lhs");
     std::fs::write(&f, bytes).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_lighthouse"))
-        .arg("decode")
+        .args(args)
         .arg(&f)
         .output()
         .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8(o.stdout).unwrap()
+    (o.status.code(), String::from_utf8(o.stdout).unwrap())
+}
+
+fn decode(dir: &Path, bytes: &[u8]) -> String {
+    let (code, out) = run(dir, &["decode"], bytes);
+    assert_eq!(code, Some(0), "{out}");
+    out
 }
 
 fn self_test_line(out: &str) -> Vec<&str> {
@@ -62,10 +68,35 @@ fn the_pattern_as_generated_is_ok() {
     );
 }
 
+/// The bring-up check reads the same verdict: OK with no fault (exit 0), and a FAIL is a fault
+/// (exit 1) that names what differs.
 #[test]
-fn a_late_channel_and_a_lossy_link_fail_with_what_differs() {
-    let (p, mut pulses, until) = pattern(4);
-    // Channel 3's θ sweep pulses 3 ticks late: 2 × 1.5 ticks beyond the one-tick tolerance.
+fn check_gives_the_verdict_too() {
+    let (p, pulses, until) = pattern(4);
+    let dir = tempfile::tempdir().unwrap();
+    let (code, out) = run(dir.path(), &["check", "--file"], &model_bytes(&p, &pulses, until));
+    assert_eq!(code, Some(0), "{out}");
+    assert!(
+        out.contains("self-test pattern: OK, ") && out.contains(&format!("id 0x{SELF_TEST_ID:08X}")),
+        "{out}"
+    );
+    assert!(out.lines().any(|l| l == "no faults"), "{out}");
+    let (code, out) = run(
+        dir.path(),
+        &["check", "--file"],
+        &model_bytes(&p, &late_channel_3(pulses), until),
+    );
+    assert_eq!(code, Some(1), "{out}");
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("fault: self-test pattern: FAIL, channel 3 θ angle off by")),
+        "{out}"
+    );
+}
+
+/// The pattern with channel 3's θ sweep pulses 3 ticks late: 2 × 1.5 ticks beyond the one-tick
+/// tolerance.
+fn late_channel_3(mut pulses: Vec<PinPulse>) -> Vec<PinPulse> {
     let w = SELF_TEST.window_ticks();
     let unit = SELF_TEST.unit_ticks as u64;
     for q in pulses.iter_mut() {
@@ -75,6 +106,13 @@ fn a_late_channel_and_a_lossy_link_fail_with_what_differs() {
             q.end += 3;
         }
     }
+    pulses
+}
+
+#[test]
+fn a_late_channel_and_a_lossy_link_fail_with_what_differs() {
+    let (p, pulses, until) = pattern(4);
+    let pulses = late_channel_3(pulses);
     let mut bytes = model_bytes(&p, &pulses, until);
     let dir = tempfile::tempdir().unwrap();
     let out = decode(dir.path(), &bytes);

@@ -35,6 +35,9 @@ pub struct Facts {
     pub flashes: usize,
     /// Flashes that fit neither base station's timing.
     pub stray_flashes: usize,
+    /// The verdict on the gateware's self-test pattern, when a station is the pattern (its OOTX
+    /// id): the bring-up step before any sensor is wired reads it here as in `decode`.
+    pub self_test: Option<lighthouse_decode::self_test::SelfTestVerdict>,
 }
 
 #[derive(Debug, Clone, Copy, Default, Serialize)]
@@ -162,6 +165,7 @@ impl Facts {
                 ootx_frames: b.frames,
             })
             .collect();
+        f.self_test = lighthouse_decode::self_test::check(&dec);
         f
     }
 

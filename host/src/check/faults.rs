@@ -75,6 +75,14 @@ pub fn judge(f: &Facts, link: &Link) -> Vec<Fault> {
     }
     link_health(f, &mut out);
     light(f, &mut out);
+    if let Some(v) = f.self_test.as_ref().filter(|v| !v.ok()) {
+        out.push(Fault::new(
+            "self-test",
+            v.line(),
+            "the board, the gateware's input path of the channels named, or the link (bad frames, dropped pulses)",
+            "see gateware/README.md, \"Bring-up\", for what each difference means",
+        ));
+    }
     out
 }
 

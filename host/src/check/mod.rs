@@ -158,6 +158,9 @@ impl Report {
             if stations.is_empty() { "" } else { ": " },
             stations.join("; ")
         );
+        if let Some(v) = &f.self_test {
+            let _ = writeln!(t, "{}", v.line());
+        }
         if self.faults.is_empty() {
             let _ = writeln!(t, "no faults");
         }
