@@ -27,6 +27,8 @@
 //! * [`kappa`]: relative condition number of the sensor positions (section 4, appendix A).
 //! * [`validation`]: the swivel point's reconstructed path and its spread (section 7).
 //! * [`bench_inputs`]: the deterministic inputs (and truth) of the pose and conic benches.
+//! * [`parallel`]: independent pieces of a job (recordings, runs, legs) on the machine's cores,
+//!   results in input order.
 
 pub mod rig;
 // calib: conic fit, circle from its image, leg positions, sensor solve.
@@ -38,6 +40,7 @@ pub mod frames;
 pub mod image;
 pub mod kappa;
 pub mod legs;
+pub mod parallel;
 pub mod pose;
 pub mod so3;
 pub mod stations;

@@ -16,7 +16,6 @@ pub mod cli;
 pub mod decode_report;
 pub mod io;
 pub mod kappa_map;
-pub mod parallel;
 pub mod plot;
 pub mod stations;
 pub mod track;

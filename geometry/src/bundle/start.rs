@@ -220,8 +220,12 @@ pub fn run_starts(
     max_samples: usize,
 ) -> Result<Vec<SwivelRun>, BundleError> {
     let mut out = Vec::with_capacity(runs.len());
-    for (leg, samples) in runs {
-        match run_start(*leg, samples, sensors, &legs[*leg], max_samples) {
+    // Each run's poses are its own: one run per core.
+    let starts = crate::parallel::in_parallel(runs, |(leg, samples)| {
+        run_start(*leg, samples, sensors, &legs[*leg], max_samples)
+    });
+    for start in starts {
+        match start {
             Ok(run) => out.push(run),
             Err(NoStart::TooFewPoses(_) | NoStart::NarrowTurn(_)) => {}
             Err(NoStart::Start(e)) => return Err(e),

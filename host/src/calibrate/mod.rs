@@ -144,7 +144,7 @@ pub fn calibrate_decoded(
     }
     progress(Stage::Fits);
     // The runs' samples and conic fits are independent: one run per core.
-    let per_run = crate::parallel::in_parallel(&indexed, |&(li, leg, decoded, file)| {
+    let per_run = lighthouse_geometry::parallel::in_parallel(&indexed, |&(li, leg, decoded, file)| {
         let station = decoded.station_samples(&opts.samples, &session);
         let summary = RunSummary::of(leg, file, decoded, &station, &channels);
         let fitted = tracks::fit_tracks(frame, li, &station.samples, opts);

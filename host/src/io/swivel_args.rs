@@ -156,7 +156,7 @@ pub fn load_one(arg: &SwivelArg) -> Result<SwivelRecording, SwivelArgError> {
 /// the error reported, the first in argument order, are those of decoding them in turn.
 pub fn load(args: &[String], frame: &FrameSpec) -> Result<Vec<SwivelRecording>, SwivelArgError> {
     let parsed = parse(args, frame)?;
-    let recs: Vec<SwivelRecording> = crate::parallel::in_parallel(&parsed, load_one)
+    let recs: Vec<SwivelRecording> = lighthouse_geometry::parallel::in_parallel(&parsed, load_one)
         .into_iter()
         .collect::<Result<_, _>>()?;
     check_usable(&recs)?;

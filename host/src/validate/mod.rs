@@ -172,7 +172,7 @@ pub fn validate_leg(
 /// `lighthouse validate`, for tests that hold recordings in memory.
 pub fn validate_decoded(frame: &FrameSpec, runs: &[(&str, &Decoded)], opts: &Options) -> Result<Validation> {
     // The legs are independent: one per core.
-    let legs = crate::parallel::in_parallel(runs, |(leg, decoded)| {
+    let legs = lighthouse_geometry::parallel::in_parallel(runs, |(leg, decoded)| {
         let station = decoded.station_samples(&opts.samples, runs);
         validate_leg(frame, leg, &station, &opts.path)
     })

@@ -1,5 +1,5 @@
-//! Independent pieces of one command (a calibration's recordings, a validation's legs) on
-//! the machine's cores. Results come back in input order, so what a command prints and
+//! Independent pieces of one job (a calibration's recordings and runs, a validation's legs)
+//! on the machine's cores. Results come back in input order, so what a command prints and
 //! writes does not depend on the thread count.
 
 /// `f` of every item, in order, on up to one thread per core (each thread takes every n-th
