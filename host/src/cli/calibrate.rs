@@ -87,9 +87,10 @@ pub fn run(args: Args) -> Result<i32> {
     bar.set_prefix("calibrate");
     let mut recs = Vec::with_capacity(parsed.len());
     let loaded = (|| {
-        for a in &parsed {
-            bar.set_message(format!("decoding {}", a.path.display()));
-            recs.push(swivel_args::load_one(a)?);
+        bar.set_message(format!("decoding {} recordings", parsed.len()));
+        // One recording per core; the first error in argument order, as one by one.
+        for rec in lighthouse_geometry::parallel::in_parallel(&parsed, swivel_args::load_one) {
+            recs.push(rec?);
             bar.inc(1);
         }
         // When nothing at all is usable (a link that corrupted everything), the calibration's
