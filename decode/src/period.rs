@@ -212,8 +212,10 @@ impl Rotor {
         }
         let n = s[0] as usize;
         let (c0, c1, c2) = if quadratic && n >= 4 {
+            // Symmetric positive definite (a sum of outer products): Cholesky, in closed form
+            // for 3×3, where a general LU with pivoting cost several times more per window.
             let m = nalgebra::Matrix3::new(s[0], s[1], s[2], s[1], s[2], s[3], s[2], s[3], s[4]);
-            let c = m.lu().solve(&nalgebra::Vector3::new(t[0], t[1], t[2]))?;
+            let c = m.cholesky()?.solve(&nalgebra::Vector3::new(t[0], t[1], t[2]));
             (c.x, c.y, c.z)
         } else if n >= 2 {
             let den = s[0] * s[2] - s[1] * s[1];
