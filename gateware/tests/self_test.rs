@@ -16,58 +16,6 @@ use lighthouse_wire::{decode_all, Frame};
 mod common;
 use common::tool;
 
-/// Drives KEY1 held (low) until tick `@RELEASE@`, the sensor pins from `stim.txt` (tick and
-/// pin word per change), and writes every UART byte with the tick of its start bit.
-const TESTBENCH: &str = r#"`timescale 1ns/1ps
-module tb;
-  reg clock = 0;
-  reg reset_n = 1;
-  reg key1_n = 0;
-  reg [@MSB@:0] sensors = @IDLE@;
-  wire uart_tx;
-  wire [7:0] led;
-  @PROJECT@ dut(.clock(clock), .reset_n(reset_n), .key1_n(key1_n), .sensors(sensors), .uart_tx(uart_tx), .led(led));
-  integer k, fd_in, fd_out, r, next_t, t0, off, bitn, busy;
-  reg [63:0] next_v;
-  reg [7:0] val;
-  initial begin
-    fd_in = $fopen("stim.txt", "r");
-    fd_out = $fopen("bytes.txt", "w");
-    r = $fscanf(fd_in, "%d %h\n", next_t, next_v);
-    if (r != 2) next_t = -2;
-    busy = 0;
-    for (k = -1; k <= @UNTIL@; k = k + 1) begin
-      if (k == @RELEASE@) key1_n = 1;
-      while (next_t >= 0 && next_t <= k) begin
-        sensors = next_v[@MSB@:0];
-        r = $fscanf(fd_in, "%d %h\n", next_t, next_v);
-        if (r != 2) next_t = -2;
-      end
-      #10 clock = 1;
-      #5;
-      if (k >= 0) begin
-        if (busy == 0) begin
-          if (uart_tx == 0) begin busy = 1; t0 = k; val = 0; end
-        end else begin
-          off = k - t0;
-          if (off >= @HALF@ && (off - @HALF@) % @DIV@ == 0) begin
-            bitn = (off - @HALF@) / @DIV@;
-            if (bitn >= 1 && bitn <= 8 && uart_tx) val = val | (8'd1 << (bitn - 1));
-            if (bitn == 9) begin
-              $fwrite(fd_out, "%0d %0d\n", t0, val);
-              busy = 0;
-            end
-          end
-        end
-      end
-      #5 clock = 0;
-    end
-    $fclose(fd_out);
-    $finish;
-  end
-endmodule
-"#;
-
 /// Runs the build's Verilog under Icarus; `sensors` are pulses on the real pins (pin polarity
 /// applied here), KEY1 is held until `release`. Returns the bytes finished by `until`.
 fn icarus(p: &GatewareParams, sensors: &[PinPulse], release: u64, until: u64) -> Vec<u8> {
@@ -77,47 +25,9 @@ fn icarus(p: &GatewareParams, sensors: &[PinPulse], release: u64, until: u64) ->
 /// [`icarus`] on the given Verilog of the build `p`.
 fn icarus_on(p: &GatewareParams, verilog: &str, sensors: &[PinPulse], release: u64, until: u64) -> Vec<u8> {
     let dir = tempfile::tempdir().unwrap();
-    let dir: &Path = dir.path();
-    std::fs::write(dir.join("dut.v"), verilog).unwrap();
-    let idle = if p.active_high { 0 } else { (1u64 << p.sensors) - 1 };
-    let mut ticks: Vec<u64> = sensors.iter().flat_map(|q| [q.start, q.end]).collect();
-    ticks.sort_unstable();
-    ticks.dedup();
-    let stim: String = ticks
-        .iter()
-        .map(|&k| {
-            let light = sensors
-                .iter()
-                .filter(|q| q.start <= k && k < q.end)
-                .fold(0u64, |acc, q| acc | 1 << q.channel);
-            format!("{k} {:x}\n", light ^ idle)
-        })
-        .collect();
-    std::fs::write(dir.join("stim.txt"), stim).unwrap();
-    let tb = TESTBENCH
-        .replace("@MSB@", &(p.sensors - 1).to_string())
-        .replace("@IDLE@", &format!("{}'h{idle:x}", p.sensors))
-        .replace("@PROJECT@", PROJECT)
-        .replace("@UNTIL@", &until.to_string())
-        .replace("@RELEASE@", &release.to_string())
-        .replace("@HALF@", &(p.divisor() / 2).to_string())
-        .replace("@DIV@", &p.divisor().to_string());
-    std::fs::write(dir.join("tb.v"), tb).unwrap();
-    let run = |cmd: &mut Command| {
-        let out = cmd.current_dir(dir).output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    };
-    run(Command::new("iverilog").args(["-g2005", "-o", "sim.vvp", "tb.v", "dut.v"]));
-    run(Command::new("vvp").args(["-n", "sim.vvp"]));
-    let text = std::fs::read_to_string(dir.join("bytes.txt")).unwrap();
-    text.lines()
-        .map(|l| {
-            let f: Vec<u64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
-            (f[0], f[1] as u8)
-        })
-        .filter(|(t, _)| t - 1 + p.byte_ticks() <= until)
-        .map(|(_, b)| b)
-        .collect()
+    let v = dir.path().join("dut.v");
+    std::fs::write(&v, verilog).unwrap();
+    common::icarus::run(dir.path(), &v, p, sensors, Some(release), until)
 }
 
 /// The build's parameters without the generator: what the model is run with.

@@ -7,6 +7,7 @@ use std::process::Command;
 
 use lighthouse_gateware::{try_simulate_top_traced, GatewareParams, PinPulse};
 
+pub mod icarus;
 pub mod vcd_read;
 
 /// Whether `name` is installed. A missing tool makes the calling test skip with a printed
