@@ -38,6 +38,15 @@ fn without(p: &GatewareParams) -> GatewareParams {
     }
 }
 
+/// A real sensor's 8 µs pulse on `channel` from tick `start`.
+fn sensor_pulse(channel: u8, start: u64) -> PinPulse {
+    PinPulse {
+        channel,
+        start,
+        end: start + 400,
+    }
+}
+
 /// A KEY1 build under Icarus: KEY1 held from power-up until `release`, a sensor pulse while
 /// it is held (not seen) and one after (seen). The bytes are the model's for the pattern's
 /// definition up to `release` plus the later pulse, and the pattern's pulses are where the
@@ -102,12 +111,7 @@ fn icarus_key1_build_sends_the_first_flash_then_reads_the_pins() {
     if !tool("iverilog") {
         return;
     }
-    let pulse = |channel, start: u64| PinPulse {
-        channel,
-        start,
-        end: start + 400,
-    };
-    key1_build(8_000, 45_000, pulse(2, 5_000), pulse(1, 10_000));
+    key1_build(8_000, 45_000, sensor_pulse(2, 5_000), sensor_pulse(1, 10_000));
 }
 
 /// The same through window 0's θ sweep (240,000 ticks, about a minute under Icarus).
@@ -117,12 +121,12 @@ fn icarus_key1_build_sends_the_first_window_then_reads_the_pins() {
     if !tool("iverilog") {
         return;
     }
-    let pulse = |channel, start: u64| PinPulse {
-        channel,
-        start,
-        end: start + 400,
-    };
-    key1_build(205_000, 240_000, pulse(2, 100_000), pulse(1, 210_000));
+    key1_build(
+        205_000,
+        240_000,
+        sensor_pulse(2, 100_000),
+        sensor_pulse(1, 210_000),
+    );
 }
 
 /// A whole OOTX frame under Icarus, on the real pattern's OOTX frame and shape shrunk in time
