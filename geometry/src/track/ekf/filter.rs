@@ -96,6 +96,39 @@ pub(crate) struct Filter<const N: usize> {
     pub variance: Vec<f64>,
     /// Per station and sensor, per axis.
     pub counts: Vec<[GateCount; 2]>,
+    /// [`Filter::update_window`]'s buffers, kept from window to window.
+    scratch: WindowScratch<N>,
+}
+
+/// What [`Filter::update_window`] works in. A recording has a window every 4 ms and each used
+/// to allocate eight vectors and a matrix: a tenth of the filter's time went to the allocator.
+#[derive(Debug, Clone)]
+struct WindowScratch<const N: usize> {
+    order: Vec<usize>,
+    outlier: Vec<Option<(f64, f64)>>,
+    rows: Vec<Option<(f64, SVector<f64, N>)>>,
+    idx: Vec<usize>,
+    u: Vec<SVector<f64, N>>,
+    s: nalgebra::DMatrix<f64>,
+    r: nalgebra::DVector<f64>,
+    active: Vec<usize>,
+    cholesky: Vec<f64>,
+}
+
+impl<const N: usize> Default for WindowScratch<N> {
+    fn default() -> Self {
+        WindowScratch {
+            order: Vec::new(),
+            outlier: Vec::new(),
+            rows: Vec::new(),
+            idx: Vec::new(),
+            u: Vec::new(),
+            s: nalgebra::DMatrix::zeros(0, 0),
+            r: nalgebra::DVector::zeros(0),
+            active: Vec::new(),
+            cholesky: Vec::new(),
+        }
+    }
 }
 
 impl<const N: usize> Filter<N> {
@@ -125,6 +158,7 @@ impl<const N: usize> Filter<N> {
             gated_run: 0,
             variance: vec![options.angle_sigma * options.angle_sigma; stations.len()],
             counts: vec![[GateCount::default(); 2]; stations.len() * object.len()],
+            scratch: WindowScratch::default(),
         }
     }
 
@@ -399,23 +433,29 @@ impl<const N: usize> Filter<N> {
         mut each: impl FnMut(usize, Update),
     ) -> WindowUpdate {
         let mut out = WindowUpdate::default();
-        let mut order: Vec<usize> = (0..window.len()).collect();
-        order.sort_by(|&a, &b| window[a].time.total_cmp(&window[b].time));
-        let mut outlier: Vec<Option<(f64, f64)>> = vec![None; window.len()];
+        // Taken for the window (and put back at the end), so that `self` stays free to update.
+        let mut w = std::mem::take(&mut self.scratch);
+        w.order.clear();
+        w.order.extend(0..window.len());
+        w.order
+            .sort_by(|&a, &b| window[a].time.total_cmp(&window[b].time));
+        w.outlier.clear();
+        w.outlier.resize(window.len(), None);
         let same = window
             .iter()
             .all(|o| (o.station, o.window) == (window[0].station, window[0].window));
         if self.initialised
             && same
             && window.len() >= MIN_CONSENSUS
-            && window[order[0]].time >= self.time - self.options.max_lag
+            && window[w.order[0]].time >= self.time - self.options.max_lag
         {
-            self.predict(window[order[0]].time);
+            self.predict(window[w.order[0]].time);
             self.enter_window(&window[0]);
-            let rows: Vec<Option<(f64, SVector<f64, N>)>> =
-                window.iter().map(|o| self.screen_row(o)).collect();
-            let idx: Vec<usize> = (0..window.len()).filter(|&i| rows[i].is_some()).collect();
-            let m = idx.len();
+            w.rows.clear();
+            w.rows.extend(window.iter().map(|o| self.screen_row(o)));
+            w.idx.clear();
+            w.idx.extend((0..window.len()).filter(|&i| w.rows[i].is_some()));
+            let m = w.idx.len();
             if m >= MIN_CONSENSUS {
                 // S = H·P·Hᵀ + R over the window, and the innovations.
                 // A row of H is zero but at δp, δθ and δb: P·h from those seven columns of P,
@@ -423,43 +463,42 @@ impl<const N: usize> Filter<N> {
                 let var = self.variance.get(window[0].station).copied().unwrap_or(0.0);
                 let l = Self::L;
                 let nonzero = [l.p, l.p + 1, l.p + 2, l.r, l.r + 1, l.r + 2, l.b];
-                let u: Vec<SVector<f64, N>> = idx
-                    .iter()
-                    .map(|&i| {
-                        let h = rows[i].unwrap().1;
-                        nonzero.iter().fold(SVector::<f64, N>::zeros(), |acc, &k| {
-                            acc + self.p.column(k) * h[k]
-                        })
+                w.u.clear();
+                w.u.extend(w.idx.iter().map(|&i| {
+                    let h = w.rows[i].unwrap().1;
+                    nonzero.iter().fold(SVector::<f64, N>::zeros(), |acc, &k| {
+                        acc + self.p.column(k) * h[k]
                     })
-                    .collect();
-                let mut s = nalgebra::DMatrix::<f64>::zeros(m, m);
-                for (a, &i) in idx.iter().enumerate() {
-                    let h = rows[i].unwrap().1;
-                    for (b, ub) in u.iter().enumerate() {
-                        s[(a, b)] = nonzero.iter().map(|&k| h[k] * ub[k]).sum();
+                }));
+                w.s.resize_mut(m, m, 0.0);
+                w.r.resize_vertically_mut(m, 0.0);
+                for (a, &i) in w.idx.iter().enumerate() {
+                    let (residual, h) = w.rows[i].unwrap();
+                    for (b, ub) in w.u.iter().enumerate() {
+                        w.s[(a, b)] = nonzero.iter().map(|&k| h[k] * ub[k]).sum();
                     }
-                    s[(a, a)] += var;
+                    w.s[(a, a)] += var;
+                    w.r[a] = residual;
                 }
-                let r = nalgebra::DVector::from_iterator(m, idx.iter().map(|&i| rows[i].unwrap().0));
                 // Leave one out: t_a = (S⁻¹r)_a / √(S⁻¹)_aa is angle a's innovation against
                 // the prior and all the window's other angles, in σ. Drop the worst while it
                 // is beyond the gate, keeping at least MIN_CONSENSUS − 1.
-                let mut active: Vec<usize> = (0..m).collect();
-                let mut scratch = Vec::new();
-                while active.len() >= MIN_CONSENSUS {
-                    let Some((worst, t)) = worst_left_out(&s, &r, &active, &mut scratch) else {
+                w.active.clear();
+                w.active.extend(0..m);
+                while w.active.len() >= MIN_CONSENSUS {
+                    let Some((worst, t)) = worst_left_out(&w.s, &w.r, &w.active, &mut w.cholesky) else {
                         break;
                     };
                     if t.is_nan() || t <= gate {
                         break;
                     }
-                    outlier[idx[active[worst]]] = Some((r[active[worst]], t));
-                    active.remove(worst);
+                    w.outlier[w.idx[w.active[worst]]] = Some((w.r[w.active[worst]], t));
+                    w.active.remove(worst);
                 }
             }
         }
-        for i in order {
-            if let Some((residual, distance)) = outlier[i] {
+        for &i in &w.order {
+            if let Some((residual, distance)) = w.outlier[i] {
                 each(i, Update::Gated { residual, distance });
                 let o = &window[i];
                 if let Some(c) = self.counts.get_mut(o.station * self.object.len() + o.sensor) {
@@ -477,6 +516,7 @@ impl<const N: usize> Filter<N> {
             }
             each(i, u);
         }
+        self.scratch = w;
         out
     }
 
@@ -487,6 +527,7 @@ impl<const N: usize> Filter<N> {
             stations: Vec::new(),
             counts: Vec::new(),
             variance: Vec::new(),
+            scratch: WindowScratch::default(),
             ..*self
         }
     }
