@@ -100,8 +100,8 @@ pub(crate) struct Filter<const N: usize> {
     scratch: WindowScratch<N>,
 }
 
-/// What [`Filter::update_window`] works in. A recording has a window every 4 ms and each used
-/// to allocate eight vectors and a matrix: a tenth of the filter's time went to the allocator.
+/// What [`Filter::update_window`] works in. A recording has a window every 4 ms, and each used
+/// to allocate eight vectors and a matrix: kept, they save ~4 % of the filter's time.
 #[derive(Debug, Clone)]
 struct WindowScratch<const N: usize> {
     order: Vec<usize>,
