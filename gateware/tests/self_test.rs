@@ -174,12 +174,20 @@ fn icarus_always_build_sends_a_whole_ootx_frame_of_the_pattern_shrunk_in_time() 
         })
         .collect();
     assert_eq!(flashes.len(), bits.len() + 1);
+    assert_one_ootx_frame(&flashes, w, shrunk.unit_ticks, |width| {
+        SyncCode::from_index((width as u32 / shrunk.unit_ticks - shrunk.sync_units) as u8)
+    });
+}
+
+/// The flashes `(rise, width)`, one a window of `w` ticks from unit 1 (of `unit` ticks), carry
+/// their windows' axes, and their data bits (each flash's code by `code_of` its width) are one
+/// whole OOTX frame with a good CRC: the pattern's info block.
+fn assert_one_ootx_frame(flashes: &[(u32, u16)], w: u64, unit: u32, code_of: impl Fn(u16) -> SyncCode) {
     let mut ootx = OotxDecoder::new();
     let mut got = Vec::new();
     for (n, &(rise, width)) in flashes.iter().enumerate() {
-        assert_eq!(rise as u64, n as u64 * w + shrunk.unit_ticks as u64);
-        let index = (width as u32 / shrunk.unit_ticks - shrunk.sync_units) as u8;
-        let code = SyncCode::from_index(index);
+        assert_eq!(rise as u64, n as u64 * w + unit as u64);
+        let code = code_of(width);
         assert_eq!(code.axis, Axis::from_bit(n % 2 == 1));
         if let Some(frame) = ootx.push(code.data) {
             got.push(frame.expect("the pattern's OOTX frame is whole and its CRC holds"));
@@ -188,6 +196,7 @@ fn icarus_always_build_sends_a_whole_ootx_frame_of_the_pattern_shrunk_in_time() 
     assert_eq!(got.len(), 1);
     let info = lighthouse_lh1::BaseStationInfo::from_payload(&got[0]).unwrap();
     assert_eq!(info, self_test_info());
+    assert_eq!(info.id, SELF_TEST_ID);
 }
 
 /// Verilator's harness for the long run: KEY1 released, sensors dark, the UART line sampled
@@ -304,20 +313,9 @@ fn verilator_always_build_sends_a_whole_ootx_frame_that_decodes_as_the_pattern()
         .collect();
     flashes.sort_unstable();
     assert_eq!(flashes.len(), bits.len() + 1);
-    let mut ootx = OotxDecoder::new();
-    let mut got = Vec::new();
-    for (n, &(rise, width)) in flashes.iter().enumerate() {
-        assert_eq!(rise as u64, n as u64 * w + SELF_TEST.unit_ticks as u64);
-        let (code, _) = SyncCode::nearest(width as f64 / 50e6);
-        assert_eq!(code.axis, Axis::from_bit(n % 2 == 1));
-        if let Some(frame) = ootx.push(code.data) {
-            got.push(frame.expect("the pattern's OOTX frame is whole and its CRC holds"));
-        }
-    }
-    assert_eq!(got.len(), 1);
-    let info = lighthouse_lh1::BaseStationInfo::from_payload(&got[0]).unwrap();
-    assert_eq!(info, self_test_info());
-    assert_eq!(info.id, SELF_TEST_ID);
+    assert_one_ootx_frame(&flashes, w, SELF_TEST.unit_ticks, |width| {
+        SyncCode::nearest(width as f64 / 50e6).0
+    });
     // The decoder recognises it: one station with the pattern's id, every angle within a tick.
     let decoded = lighthouse_decode::decode_recording(&bytes);
     let verdict = lighthouse_decode::self_test::check(&decoded).expect("recognised as the pattern");

@@ -80,7 +80,8 @@ pub fn run(args: Args) -> Result<i32> {
         }
     }
 
-    let bar = ProgressBar::new(parsed.len() as u64 * 2 + 3);
+    // One step per recording decoded, then the legs, every leg's ellipses, the sensors, writing.
+    let bar = ProgressBar::new(parsed.len() as u64 + 4);
     bar.set_style(
         ProgressStyle::with_template("{prefix:>10} [{bar:30}] {pos}/{len} {msg}")?.progress_chars("=> "),
     );
