@@ -148,9 +148,10 @@ pub fn classify(p: &Pulses, flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>,
             }
         }
     }
-    if !hits.is_sorted_by(|a, b| (a.time, a.channel) <= (b.time, b.channel)) {
-        hits.sort_by(|a, b| a.time.total_cmp(&b.time).then(a.channel.cmp(&b.channel)));
-    }
+    // Queued at their falls, the hits are in time order but for neighbours.
+    crate::flashes::sort_nearly_sorted_by(&mut hits, |a, b| {
+        a.time.total_cmp(&b.time).then(a.channel.cmp(&b.channel)).is_lt()
+    });
     (hits, rejected)
 }
 

@@ -185,11 +185,13 @@ impl Rotor {
     fn fit_with(points: &[(u64, f64)], centre: (u64, f64), hz: f64, quadratic: bool) -> Option<Rotor> {
         let first = Self::solve(points.iter().copied(), centre, quadratic)?;
         let tol = ROTOR_OUTLIER_S * hz;
-        let kept = points
-            .iter()
-            .copied()
-            .filter(|&(n, t)| (t - first.rise_at(n)).abs() <= tol);
-        Some(Self::solve(kept, centre, quadratic).unwrap_or(first))
+        let kept = |&(n, t): &(u64, f64)| (t - first.rise_at(n)).abs() <= tol;
+        if points.iter().all(kept) {
+            // Nothing to drop (nearly always): the second fit would be the first, bit for bit.
+            return Some(first);
+        }
+        let inliers = points.iter().copied().filter(kept);
+        Some(Self::solve(inliers, centre, quadratic).unwrap_or(first))
     }
 
     fn solve(

@@ -180,7 +180,8 @@ pub fn samples(hits: &[Hit], pairing: Pairing) -> Vec<Sample> {
             }
         }
     }
-    out.sort_by(|a, b| a.time.total_cmp(&b.time));
+    // Stations' windows interleave: nearly in order already.
+    crate::flashes::sort_nearly_sorted_by(&mut out, |a, b| a.time.total_cmp(&b.time).is_lt());
     out
 }
 

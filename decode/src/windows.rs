@@ -17,7 +17,7 @@
 //! window one cycle earlier or later (A0 A1 B0 B1 with two stations, A0 A1 with one) and its time
 //! the same way. Flash times are never smoothed: a window's sweep moves with its own flash.
 
-use crate::flashes::{median_of_sorted, Flash};
+use crate::flashes::{median_by_selection, Flash};
 use crate::period;
 use crate::slots::{Layout, Mode};
 use lighthouse_lh1::{Axis, Slot, WINDOW_S};
@@ -95,8 +95,7 @@ pub fn build(flashes: &[Flash], layout: &Layout, hz: f64, seconds: impl Fn(f64) 
             .filter(|&i| flashes[i].slot == s)
             .map(|i| station_periods[i])
             .collect();
-        v.sort_by(f64::total_cmp);
-        (!v.is_empty()).then(|| median_of_sorted(&v))
+        (!v.is_empty()).then(|| median_by_selection(&mut v))
     });
     let rotors = Rotors::new(flashes, &numbers, hz);
     let periods: Vec<f64> = (0..flashes.len())
@@ -283,8 +282,7 @@ pub fn overall(windows: &[Window]) -> f64 {
         return WINDOW_S;
     }
     let mut v: Vec<f64> = windows.iter().map(|w| w.period).collect();
-    v.sort_by(f64::total_cmp);
-    median_of_sorted(&v)
+    median_by_selection(&mut v)
 }
 
 #[cfg(test)]

@@ -40,7 +40,41 @@ pub fn encode(data: &[u8], out: &mut Vec<u8>) {
 
 /// Decodes one COBS block (delimiter already removed), appending the data to `out`.
 pub fn decode(block: &[u8], out: &mut Vec<u8>) -> Result<(), CobsError> {
-    let mut i = 0;
+    // The data is never longer than its encoding.
+    let start = out.len();
+    out.resize(start + block.len(), 0);
+    let decoded = decode_into(block, &mut out[start..]);
+    out.truncate(start + *decoded.as_ref().unwrap_or(&0));
+    decoded.map(|_| ())
+}
+
+/// Decodes one COBS block into `out` (at least `block.len()` long: the data is never longer
+/// than its encoding) and returns the data's length. The stream decoder's path, without
+/// allocation.
+///
+/// A frame-sized block (≤ 64 bytes, where a 0xFF code cannot fit its 254 bytes) is its own data
+/// shifted by one with the code bytes turned to zeros: one copy, then one store per code. On
+/// 11-byte frames that is half the general loop, whose runs of a few bytes cost a copy each.
+/// Every invalid block takes the general loop, which says why.
+pub fn decode_into(block: &[u8], out: &mut [u8]) -> Result<usize, CobsError> {
+    let n = block.len();
+    if (1..=64).contains(&n) && !block.contains(&0) {
+        out[..n - 1].copy_from_slice(&block[1..]);
+        let mut at = block[0] as usize;
+        while at < n {
+            out[at - 1] = 0;
+            at += block[at] as usize;
+        }
+        if at == n {
+            return Ok(n - 1);
+        }
+    }
+    decode_general(block, out)
+}
+
+/// [`decode_into`] for any block: code by code.
+fn decode_general(block: &[u8], out: &mut [u8]) -> Result<usize, CobsError> {
+    let (mut i, mut o) = (0, 0);
     while i < block.len() {
         let code = block[i] as usize;
         if code == 0 {
@@ -54,13 +88,15 @@ pub fn decode(block: &[u8], out: &mut Vec<u8>) -> Result<(), CobsError> {
         if run.contains(&0) {
             return Err(CobsError::ZeroByte);
         }
-        out.extend_from_slice(run);
+        out[o..o + run.len()].copy_from_slice(run);
+        o += run.len();
         i = end;
         if code != 0xFF && i < block.len() {
-            out.push(0);
+            out[o] = 0;
+            o += 1;
         }
     }
-    Ok(())
+    Ok(o)
 }
 
 #[cfg(test)]
@@ -98,6 +134,19 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn the_frame_sized_path_equals_the_general_one(
+            block in proptest::collection::vec(prop_oneof![Just(0u8), Just(0xFFu8), 1u8..8, any::<u8>()], 0..70),
+        ) {
+            let (mut a, mut b) = ([0u8; 80], [0u8; 80]);
+            let fast = decode_into(&block, &mut a);
+            let general = decode_general(&block, &mut b);
+            prop_assert_eq!(fast, general);
+            if let Ok(n) = fast {
+                prop_assert_eq!(&a[..n], &b[..n]);
+            }
+        }
+
         #[test]
         fn round_trip(data in proptest::collection::vec(any::<u8>(), 0..1000)) {
             let e = enc(&data);

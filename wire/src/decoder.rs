@@ -66,7 +66,6 @@ impl DecodeStats {
 pub struct StreamDecoder {
     block: Vec<u8>,
     overlong: bool,
-    scratch: Vec<u8>,
     stats: DecodeStats,
 }
 
@@ -74,7 +73,6 @@ impl StreamDecoder {
     pub fn new() -> Self {
         StreamDecoder {
             block: Vec::with_capacity(MAX_ENCODED_LEN),
-            scratch: Vec::with_capacity(MAX_ENCODED_LEN),
             ..Default::default()
         }
     }
@@ -93,23 +91,28 @@ impl StreamDecoder {
     ) {
         self.stats.bytes += bytes.len() as u64;
         let mut rest = bytes;
-        while !rest.is_empty() {
-            match rest.iter().position(|&b| b == DELIMITER) {
-                None => {
-                    self.collect(rest);
-                    break;
+        while let Some(i) = rest.iter().position(|&b| b == DELIMITER) {
+            let (block, after) = (&rest[..i], &rest[i + 1..]);
+            rest = after;
+            let result = if self.block.is_empty() && !self.overlong {
+                // The whole block is in this chunk (nearly always): read it where it lies.
+                if block.is_empty() {
+                    continue;
                 }
-                Some(i) => {
-                    self.collect(&rest[..i]);
-                    rest = &rest[i + 1..];
-                    match self.end_block() {
-                        None => {}
-                        Some(Ok(f)) => sink(f),
-                        Some(Err(e)) => on_bad(e),
-                    }
+                self.tally(Self::parse_block(block))
+            } else {
+                self.collect(block);
+                match self.end_block() {
+                    None => continue,
+                    Some(r) => r,
                 }
+            };
+            match result {
+                Ok(f) => sink(f),
+                Err(e) => on_bad(e),
             }
         }
+        self.collect(rest);
     }
 
     /// Feeds a chunk; `sink` gets every good frame in order.
@@ -149,14 +152,27 @@ impl StreamDecoder {
         } else if self.block.is_empty() {
             return None;
         } else {
-            self.scratch.clear();
-            match cobs::decode(&self.block, &mut self.scratch) {
-                Err(_) => Err(DecodeError::Cobs),
-                Ok(()) => Frame::parse(&self.scratch),
-            }
+            Self::parse_block(&self.block)
         };
         self.block.clear();
         self.overlong = false;
+        Some(self.tally(result))
+    }
+
+    /// De-stuffs and parses one non-empty block, on the stack.
+    fn parse_block(block: &[u8]) -> Result<Frame, DecodeError> {
+        if block.len() > MAX_ENCODED_LEN {
+            return Err(DecodeError::Length);
+        }
+        let mut data = [0u8; MAX_ENCODED_LEN];
+        match cobs::decode_into(block, &mut data) {
+            Err(_) => Err(DecodeError::Cobs),
+            Ok(n) => Frame::parse(&data[..n]),
+        }
+    }
+
+    /// Counts a block's outcome.
+    fn tally(&mut self, result: Result<Frame, DecodeError>) -> Result<Frame, DecodeError> {
         match result {
             Ok(f) => {
                 self.stats.frames += 1;
@@ -167,7 +183,7 @@ impl StreamDecoder {
             }
             Err(e) => self.stats.count(e),
         }
-        Some(result)
+        result
     }
 }
 
