@@ -179,12 +179,12 @@ pub(crate) fn sort_nearly_sorted_by<T>(v: &mut [T], less: impl Fn(&T, &T) -> boo
     let mut moved = 0;
     for i in 1..v.len() {
         let mut j = i;
-        while j > 0 && less(&v[i], &v[j - 1]) {
+        while j > 0 && less(&v[j], &v[j - 1]) {
+            v.swap(j, j - 1);
             j -= 1;
         }
         if j < i {
             moved += i - j;
-            v[j..=i].rotate_right(1);
             if moved > budget {
                 v.sort_by(|a, b| {
                     if less(a, b) {
