@@ -123,6 +123,7 @@ pub fn correct_fcal(samples: &mut [Sample], fcal: &lighthouse_lh1::Fcal) {
     }
     // Per channel, the last correction (ideal − measured): the next sweep's starts there.
     let mut last: Vec<Option<[f64; 2]>> = vec![None; 256];
+    let fcal = fcal.corrector();
     for s in samples {
         for x in &mut s.sensors {
             let m = [x.theta, x.phi];

@@ -139,21 +139,51 @@ impl Fcal {
     /// form makes 10, and the tilts' tangents once. Newton converges quadratically, so once a
     /// step is below [`NEWTON_DONE`] the next would be below rounding and is not taken.
     pub fn correct(&self, measured: [f64; 2]) -> [f64; 2] {
-        let start = [
+        self.correct_from(measured, self.newton_start(measured))
+    }
+
+    /// Where [`Fcal::correct`]'s Newton starts: `measured` shifted back by the phases.
+    fn newton_start(&self, measured: [f64; 2]) -> [f64; 2] {
+        [
             measured[0] + self.phase[0] as f64,
             measured[1] + self.phase[1] as f64,
-        ];
-        self.correct_from(measured, start)
+        ]
     }
 
     /// [`Fcal::correct`] with Newton started at `start`. A stream of angles of one sensor
     /// moves little between sweeps, and so does its correction: started from the last one's
     /// (`start = measured + previous ideal − previous measured`), Newton needs a step less.
     pub fn correct_from(&self, measured: [f64; 2], start: [f64; 2]) -> [f64; 2] {
-        if self.is_zero() {
+        self.corrector().correct_from(measured, start)
+    }
+
+    /// [`Fcal::correct_from`] for a stream of angles: the tilts' tangents once, not per pair
+    /// (two of the eight transcendental calls a pair cost).
+    pub fn corrector(&self) -> Corrector {
+        Corrector {
+            fcal: *self,
+            zero: self.is_zero(),
+            tilt_tan: self.tilt_tangents(),
+        }
+    }
+}
+
+/// One station's [`Fcal::correct_from`], with what depends on the calibration alone computed
+/// once ([`Fcal::corrector`]); the same values bit for bit.
+#[derive(Debug, Clone, Copy)]
+pub struct Corrector {
+    fcal: Fcal,
+    zero: bool,
+    tilt_tan: [f64; 2],
+}
+
+impl Corrector {
+    /// [`Fcal::correct_from`].
+    pub fn correct_from(&self, measured: [f64; 2], start: [f64; 2]) -> [f64; 2] {
+        if self.zero {
             return measured;
         }
-        let tilt_tan = self.tilt_tangents();
+        let (fcal, tilt_tan) = (&self.fcal, self.tilt_tan);
         let mut a = start;
         for _ in 0..30 {
             let d = if a[0].abs() < TANGENT_RANGE && a[1].abs() < TANGENT_RANGE {
@@ -164,9 +194,9 @@ impl Fcal {
                     cos,
                     sin: [tan[0] * cos[0], tan[1] * cos[1]],
                 };
-                self.distort_trig(a, &trig, tilt_tan)
+                fcal.distort_trig(a, &trig, tilt_tan)
             } else {
-                self.distort_with_jacobian(a)
+                fcal.distort_with_jacobian(a)
             };
             let r = [d.angles[0] - measured[0], d.angles[1] - measured[1]];
             let [[j00, j01], [j10, j11]] = d.jacobian;
@@ -182,6 +212,11 @@ impl Fcal {
             }
         }
         a
+    }
+
+    /// [`Fcal::correct`].
+    pub fn correct(&self, measured: [f64; 2]) -> [f64; 2] {
+        self.correct_from(measured, self.fcal.newton_start(measured))
     }
 }
 

@@ -179,34 +179,42 @@ impl Problem<'_> {
         let mut g = DVector::<f64>::zeros(nr);
         // Per sample: (h_ψψ, h_bψ as sparse, g_ψ) for back-substitution.
         let mut heading_blocks: Vec<Vec<(f64, Vec<(usize, f64)>, f64)>> = Vec::new();
+        // One observation's row over the reduced unknowns: 3 sensor + 2 leg + ≤ 2 frame + 5 run
+        // columns, on the stack (a heap row per observation cost more than filling it).
+        let mut row = [(0usize, 0.0f64); 12];
         for (j, run) in self.input.runs.iter().enumerate() {
             let mut blocks = Vec::with_capacity(run.samples.len());
             for (n, smp) in run.samples.iter().enumerate() {
                 // Sparse rows of this sample over the reduced unknowns.
                 let mut hpp = 0.0;
                 let mut gp = 0.0;
-                let mut hbp: Vec<(usize, f64)> = Vec::new();
+                let mut hbp: Vec<(usize, f64)> = Vec::with_capacity(smp.observations.len() * 2 * row.len());
                 for o in &smp.observations {
                     let pj = point_jacobian(&st.point(j, run, n, o)).ok_or(BundleError::Behind)?;
                     for k in 0..2 {
-                        let mut row: Vec<(usize, f64)> = Vec::with_capacity(12);
+                        let mut len = 0;
+                        let mut put = |col: usize, v: f64| {
+                            row[len] = (col, v);
+                            len += 1;
+                        };
                         for c in 0..3 {
-                            row.push((3 * o.sensor + c, pj.d_sensor[k][c] * wi));
+                            put(3 * o.sensor + c, pj.d_sensor[k][c] * wi);
                         }
                         let lc = self.leg_col(run.leg);
-                        row.push((lc, pj.d_leg[k][0] * wi));
-                        row.push((lc + 1, pj.d_leg[k][1] * wi));
+                        put(lc, pj.d_leg[k][0] * wi);
+                        put(lc + 1, pj.d_leg[k][1] * wi);
                         for c in 0..self.n_frame {
-                            row.push((self.frame_col() + c, pj.d_frame[k][c] * wi));
+                            put(self.frame_col() + c, pj.d_frame[k][c] * wi);
                         }
                         for q in 0..5 {
-                            row.push((ns + 5 * j + q, pj.d_run[k][q] * wi));
+                            put(ns + 5 * j + q, pj.d_run[k][q] * wi);
                         }
+                        let row = &row[..len];
                         let r = pj.residual[k] * wi;
                         let jp = pj.d_heading[k] * wi;
-                        for &(a, va) in &row {
+                        for &(a, va) in row {
                             g[a] += va * r;
-                            for &(b, vb) in &row {
+                            for &(b, vb) in row {
                                 h[(a, b)] += va * vb;
                             }
                             hbp.push((a, va * jp));
@@ -234,16 +242,20 @@ impl Problem<'_> {
             h[(i, i)] += lambda * d;
         }
         let mut damped = Vec::with_capacity(heading_blocks.len());
+        // One merged column and its nonzero rows, reused from sample to sample (only the
+        // entries a sample touched are cleared after it).
+        let mut col = DVector::<f64>::zeros(nr);
+        let mut nz: Vec<usize> = Vec::with_capacity(nr);
         for blocks in &heading_blocks {
             let mut v = Vec::with_capacity(blocks.len());
             for (hpp, hbp, gp) in blocks {
                 let d = hpp * (1.0 + lambda) + 1e-300;
                 // Merge the sparse column (entries repeat per observation).
-                let mut col = DVector::<f64>::zeros(nr);
                 for &(a, x) in hbp {
                     col[a] += x;
                 }
-                let nz: Vec<usize> = (0..nr).filter(|&a| col[a] != 0.0).collect();
+                nz.clear();
+                nz.extend((0..nr).filter(|&a| col[a] != 0.0));
                 for &a in &nz {
                     g[a] -= col[a] * gp / d;
                     for &b in &nz {
@@ -251,6 +263,9 @@ impl Problem<'_> {
                     }
                 }
                 v.push((d, nz.iter().map(|&a| (a, col[a])).collect::<Vec<_>>(), *gp));
+                for &(a, _) in hbp {
+                    col[a] = 0.0;
+                }
             }
             damped.push(v);
         }
