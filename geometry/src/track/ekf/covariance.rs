@@ -223,8 +223,7 @@ fn propagate_lanes<const N: usize>(
 
 /// The Joseph form of the scalar update, expanded: with `u = P·Hᵀ`, `S = H·P·Hᵀ + σ²` and the
 /// gain `k`, `P' = (I − k·H)·P·(I − k·H)ᵀ + k·σ²·kᵀ = P − k·uᵀ − u·kᵀ + S·k·kᵀ`. It holds for any
-/// gain, so an error in `k` changes P' only to second order. The upper triangle is computed
-/// column by column (contiguous, vectorised) and mirrored, so P' is exactly symmetric.
+/// gain, so an error in `k` changes P' only to second order. P' is exactly symmetric (below).
 pub(crate) fn joseph<const N: usize>(p: &mut SMatrix<f64, N, N>, k: &[f64; N], u: &[f64; N], s: f64) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
@@ -243,16 +242,15 @@ fn joseph_avx2<const N: usize>(p: &mut SMatrix<f64, N, N>, k: &[f64; N], u: &[f6
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn joseph_lanes<const N: usize>(p: &mut SMatrix<f64, N, N>, k: &[f64; N], u: &[f64; N], s: f64) {
+    // Whole columns, not the upper triangle and a mirror: entry (j, i)'s update is entry
+    // (i, j)'s with the factors of each product and the two products of the sum swapped, which
+    // IEEE arithmetic gives bit for bit, so a symmetric P stays exactly symmetric; and full
+    // contiguous columns vectorise where the ragged triangle and the strided mirror did not.
     let c = &mut p.data.0;
     for (jj, col) in c.iter_mut().enumerate() {
         let (kj, uj) = (k[jj], u[jj]);
-        for (x, (&ki, &ui)) in col[..=jj].iter_mut().zip(k.iter().zip(u)) {
+        for (x, (&ki, &ui)) in col.iter_mut().zip(k.iter().zip(u)) {
             *x += s * (ki * kj) - (ki * uj + ui * kj);
-        }
-    }
-    for jj in 1..N {
-        for i in 0..jj {
-            c[i][jj] = c[jj][i];
         }
     }
 }
