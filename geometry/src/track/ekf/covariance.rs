@@ -326,6 +326,41 @@ mod tests {
         }
     }
 
+    /// The whole-column Joseph update keeps a symmetric P symmetric bit for bit, and gives the
+    /// bits of the upper triangle computed alone and mirrored.
+    #[test]
+    fn the_joseph_update_is_exactly_symmetric() {
+        let mut seed = 11u64;
+        let mut rand = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let a = SMatrix::<f64, 19, 19>::from_fn(|_, _| rand());
+        let mut p = a * a.transpose() + SMatrix::<f64, 19, 19>::identity();
+        for _ in 0..50 {
+            let h: [f64; 19] = std::array::from_fn(|_| rand());
+            let u: [f64; 19] = std::array::from_fn(|i| (0..19).map(|j| p[(i, j)] * h[j]).sum());
+            let s = (0..19).map(|i| h[i] * u[i]).sum::<f64>() + 0.3;
+            let k: [f64; 19] = std::array::from_fn(|i| u[i] / s);
+            let mut mirrored = p;
+            for j in 0..19 {
+                for i in 0..=j {
+                    mirrored[(i, j)] += s * (k[i] * k[j]) - (k[i] * u[j] + u[i] * k[j]);
+                    mirrored[(j, i)] = mirrored[(i, j)];
+                }
+            }
+            joseph(&mut p, &k, &u, s);
+            for i in 0..19 {
+                for j in 0..19 {
+                    assert_eq!(p[(i, j)].to_bits(), p[(j, i)].to_bits());
+                    assert_eq!(p[(i, j)].to_bits(), mirrored[(i, j)].to_bits());
+                }
+            }
+        }
+    }
+
     /// The block-wise propagation against the dense `F·P·Fᵀ + Q` for both layouts.
     #[test]
     fn blockwise_propagation_is_the_dense_product() {
