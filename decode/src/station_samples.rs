@@ -121,17 +121,14 @@ pub fn correct_fcal(samples: &mut [Sample], fcal: &lighthouse_lh1::Fcal) {
     if fcal.is_zero() {
         return;
     }
-    // Per channel, the last correction (ideal − measured): the next sweep's starts there.
-    let mut last: Vec<Option<[f64; 2]>> = vec![None; 256];
+    // Per channel, the last correction: the next sweep's is predicted from it.
+    let mut last: Vec<Option<lighthouse_lh1::fcal::LastCorrection>> = vec![None; 256];
     let fcal = fcal.corrector();
     for s in samples {
         for x in &mut s.sensors {
-            let m = [x.theta, x.phi];
-            let [t, p] = match last[x.channel as usize] {
-                Some([dt, dp]) => fcal.correct_from(m, [m[0] + dt, m[1] + dp]),
-                None => fcal.correct(m),
-            };
-            last[x.channel as usize] = Some([t - m[0], p - m[1]]);
+            let slot = &mut last[x.channel as usize];
+            let ([t, p], next) = fcal.correct_next([x.theta, x.phi], slot.as_ref());
+            *slot = Some(next);
             x.theta = t;
             x.phi = p;
         }

@@ -177,14 +177,67 @@ pub struct Corrector {
     tilt_tan: [f64; 2],
 }
 
+/// What one sensor's last correction leaves for its next ([`Corrector::correct_next`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LastCorrection {
+    measured: [f64; 2],
+    ideal: [f64; 2],
+    /// `∂ideal/∂measured` there: the inverse of the model's Jacobian.
+    inverse_jacobian: [[f64; 2]; 2],
+}
+
 impl Corrector {
     /// [`Fcal::correct_from`].
     pub fn correct_from(&self, measured: [f64; 2], start: [f64; 2]) -> [f64; 2] {
+        self.newton(measured, start).0
+    }
+
+    /// [`Fcal::correct`].
+    pub fn correct(&self, measured: [f64; 2]) -> [f64; 2] {
+        self.correct_from(measured, self.fcal.newton_start(measured))
+    }
+
+    /// [`Fcal::correct`] of one sensor's next angle pair, started where the last pair's
+    /// correction and its derivative predict it (`ideal + J⁻¹·(measured − last measured)`):
+    /// the prediction misses by the model's curvature times the angles' change squared
+    /// (~1e-8 rad between sweeps), so one Newton step ends it where a start at the last
+    /// correction (off by the correction's change, ~1e-5 rad) needed two.
+    pub fn correct_next(
+        &self,
+        measured: [f64; 2],
+        last: Option<&LastCorrection>,
+    ) -> ([f64; 2], LastCorrection) {
+        let start = last.map_or_else(
+            || self.fcal.newton_start(measured),
+            |l| {
+                let dm = [measured[0] - l.measured[0], measured[1] - l.measured[1]];
+                let j = l.inverse_jacobian;
+                [
+                    l.ideal[0] + j[0][0] * dm[0] + j[0][1] * dm[1],
+                    l.ideal[1] + j[1][0] * dm[0] + j[1][1] * dm[1],
+                ]
+            },
+        );
+        let (ideal, inverse_jacobian) = self.newton(measured, start);
+        (
+            ideal,
+            LastCorrection {
+                measured,
+                ideal,
+                inverse_jacobian,
+            },
+        )
+    }
+
+    /// Newton's method on the forward model from `start`; the ideal angles and the inverse
+    /// Jacobian at the last iterate.
+    fn newton(&self, measured: [f64; 2], start: [f64; 2]) -> ([f64; 2], [[f64; 2]; 2]) {
         if self.zero {
-            return measured;
+            return (measured, [[1.0, 0.0], [0.0, 1.0]]);
         }
         let (fcal, tilt_tan) = (&self.fcal, self.tilt_tan);
         let mut a = start;
+        let mut inverse = [[1.0, 0.0], [0.0, 1.0]];
         for _ in 0..30 {
             let d = if a[0].abs() < TANGENT_RANGE && a[1].abs() < TANGENT_RANGE {
                 let tan = [a[0].tan(), a[1].tan()];
@@ -204,6 +257,7 @@ impl Corrector {
             if det.abs() < 1e-12 || !det.is_finite() {
                 break;
             }
+            inverse = [[j11 / det, -j01 / det], [-j10 / det, j00 / det]];
             let step = [(j11 * r[0] - j01 * r[1]) / det, (-j10 * r[0] + j00 * r[1]) / det];
             a[0] -= step[0];
             a[1] -= step[1];
@@ -211,18 +265,15 @@ impl Corrector {
                 break;
             }
         }
-        a
-    }
-
-    /// [`Fcal::correct`].
-    pub fn correct(&self, measured: [f64; 2]) -> [f64; 2] {
-        self.correct_from(measured, self.fcal.newton_start(measured))
+        (a, inverse)
     }
 }
 
-/// A Newton step below this (rad) leaves an error of order its square times the model's
-/// curvature (< 0.1): far below rounding.
-const NEWTON_DONE: f64 = 1e-9;
+/// Newton converges quadratically: after a step `h` the error is below `c·h²`, `c` half the
+/// model's curvature over its slope, under 0.05 for LH1 calibrations within ±60° (the tilt's
+/// term dominates: `tan(tilt)·tan·sec²`, ~0.1 at 1 rad). So once a step is below this, the
+/// error left is under 5e-16 rad, rounding for angles near 1 rad, and no further step is taken.
+const NEWTON_DONE: f64 = 1e-7;
 
 /// Angles (rad) below which [`Fcal::correct`] takes cos and sin from the tangent (the sign of
 /// the cosine is then known); a station sweeps ±60°.
@@ -296,6 +347,17 @@ mod tests {
             let (m0, m) = (f.distort([t + dt, p + dp]), f.distort([t, p]));
             let start = [m[0] + (t + dt - m0[0]), m[1] + (p + dp - m0[1])];
             let back = f.correct_from(m, start);
+            prop_assert!((back[0] - t).abs() < 1e-14 && (back[1] - p).abs() < 1e-14, "{back:?}");
+        }
+
+        /// Predicted from a neighbouring sweep's correction and its derivative: the same to
+        /// rounding, in one Newton step.
+        #[test]
+        fn correct_next_from_a_neighbour_is_correct(t in -1.0f64..1.0, p in -1.0f64..1.0, dt in -0.01f64..0.01, dp in -0.01f64..0.01) {
+            let c = real().corrector();
+            let f = real();
+            let (_, last) = c.correct_next(f.distort([t + dt, p + dp]), None);
+            let (back, _) = c.correct_next(f.distort([t, p]), Some(&last));
             prop_assert!((back[0] - t).abs() < 1e-14 && (back[1] - p).abs() < 1e-14, "{back:?}");
         }
 
