@@ -149,6 +149,12 @@ pub fn joint_pose(
     }
 }
 
+/// Relative cost decrease at which LM has converged. Angles beyond the Huber threshold make
+/// its steps shrink geometrically rather than quadratically (a step half the last one), so a
+/// step tolerance alone was reached after ~20 steps and then a run of steps refused for
+/// rounding; a decrease below 1e-12 of the cost moves the pose by nanometres and nanoradians.
+const CONVERGED: f64 = 1e-12;
+
 struct Problem<'a> {
     lever: &'a [Vector3<f64>],
     stations: &'a [Station],
@@ -221,7 +227,7 @@ impl Problem<'_> {
                 match self.normal(&next, active, true) {
                     Some((c, hn, gn)) if c <= cost => {
                         state = next;
-                        let done = size < self.options.step_tolerance || c == cost;
+                        let done = size < self.options.step_tolerance || cost - c <= CONVERGED * cost;
                         (cost, h, g) = (c, hn, gn);
                         lambda = (lambda * 0.1).max(1e-12);
                         if done {
