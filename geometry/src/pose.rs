@@ -58,6 +58,30 @@ pub const PLANAR_THICKNESS: f64 = 0.02;
 /// within this factor of the better one's (before refinement).
 pub const AMBIGUITY_RATIO: f64 = 100.0;
 
+/// The larger of `a` and `b`, `b` when either is NaN: one `maxsd`, where `f64::max` (NaN
+/// ignored) takes five instructions; [`p3p::Triangle::nearest`] takes some sixty
+/// maxima per triplet. With a constant `b` it is `a.max(b)` exactly; elsewhere each use feeds a
+/// comparison that a NaN fails (refusing a certificate) or follows a test that the values are
+/// finite.
+#[inline(always)]
+pub(crate) fn fmax(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// The smaller of `a` and `b`, `b` when either is NaN (as [`fmax`]).
+#[inline(always)]
+pub(crate) fn fmin(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
 pub(crate) fn check_inputs(object: &[Point<B>], image: &[ImagePoint]) -> Result<(), PoseError> {
     if object.len() != image.len() {
         return Err(PoseError::LengthMismatch(object.len(), image.len()));
@@ -269,12 +293,7 @@ impl SensorSet {
         // `distance_to` with the angle from the chord, ‖R − R'‖_F = 2√2 sin(θ/2) ≈ √2 θ (within
         // 1e-4 of θ at the reach), not the logarithm of SO(3): that was 8 % of a warm solve.
         let turn = (sol.pose.matrix() - start.matrix()).norm() / std::f64::consts::SQRT_2;
-        let scale = sol
-            .pose
-            .translation
-            .norm()
-            .max(start.translation.norm())
-            .max(1e-12);
+        let scale = fmax(fmax(sol.pose.translation.norm(), start.translation.norm()), 1e-12);
         if turn + (sol.pose.translation - start.translation).norm() / scale > WARM_REACH {
             return None;
         }

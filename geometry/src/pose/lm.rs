@@ -8,7 +8,7 @@
 //! rotation and translation steps decouple), the unknowns are `R` and the centroid's position
 //! `T_c = T + R c`, and a step `(δ, t)` updates `R ← exp([δ]×) R`, `T_c ← T_c + t`.
 
-use super::BToC;
+use super::{fmax, BToC};
 use crate::frames::{Point, B};
 use crate::image::ImagePoint;
 use nalgebra::{Matrix2x3, Matrix3, Vector2, Vector3};
@@ -46,7 +46,7 @@ pub fn cost(pose: &BToC, object: &[Point<B>], image: &[ImagePoint]) -> f64 {
     let mut c = 0.0;
     for (s, m) in object.iter().zip(image) {
         let p = pose.transform(s).coords;
-        if p.z <= 0.0 || !p.z.is_finite() {
+        if !(p.z > 0.0 && p.z < f64::INFINITY) {
             return f64::INFINITY;
         }
         c += (Vector2::new(p.x / p.z, p.y / p.z) - m.vector()).norm_squared();
@@ -120,7 +120,7 @@ fn normal_equations(
     for (s, m) in object.iter().zip(image) {
         let q = r * (s.coords - c);
         let p = q + tc;
-        if !(p.z > 0.0 && p.z.is_finite()) {
+        if !(p.z > 0.0 && p.z < f64::INFINITY) {
             return None;
         }
         let iz = 1.0 / p.z;
@@ -174,7 +174,7 @@ fn cost_centred(
     let mut cost = 0.0;
     for (s, m) in object.iter().zip(image) {
         let p = r * (s.coords - c) + tc;
-        if !(p.z > 0.0 && p.z.is_finite()) {
+        if !(p.z > 0.0 && p.z < f64::INFINITY) {
             return f64::INFINITY;
         }
         let iz = 1.0 / p.z;
@@ -245,13 +245,13 @@ pub fn refine(
         };
     };
     let mut previous_step = f64::INFINITY;
-    'outer: while iterations < opts.max_iterations && cur.cost > 0.0 && cur.cost.is_finite() {
+    'outer: while iterations < opts.max_iterations && cur.cost > 0.0 && cur.cost < f64::INFINITY {
         iterations += 1;
         let mut accepted = false;
         for tries in 0..12 {
             let mut a = cur.jtj;
             for (i, row) in a.iter_mut().enumerate() {
-                row[i] += lambda * cur.jtj[i][i].max(1e-12);
+                row[i] += lambda * fmax(cur.jtj[i][i], 1e-12);
             }
             let Some(step) = super::spd::solve_upper(a, &cur.jtr) else {
                 lambda *= 10.0;
@@ -261,12 +261,12 @@ pub fn refine(
             let t = -Vector3::new(step[3], step[4], step[5]);
             let r_new = rotate_left(&d, &r);
             let tc_new = tc + t;
-            let step_norm = d.norm() + t.norm() / tc.norm().max(1e-12);
+            let step_norm = d.norm() + t.norm() / fmax(tc.norm(), 1e-12);
             // The factor is only meaningful for an undamped step (damping after a rejection
             // shrinks the step without the pose being any closer).
             let last = step_norm < opts.step_tolerance
                 || (tries == 0
-                    && previous_step.is_finite()
+                    && previous_step < f64::INFINITY
                     && RATE_MARGIN * step_norm * step_norm < opts.step_tolerance * previous_step);
             if last {
                 let new = cost_centred(object, image, &c, &r_new, &tc_new);
@@ -283,7 +283,7 @@ pub fn refine(
                     r = r_new;
                     tc = tc_new;
                     cur = next;
-                    lambda = (lambda * 0.1).max(1e-12);
+                    lambda = fmax(lambda * 0.1, 1e-12);
                     if stalled {
                         break 'outer;
                     }

@@ -8,7 +8,7 @@
 //! pose by aligning the two triangles. Up to four poses come out; they all image exactly, so
 //! choosing among them needs a fourth sensor or a reference pose.
 
-use super::BToC;
+use super::{fmax, fmin, BToC};
 use crate::frames::{Point, B};
 use crate::image::ImagePoint;
 use nalgebra::{Matrix3, Vector3};
@@ -240,6 +240,29 @@ fn align(b: &[Vector3<f64>; 3], c: &[Vector3<f64>; 3]) -> Option<BToC> {
     align_from(&triangle_frame(b)?, c)
 }
 
+/// The quartic in `v = λ₃/λ₁` of the squared sides over `d₁₃²` (`a`) and the rays' cosines
+/// (`c`), with `u = λ₂/λ₁ = num(v) / den(v)`: `(num, den, quartic)`. Apart from [`Setup`] so
+/// that [`Triangle::nearest`], which needs these alone, does not copy the rest.
+#[inline]
+fn quartic_of(a: &[f64; 3], c: &[f64; 3]) -> ([f64; 3], [f64; 2], Poly) {
+    let [a12, a13, a23] = *a;
+    let [c12, c13, c23] = *c;
+    let g = [1.0, -2.0 * c13, 1.0]; // 1 + v² − 2 c₁₃ v
+    let k = a12 - a23;
+    let num = [-a13 + k, -2.0 * c13 * k, a13 + k]; // u = num / den
+    let den = [-2.0 * a13 * c12, 2.0 * a13 * c23];
+    // a₁₃ (u² − 2 c₁₂ u + 1) = a₁₂ g, times den²:
+    let nn = mul(&num, &num);
+    let nd = mul(&num, &den);
+    let dd = mul(&den, &den);
+    let gdd = mul(&g, &dd);
+    let mut quartic = [0.0; 5];
+    for i in 0..5 {
+        quartic[i] = a13 * (nn[i] - 2.0 * c12 * nd[i] + dd[i]) - a12 * gdd[i];
+    }
+    (num, den, quartic)
+}
+
 /// The quartic of a P3P problem and what turns its roots into poses.
 struct Setup {
     y: [Vector3<f64>; 3],
@@ -268,8 +291,7 @@ impl Setup {
     }
 
     /// The quartic from the rays `y`, the sensors, `d₁₃²` (`scale`), the squared sides over it
-    /// (`a`) and the rays' cosines (`c`), as [`Setup::new`] computes them: for a caller that
-    /// has them already ([`Triangle::nearest`]).
+    /// (`a`) and the rays' cosines (`c`), as [`Setup::new`] computes them.
     fn from_parts(
         y: [Vector3<f64>; 3],
         object: [Vector3<f64>; 3],
@@ -277,21 +299,7 @@ impl Setup {
         a: [f64; 3],
         c: [f64; 3],
     ) -> Setup {
-        let [a12, a13, a23] = a;
-        let [c12, c13, c23] = c;
-        let g = [1.0, -2.0 * c13, 1.0]; // 1 + v² − 2 c₁₃ v
-        let k = a12 - a23;
-        let num = [-a13 + k, -2.0 * c13 * k, a13 + k]; // u = num / den
-        let den = [-2.0 * a13 * c12, 2.0 * a13 * c23];
-        // a₁₃ (u² − 2 c₁₂ u + 1) = a₁₂ g, times den²:
-        let nn = mul(&num, &num);
-        let nd = mul(&num, &den);
-        let dd = mul(&den, &den);
-        let gdd = mul(&g, &dd);
-        let mut quartic = [0.0; 5];
-        for i in 0..5 {
-            quartic[i] = a13 * (nn[i] - 2.0 * c12 * nd[i] + dd[i]) - a12 * gdd[i];
-        }
+        let (num, den, quartic) = quartic_of(&a, &c);
         Setup {
             y,
             object,
@@ -432,48 +440,63 @@ pub const CERTIFY_MARGIN: f64 = 1e-9;
 
 /// Residuals `Fₖ = λₚ² + λ_q² − 2cₖλₚλ_q − aₖ` of the three side equations (pairs (0,1), (0,2),
 /// (1,2)), their Jacobian, and a bound on the rounding of each residual.
+///
+/// Pair `k` involves two depths only, so the Jacobian has two non-zeros per row,
+/// `[[A, B, 0], [C, 0, D], [0, E, F]]`, kept as `[A, B, C, D, E, F]`: its inverse ([`inverse3`])
+/// then takes a third of the dense adjugate's products (Newton on the triplets' depths inverts
+/// three or four of these per triplet, thousands of triplets per swivel run).
 #[inline]
-fn sides(l: &[f64; 3], c: &[f64; 3], a: &[f64; 3]) -> ([f64; 3], Matrix3<f64>, [f64; 3]) {
-    const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
-    let mut f = [0.0; 3];
-    let mut round = [0.0; 3];
-    let mut j = Matrix3::zeros();
-    for (k, &(p, q)) in PAIRS.iter().enumerate() {
-        let (lp, lq) = (l[p], l[q]);
+fn sides(l: &[f64; 3], c: &[f64; 3], a: &[f64; 3]) -> ([f64; 3], [f64; 6], [f64; 3]) {
+    let [l0, l1, l2] = *l;
+    let side = |k: usize, lp: f64, lq: f64| {
         let cross = 2.0 * c[k] * lp * lq;
-        f[k] = lp * lp + lq * lq - cross - a[k];
-        round[k] = 8.0 * f64::EPSILON * (lp * lp + lq * lq + cross.abs() + a[k]);
-        j[(k, p)] = 2.0 * (lp - c[k] * lq);
-        j[(k, q)] = 2.0 * (lq - c[k] * lp);
-    }
-    (f, j, round)
+        let f = lp * lp + lq * lq - cross - a[k];
+        let round = 8.0 * f64::EPSILON * (lp * lp + lq * lq + cross.abs() + a[k]);
+        (f, round, 2.0 * (lp - c[k] * lq), 2.0 * (lq - c[k] * lp))
+    };
+    let (f0, r0, ja, jb) = side(0, l0, l1);
+    let (f1, r1, jc, jd) = side(1, l0, l2);
+    let (f2, r2, je, jf) = side(2, l1, l2);
+    ([f0, f1, f2], [ja, jb, jc, jd, je, jf], [r0, r1, r2])
 }
 
-/// The inverse of a 3×3 matrix by its adjugate, `None` when it is singular to rounding.
+/// The inverse of the side equations' Jacobian `[[A, B, 0], [C, 0, D], [0, E, F]]` (as
+/// [`sides`] gives it) by its adjugate, as rows; `None` when it is singular to rounding (the
+/// rule of the dense inverse: `|det| ≤ 1e-12 · max|Jᵢⱼ|³`).
 #[inline]
-fn inverse3(j: &Matrix3<f64>) -> Option<Matrix3<f64>> {
-    let c0 = j.column(1).cross(&j.column(2));
-    let c1 = j.column(2).cross(&j.column(0));
-    let c2 = j.column(0).cross(&j.column(1));
-    let det = j.column(0).dot(&c0);
-    let size = j.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+fn inverse3(j: &[f64; 6]) -> Option<[[f64; 3]; 3]> {
+    let [a, b, c, d, e, f] = *j;
+    let det = -(a * d * e) - b * c * f;
+    let size = fmax(
+        fmax(fmax(a.abs(), b.abs()), fmax(c.abs(), d.abs())),
+        fmax(e.abs(), f.abs()),
+    );
     // (NaN compares false: not invertible.)
     let invertible = det.abs() > 1e-12 * size * size * size;
     if !invertible {
         return None;
     }
-    // The rows of the inverse are the cross products over the determinant: times its
-    // reciprocal, one division rather than nine (Newton on the triplets' depths inverts three or
-    // four of these per triplet; the inverse differs by rounding).
-    Some(Matrix3::from_rows(&[c0.transpose(), c1.transpose(), c2.transpose()]) * (1.0 / det))
+    // Times the determinant's reciprocal: one division rather than nine.
+    let k = 1.0 / det;
+    Some([
+        [-(d * e) * k, -(b * f) * k, b * d * k],
+        [-(c * f) * k, a * f * k, -(a * d) * k],
+        [c * e * k, -(a * e) * k, -(b * c) * k],
+    ])
 }
 
-/// Largest absolute row sum: the ∞-norm of a matrix.
+/// `m v` for a matrix given by rows.
 #[inline]
-fn norm_inf(m: &Matrix3<f64>) -> f64 {
-    (0..3)
-        .map(|i| m[(i, 0)].abs() + m[(i, 1)].abs() + m[(i, 2)].abs())
-        .fold(0.0, f64::max)
+fn apply3(m: &[[f64; 3]; 3], v: &[f64; 3]) -> [f64; 3] {
+    let row = |r: &[f64; 3]| r[0] * v[0] + r[1] * v[1] + r[2] * v[2];
+    [row(&m[0]), row(&m[1]), row(&m[2])]
+}
+
+/// Largest absolute row sum: the ∞-norm of a matrix (by rows).
+#[inline]
+fn norm_inf(m: &[[f64; 3]; 3]) -> f64 {
+    let row = |r: &[f64; 3]| r[0].abs() + r[1].abs() + r[2].abs();
+    fmax(fmax(row(&m[0]), row(&m[1])), row(&m[2]))
 }
 
 /// The P3P solution nearest to `reference`, found without the closed form: Newton's method on
@@ -529,9 +552,7 @@ pub fn nearest_from(object: &[Point<B>; 3], image: &[ImagePoint; 3], reference: 
 #[derive(Debug, Clone, Copy)]
 pub struct Triangle {
     s: [Vector3<f64>; 3],
-    /// `d₁₃²`: depths are in units of `d₁₃`, as in `Setup`, so that the equations are O(1).
-    scale: f64,
-    /// `d₁₃`.
+    /// `d₁₃`: depths are in units of it, as in `Setup`, so that the equations are O(1).
     sc: f64,
     /// The squared sides over `d₁₃²`, pairs (0,1), (0,2), (1,2).
     a: [f64; 3],
@@ -551,7 +572,6 @@ impl Triangle {
         }
         Some(Triangle {
             s,
-            scale,
             sc: scale.sqrt(),
             a: [d2(0, 1) / scale, 1.0, d2(1, 2) / scale],
             reach: s.iter().map(|p| p.norm()).fold(0.0, f64::max),
@@ -568,79 +588,100 @@ impl Triangle {
         at_ref: &[Vector3<f64>; 3],
         reference: &BToC,
     ) -> Option<BToC> {
-        let (s, a, scale, sc) = (&self.s, &self.a, self.scale, self.sc);
-        let m = 2.0 * (1.0 + c[0].abs().max(c[1].abs()).max(c[2].abs()));
+        let (a, sc) = (&self.a, self.sc);
+        let m = 2.0 * (1.0 + fmax(fmax(c[0].abs(), c[1].abs()), c[2].abs()));
         let (r0, t0) = (reference.matrix(), reference.translation);
-        // The reference's sensors projected onto the rays: the start.
-        let mut l = [0, 1, 2].map(|i| at_ref[i].dot(&y[i]) / sc);
+        // The reference's sensors projected onto the rays: the start. (Arrays written out, not
+        // `[0, 1, 2].map(..)`: that was compiled into an out-of-line call per use.)
+        let mut l = [
+            at_ref[0].dot(&y[0]) / sc,
+            at_ref[1].dot(&y[1]) / sc,
+            at_ref[2].dot(&y[2]) / sc,
+        ];
+        // Positive and finite: a sum of positive numbers is infinite when one is (and NaN fails
+        // `> 0`), so one test covers finiteness; `&`, not `&&`, for no branch per depth.
+        let positive =
+            |l: &[f64; 3]| (l[0] > 0.0) & (l[1] > 0.0) & (l[2] > 0.0) & (l[0] + l[1] + l[2] < f64::INFINITY);
         let mut converged = false;
         for _ in 0..NEWTON_STEPS {
-            if !l.iter().all(|x| *x > 0.0 && x.is_finite()) {
+            if !positive(&l) {
                 return None;
             }
             let (f, j, _) = sides(&l, c, a);
             let inv = inverse3(&j)?;
-            let step = inv * Vector3::from(f);
+            let step = apply3(&inv, &f);
             l = [l[0] - step[0], l[1] - step[1], l[2] - step[2]];
             // Newton's error after a step `e` is about βM‖e‖²/2: stop when that is at rounding.
-            let e = step.amax();
-            if norm_inf(&inv) * m * e * e <= 1e-14 * l[0].abs().max(l[1].abs()).max(l[2].abs()) {
+            let e = fmax(fmax(step[0].abs(), step[1].abs()), step[2].abs());
+            // (The depths are positive: no `abs` for their largest.)
+            if norm_inf(&inv) * m * e * e <= 1e-14 * fmax(fmax(l[0], l[1]), l[2]) {
                 converged = true;
                 break;
             }
         }
-        if !converged || !l.iter().all(|x| *x > 0.0 && x.is_finite()) {
+        if !converged || !positive(&l) {
             return None;
         }
-        let pts = [0, 1, 2].map(|i| y[i] * (l[i] * sc));
-        let pose = align_from(&self.frame, &pts).filter(|p| p.matrix().iter().all(|x| x.is_finite()))?;
+        let pts = [y[0] * (l[0] * sc), y[1] * (l[1] * sc), y[2] * (l[2] * sc)];
+        // Finite when the sum of its entries is (each is at most 1 in size when all are finite).
+        let pose = align_from(&self.frame, &pts).filter(|p| p.matrix().sum().is_finite())?;
         // `pose.distance_to(reference)` without the logarithm of SO(3) it takes the angle from:
         // ‖R − R_ref‖_F = 2√2 sin(θ/2) gives the same angle (to rounding, which the margin covers).
-        let half = (0.5 * (pose.matrix() - r0).norm() / std::f64::consts::SQRT_2).min(1.0);
+        let half = fmin(0.5 * (pose.matrix() - r0).norm() / std::f64::consts::SQRT_2, 1.0);
         let rotation = 2.0 * asin_above(half);
         let t0_norm = t0.norm();
-        let span = t0_norm.max(pose.translation.norm()).max(1e-12);
+        let span = fmax(fmax(t0_norm, pose.translation.norm()), 1e-12);
         let near = rotation + (pose.translation - t0).norm() / span + CERTIFY_MARGIN;
         let reach = self.reach;
-        let tau = t0_norm.max(1e-12);
+        let tau = fmax(t0_norm, 1e-12);
         // A solution that puts some sensor `g` from where the reference puts it is at least this
         // far from the reference (see above).
-        let far = |g: f64| g / reach.max(g + tau);
+        let far = |g: f64| g / fmax(reach, g + tau);
         // The separation bound at the final depths: cheap, and enough when the reference is near.
         let (f, j, round) = sides(&l, c, a);
         let inv = inverse3(&j)?;
         let beta = norm_inf(&inv);
-        let r = (0..3).map(|k| f[k].abs() + round[k]).fold(0.0, f64::max);
+        let r = fmax(
+            fmax(f[0].abs() + round[0], f[1].abs() + round[1]),
+            f[2].abs() + round[2],
+        );
         let disc = 1.0 - 4.0 * beta * beta * m * r;
         if disc > 0.0 {
             // 1 % below the bound for the rounding of β itself.
             let rho = 0.99 * (1.0 + disc.sqrt()) / (2.0 * beta * m) * sc;
-            let moved = (0..3).map(|i| (pts[i] - at_ref[i]).norm()).fold(0.0, f64::max);
+            let moved = fmax(
+                fmax((pts[0] - at_ref[0]).norm(), (pts[1] - at_ref[1]).norm()),
+                (pts[2] - at_ref[2]).norm(),
+            );
             if rho - moved > 0.0 && far(rho - moved) > near {
                 return Some(pose);
             }
         }
         // Otherwise the other solutions themselves: the quartic's other roots (the closed form's
         // candidates, and more), from the cubic left by dividing out this one.
-        let setup = Setup::from_parts(*y, *s, scale, *a, *c);
-        let others = other_roots(&setup.quartic, l[2] / l[0])?;
+        let (num, den, quartic) = quartic_of(a, c);
+        let others = other_roots(&quartic, l[2] / l[0])?;
         for &v in others.iter().flatten() {
             if v <= 0.0 {
                 continue; // no candidate: a depth ratio is positive
             }
-            let dv = setup.den[0] + setup.den[1] * v;
+            let dv = den[0] + den[1] * v;
             if dv.abs() < 1e-12 {
                 return None;
             }
-            let u = (setup.num[0] + setup.num[1] * v + setup.num[2] * v * v) / dv;
+            let u = (num[0] + num[1] * v + num[2] * v * v) / dv;
             if u <= 0.0 {
                 continue;
             }
             let l1 = (1.0 / (1.0 + v * v - 2.0 * c[1] * v)).sqrt();
             let depth = [l1, u * l1, v * l1];
-            let g = (0..3)
-                .map(|i| (y[i] * (depth[i] * sc) - at_ref[i]).norm())
-                .fold(0.0, f64::max);
+            let g = fmax(
+                fmax(
+                    (y[0] * (depth[0] * sc) - at_ref[0]).norm(),
+                    (y[1] * (depth[1] * sc) - at_ref[1]).norm(),
+                ),
+                (y[2] * (depth[2] * sc) - at_ref[2]).norm(),
+            );
             // 1e-6 relative for the rounding of the cubic's roots.
             let farther = far(g * (1.0 - 1e-6)) > near;
             if !farther {
@@ -1002,6 +1043,56 @@ mod tests {
     /// The rotation halfway along the geodesic from `a` to `b`.
     fn so3_mid(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
         crate::so3::exp(&(crate::so3::log(&(b * a.transpose())) * 0.5)) * a
+    }
+
+    /// The side equations' Jacobian and its sparse inverse against the dense matrix of the
+    /// same equations and nalgebra's inverse; `fmax`/`fmin` as `f64::max`/`min` on numbers.
+    #[test]
+    fn the_sparse_jacobian_inverse_is_the_dense_inverse() {
+        let mut rng = Lcg(17);
+        for _ in 0..1000 {
+            let l = [rng.range(0.5, 3.0), rng.range(0.5, 3.0), rng.range(0.5, 3.0)];
+            let c = [rng.range(0.9, 1.0), rng.range(0.9, 1.0), rng.range(0.9, 1.0)];
+            let a = [rng.range(0.2, 2.0), 1.0, rng.range(0.2, 2.0)];
+            let (f, j, _) = sides(&l, &c, &a);
+            let pairs = [(0usize, 1usize), (0, 2), (1, 2)];
+            let mut dense = Matrix3::zeros();
+            for (k, &(p, q)) in pairs.iter().enumerate() {
+                assert_eq!(f[k], l[p] * l[p] + l[q] * l[q] - 2.0 * c[k] * l[p] * l[q] - a[k]);
+                dense[(k, p)] = 2.0 * l[p] - 2.0 * c[k] * l[q];
+                dense[(k, q)] = 2.0 * l[q] - 2.0 * c[k] * l[p];
+            }
+            assert_eq!(
+                j,
+                [
+                    dense[(0, 0)],
+                    dense[(0, 1)],
+                    dense[(1, 0)],
+                    dense[(1, 2)],
+                    dense[(2, 1)],
+                    dense[(2, 2)]
+                ]
+            );
+            let want = dense.try_inverse().unwrap();
+            let got = inverse3(&j).unwrap();
+            let size = want.amax();
+            for (r, row) in got.iter().enumerate() {
+                for (k, x) in row.iter().enumerate() {
+                    assert!((x - want[(r, k)]).abs() <= 1e-12 * size, "{got:?} vs {want}");
+                }
+            }
+            let dense_norm = (0..3).map(|i| want.row(i).abs().sum()).fold(0.0, f64::max);
+            assert!((norm_inf(&got) - dense_norm).abs() <= 1e-12 * dense_norm);
+            let step = apply3(&got, &f);
+            let dense_step = want * Vector3::from(f);
+            assert!((Vector3::from(step) - dense_step).amax() <= 1e-12 * (1.0 + dense_step.amax()));
+            assert_eq!(fmax(l[0], l[1]), l[0].max(l[1]));
+            assert_eq!(fmin(l[0], l[1]), l[0].min(l[1]));
+        }
+        // Singular (two equal rows' worth: all depths equal and cosines one) and NaN: no inverse.
+        let (_, j, _) = sides(&[1.0, 1.0, 1.0], &[1.0, 1.0, 1.0], &[0.0, 1.0, 0.0]);
+        assert!(inverse3(&j).is_none());
+        assert!(inverse3(&[f64::NAN, 1.0, 1.0, 1.0, 1.0, 1.0]).is_none());
     }
 
     #[test]

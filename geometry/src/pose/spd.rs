@@ -28,7 +28,8 @@ pub(crate) fn solve_upper<const N: usize>(mut a: [[f64; N]; N], b: &[f64; N]) ->
         for k in 0..i {
             d -= u[k][i] * a[k][i];
         }
-        if d.is_nan() || d <= 1e-14 * diag || d.is_infinite() {
+        // (One test: NaN fails both comparisons.)
+        if !(d > 1e-14 * diag && d < f64::INFINITY) {
             return None;
         }
         a[i][i] = d;
