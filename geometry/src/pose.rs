@@ -320,9 +320,11 @@ fn flipped(
 ) -> Option<BToC> {
     let r = pose.matrix();
     let v = (r * c + pose.translation).normalize();
-    let mirror = Matrix3::identity() - 2.0 * v * v.transpose();
-    let reflect = Matrix3::identity() - 2.0 * normal * normal.transpose();
-    let rf = mirror * r * reflect;
+    // (I − 2vvᵀ) R (I − 2nnᵀ) as two rank-one updates, `M = R − 2v(Rᵀv)ᵀ` then
+    // `M − 2(Mn)nᵀ`: half the products of the two 3×3 matrix products (this runs once per
+    // warm-started sample).
+    let m = r - (2.0 * v) * (r.transpose() * v).transpose();
+    let rf = m - (2.0 * (m * normal)) * normal.transpose();
     // Two reflections: a rotation to rounding.
     Some(BToC::from_matrix_unchecked(
         rf,

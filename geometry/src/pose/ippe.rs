@@ -87,15 +87,20 @@ pub(crate) fn translation_for(
     object: &[Point<B>],
     image: &[ImagePoint],
 ) -> Option<Vector3<f64>> {
-    let mut ata = Matrix3::zeros();
+    // Rows `(1, 0, −x)` and `(0, 1, −y)` per sensor: `AᵀA` has four distinct sums, kept as
+    // such rather than as two 3×3 outer products per sensor.
+    let (mut sx, mut sy, mut s2) = (0.0, 0.0, 0.0);
     let mut atb = Vector3::zeros();
     for (s, m) in object.iter().zip(image) {
         let q = rotation * s.coords;
-        let r1 = Vector3::new(1.0, 0.0, -m.x);
-        let r2 = Vector3::new(0.0, 1.0, -m.y);
-        ata += r1 * r1.transpose() + r2 * r2.transpose();
-        atb += r1 * (m.x * q.z - q.x) + r2 * (m.y * q.z - q.y);
+        let (e1, e2) = (m.x * q.z - q.x, m.y * q.z - q.y);
+        atb += Vector3::new(e1, e2, -(m.x * e1) - m.y * e2);
+        sx += m.x;
+        sy += m.y;
+        s2 += m.x * m.x + m.y * m.y;
     }
+    let n = object.len() as f64;
+    let ata = Matrix3::new(n, 0.0, -sx, 0.0, n, -sy, -sx, -sy, s2);
     ata.try_inverse().map(|inv| inv * atb)
 }
 
