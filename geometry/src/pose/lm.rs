@@ -151,13 +151,15 @@ fn normal_equations(
         g[4] += rv * iz;
         g[5] -= (u * ru + v * rv) * iz;
     }
+    // Symmetric (the lower triangle is never read): not zeros below the diagonal, which the
+    // compiler wrote with a `memset` call per pass.
     let jtj = [
         [rr[0], rr[1], rr[2], rt[0][0], rt[0][1], rt[0][2]],
-        [0.0, rr[3], rr[4], rt[1][0], rt[1][1], rt[1][2]],
-        [0.0, 0.0, rr[5], rt[2][0], rt[2][1], rt[2][2]],
-        [0.0, 0.0, 0.0, tt[0], 0.0, tt[1]],
-        [0.0, 0.0, 0.0, 0.0, tt[0], tt[2]],
-        [0.0, 0.0, 0.0, 0.0, 0.0, tt[3]],
+        [rr[1], rr[3], rr[4], rt[1][0], rt[1][1], rt[1][2]],
+        [rr[2], rr[4], rr[5], rt[2][0], rt[2][1], rt[2][2]],
+        [rt[0][0], rt[1][0], rt[2][0], tt[0], 0.0, tt[1]],
+        [rt[0][1], rt[1][1], rt[2][1], 0.0, tt[0], tt[2]],
+        [rt[0][2], rt[1][2], rt[2][2], tt[1], tt[2], tt[3]],
     ];
     Some(Normal { cost, jtj, jtr: g })
 }

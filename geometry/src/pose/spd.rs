@@ -12,21 +12,21 @@
 ///
 /// `A = Uᵀ D U` with `U` unit upper triangular (LDLᵀ): no square roots, whose latency sits on
 /// the factorisation's serial chain six or eight times over. `A` is taken by value and
-/// overwritten with `D U` (the rows before their division by the pivot), so no second matrix
-/// is zeroed; callers copy it anyway (LM damps a copy).
+/// overwritten with `D U` (the rows before their division by the pivot) above the diagonal and
+/// with `Uᵀ` below it, which is otherwise unread: no second matrix to zero per solve (that was
+/// a `memset` call per LM step). Callers copy it anyway (LM damps a copy).
 // Index loops spell out the textbook recurrences; constant bounds let them unroll.
 #[allow(clippy::needless_range_loop)]
 #[inline]
 pub(crate) fn solve_upper<const N: usize>(mut a: [[f64; N]; N], b: &[f64; N]) -> Option<[f64; N]> {
-    // After step i, row i of `a` holds D_ii · U_i· and `u[i]` holds U_i· (both right of the
-    // diagonal); `inv[i]` = 1 / D_ii.
-    let mut u = [[0.0f64; N]; N];
+    // After step i, row i of `a` holds D_ii · U_i· right of the diagonal and column i holds
+    // U_i· below it (`a[j][i]` = U_ij); `inv[i]` = 1 / D_ii.
     let mut inv = [0.0f64; N];
     for i in 0..N {
         let diag = a[i][i];
         let mut d = diag;
         for k in 0..i {
-            d -= u[k][i] * a[k][i];
+            d -= a[i][k] * a[k][i];
         }
         // (One test: NaN fails both comparisons.)
         if !(d > 1e-14 * diag && d < f64::INFINITY) {
@@ -37,10 +37,10 @@ pub(crate) fn solve_upper<const N: usize>(mut a: [[f64; N]; N], b: &[f64; N]) ->
         for j in i + 1..N {
             let mut s = a[i][j];
             for k in 0..i {
-                s -= u[k][i] * a[k][j];
+                s -= a[i][k] * a[k][j];
             }
             a[i][j] = s;
-            u[i][j] = s * inv[i];
+            a[j][i] = s * inv[i];
         }
     }
     // Uᵀ y = b, then D z = y, then U x = z, all in `x`.
@@ -48,7 +48,7 @@ pub(crate) fn solve_upper<const N: usize>(mut a: [[f64; N]; N], b: &[f64; N]) ->
     for i in 0..N {
         let mut s = x[i];
         for k in 0..i {
-            s -= u[k][i] * x[k];
+            s -= a[i][k] * x[k];
         }
         x[i] = s;
     }
@@ -58,7 +58,7 @@ pub(crate) fn solve_upper<const N: usize>(mut a: [[f64; N]; N], b: &[f64; N]) ->
     for i in (0..N).rev() {
         let mut s = x[i];
         for k in i + 1..N {
-            s -= u[i][k] * x[k];
+            s -= a[k][i] * x[k];
         }
         x[i] = s;
     }
