@@ -588,15 +588,40 @@ impl Triangle {
         at_ref: &[Vector3<f64>; 3],
         reference: &BToC,
     ) -> Option<BToC> {
+        self.nearest_offset(y, c, at_ref, reference, &[0.0; 3])
+            .map(|(pose, _)| pose)
+    }
+
+    /// [`Triangle::nearest`] with Newton started `offset` (depths over `d₁₃`) from the
+    /// reference's depths, and that offset of the solution found, for the next sample's start.
+    ///
+    /// Why: where the sensor positions do not fit the images (the design positions, millimetres
+    /// off), every triplet's exact solution sits about the same way off the all-sensor pose,
+    /// sample after sample: started from the reference's depths plus the last sample's offset,
+    /// Newton needs a step fewer. The start changes which steps are taken, not the solution or
+    /// its certificate (both judged against `reference`): the pose is the same to rounding.
+    pub fn nearest_offset(
+        &self,
+        y: &[Vector3<f64>; 3],
+        c: &[f64; 3],
+        at_ref: &[Vector3<f64>; 3],
+        reference: &BToC,
+        offset: &[f64; 3],
+    ) -> Option<(BToC, [f64; 3])> {
         let (a, sc) = (&self.a, self.sc);
         let m = 2.0 * (1.0 + fmax(fmax(c[0].abs(), c[1].abs()), c[2].abs()));
         let (r0, t0) = (reference.matrix(), reference.translation);
         // The reference's sensors projected onto the rays: the start. (Arrays written out, not
         // `[0, 1, 2].map(..)`: that was compiled into an out-of-line call per use.)
-        let mut l = [
+        let projected = [
             at_ref[0].dot(&y[0]) / sc,
             at_ref[1].dot(&y[1]) / sc,
             at_ref[2].dot(&y[2]) / sc,
+        ];
+        let mut l = [
+            projected[0] + offset[0],
+            projected[1] + offset[1],
+            projected[2] + offset[2],
         ];
         // Positive and finite: a sum of positive numbers is infinite when one is (and NaN fails
         // `> 0`), so one test covers finiteness; `&`, not `&&`, for no branch per depth.
@@ -625,6 +650,7 @@ impl Triangle {
         let pts = [y[0] * (l[0] * sc), y[1] * (l[1] * sc), y[2] * (l[2] * sc)];
         // Finite when the sum of its entries is (each is at most 1 in size when all are finite).
         let pose = align_from(&self.frame, &pts).filter(|p| p.matrix().sum().is_finite())?;
+        let found = |l: &[f64; 3]| [l[0] - projected[0], l[1] - projected[1], l[2] - projected[2]];
         // `pose.distance_to(reference)` without the logarithm of SO(3) it takes the angle from:
         // ‖R − R_ref‖_F = 2√2 sin(θ/2) gives the same angle (to rounding, which the margin covers).
         let half = fmin(0.5 * (pose.matrix() - r0).norm() / std::f64::consts::SQRT_2, 1.0);
@@ -654,7 +680,7 @@ impl Triangle {
                 (pts[2] - at_ref[2]).norm(),
             );
             if rho - moved > 0.0 && far(rho - moved) > near {
-                return Some(pose);
+                return Some((pose, found(&l)));
             }
         }
         // Otherwise the other solutions themselves: the quartic's other roots (the closed form's
@@ -688,7 +714,7 @@ impl Triangle {
                 return None;
             }
         }
-        Some(pose)
+        Some((pose, found(&l)))
     }
 }
 
@@ -1000,6 +1026,46 @@ mod tests {
             certified[0] as f64 >= 0.99 * tried[0] as f64,
             "{certified:?} of {tried:?}"
         );
+    }
+
+    /// Along a swivel-like run with a reference millimetres off (as the design positions'
+    /// all-sensor pose is), Newton started from the last sample's offset gives the pose started
+    /// from the reference's depths, to rounding, and its offset is the solution's: fed back on
+    /// the same sample it starts at the solution.
+    #[test]
+    fn newton_from_the_last_offset_gives_the_same_pose() {
+        let mut rng = Lcg(53);
+        let frame = cube_frame();
+        let obj = [frame[0], frame[3], frame[6]];
+        let tri = Triangle::new(&obj).unwrap();
+        let base = random_pose(&mut rng);
+        let mut offset = [0.0; 3];
+        for k in 0..200 {
+            let truth = nudged(&base, Vector3::new(0.0, 0.004 * k as f64, 0.0), Vector3::zeros());
+            let img = noisy_images(&truth, &obj, 1.7e-5, &mut rng);
+            let img = [img[0], img[1], img[2]];
+            let reference = nudged(
+                &truth,
+                Vector3::new(0.002, -0.001, 0.0),
+                Vector3::new(0.001, 0.0, -0.002),
+            );
+            let y = img.map(|m| m.ray().coords);
+            let c = [y[0].dot(&y[1]), y[0].dot(&y[2]), y[1].dot(&y[2])];
+            let at_ref = obj.map(|s| reference.transform(&s).coords);
+            let Some(want) = tri.nearest(&y, &c, &at_ref, &reference) else {
+                continue;
+            };
+            let (got, next) = tri.nearest_offset(&y, &c, &at_ref, &reference, &offset).unwrap();
+            assert!(
+                pose_error(&got, &want) < 1e-13,
+                "{k}: {:e}",
+                pose_error(&got, &want)
+            );
+            let (again, same) = tri.nearest_offset(&y, &c, &at_ref, &reference, &next).unwrap();
+            assert!(pose_error(&again, &want) < 1e-13);
+            assert!((0..3).all(|i| (same[i] - next[i]).abs() < 1e-13));
+            offset = next;
+        }
     }
 
     /// A reference halfway between two solutions, or at a candidate other than the truth: no

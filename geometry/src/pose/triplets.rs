@@ -90,8 +90,10 @@ pub fn triplet_point(
 /// (their sides and frame: [`Triangle`]), a part shared by every triplet of a sample (each
 /// image point's ray, the rays' cosines, each sensor mapped by the reference: a sensor is in
 /// `(n − 1)(n − 2)/2` triplets) and Newton with its certificate. This keeps the first per set
-/// and computes the second once per sample, in buffers kept from sample to sample. The poses
-/// are those of [`triplet_poses`] bit for bit (the same operations on the same numbers).
+/// and computes the second once per sample, in buffers kept from sample to sample. Each
+/// triplet's Newton starts where the last sample's solution was relative to its reference
+/// ([`Triangle::nearest_offset`]), so the poses are those of [`triplet_poses`] to rounding
+/// (bit for bit on a new set's first sample: the same operations on the same numbers).
 #[derive(Debug, Clone)]
 pub struct TripletSet {
     object: Vec<Point<B>>,
@@ -102,6 +104,9 @@ pub struct TripletSet {
     /// Cosines of the rays, `i < j` at `i * n + j`.
     cosines: Vec<f64>,
     at_ref: Vec<Vector3<f64>>,
+    /// Per triplet, how far the last sample's solution was from its reference's depths: the
+    /// next sample's Newton start ([`Triangle::nearest_offset`]); zero after a failure.
+    offsets: Vec<[f64; 3]>,
     points: Vec<Point<C>>,
     order: Vec<(f64, usize)>,
 }
@@ -115,6 +120,7 @@ impl TripletSet {
         TripletSet {
             object: object.to_vec(),
             points: Vec::with_capacity(triangles.len()),
+            offsets: vec![[0.0; 3]; triangles.len()],
             order: Vec::with_capacity(triangles.len()),
             triangles,
             rays: Vec::with_capacity(object.len()),
@@ -148,7 +154,7 @@ impl TripletSet {
             }
         }
         self.points.clear();
-        for (t, triangle) in &self.triangles {
+        for ((t, triangle), offset) in self.triangles.iter().zip(&mut self.offsets) {
             let [i, j, k] = *t;
             let from_newton = triangle.as_ref().and_then(|tri| {
                 let y = [self.rays[i], self.rays[j], self.rays[k]];
@@ -157,12 +163,15 @@ impl TripletSet {
                     self.cosines[i * n + k],
                     self.cosines[j * n + k],
                 ];
-                tri.nearest(
+                let found = tri.nearest_offset(
                     &y,
                     &c,
                     &[self.at_ref[i], self.at_ref[j], self.at_ref[k]],
                     reference,
-                )
+                    offset,
+                );
+                *offset = found.map_or([0.0; 3], |(_, o)| o);
+                found.map(|(pose, _)| pose)
             });
             // As `triplet_near`: the closed form where Newton gives no certified pose.
             let pose = from_newton.or_else(|| {
@@ -210,11 +219,13 @@ mod tests {
         assert_eq!(combinations(4), vec![[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]]);
     }
 
-    /// A kept set gives, sample after sample, the trimmed mean of `triplet_poses` bit for bit:
-    /// with references at the truth and millimetres off it (where Newton's certificate needs
-    /// the quartic's other roots), and with five sensors (ten triplets, two dropped).
+    /// A kept set gives, sample after sample, the trimmed mean of `triplet_poses` to rounding
+    /// (its Newton starts from the last sample's offsets, here those of an unrelated pose: the
+    /// worst case), and a new set bit for bit: with references at the truth and millimetres off
+    /// it (where Newton's certificate needs the quartic's other roots), and with five sensors
+    /// (ten triplets, two dropped).
     #[test]
-    fn a_kept_triplet_set_gives_the_triplet_poses_bit_for_bit() {
+    fn a_kept_triplet_set_gives_the_triplet_poses() {
         let mut rng = Lcg(43);
         let leg = Point::<B>::new(0.314, 0.0, 0.0);
         for object in [square_frame(), cube_frame()[..5].to_vec()] {
@@ -235,8 +246,10 @@ mod tests {
                     .map(|(_, p)| p.transform(&leg))
                     .collect();
                 let want = trimmed_mean(&pts, TRIM_FRACTION).unwrap();
-                assert_eq!(set.point(&image, &reference, &leg), Ok(want));
+                let kept = set.point(&image, &reference, &leg).unwrap();
+                assert!(kept.distance(&want) < 1e-13, "{:e}", kept.distance(&want));
                 assert_eq!(triplet_point(&object, &image, &reference, &leg), Ok(want));
+                assert_eq!(TripletSet::new(&object).point(&image, &reference, &leg), Ok(want));
             }
             assert!(set
                 .point(&[ImagePoint::new(0.0, 0.0)], &Pose::identity(), &leg)
