@@ -150,9 +150,9 @@ impl Fcal {
         ]
     }
 
-    /// [`Fcal::correct`] with Newton started at `start`. A stream of angles of one sensor
-    /// moves little between sweeps, and so does its correction: started from the last one's
-    /// (`start = measured + previous ideal − previous measured`), Newton needs a step less.
+    /// [`Fcal::correct`] with Newton started at `start` (a guess nearer than the phase-shifted
+    /// angles saves steps; a stream of one sensor's angles is best served by
+    /// [`Corrector::correct_next`]).
     pub fn correct_from(&self, measured: [f64; 2], start: [f64; 2]) -> [f64; 2] {
         self.corrector().correct_from(measured, start)
     }
