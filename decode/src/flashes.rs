@@ -62,7 +62,7 @@ pub fn group(p: &Pulses) -> Vec<Flash> {
         .collect();
     // The gateware queues a pulse at its fall, so sync pulses come in order of fall: sorted by
     // rise but for the few of one flash.
-    sort_nearly_sorted_by(&mut sync, |a, b| (a.0, a.1) < (b.0, b.1));
+    crate::order::sort_nearly_sorted_by(&mut sync, |a, b| (a.0, a.1) < (b.0, b.1));
     let mut stretch = Stretch::default();
     let mut flashes: Vec<Flash> = Vec::with_capacity(sync.len() / 4 + 1);
     let mut i = 0;
@@ -169,38 +169,6 @@ pub(crate) fn median_by_selection(v: &mut [f64]) -> f64 {
     }
 }
 
-/// Sorts, stably, a list that is in order but for items a few places off (pulses queued at
-/// their fall and wanted by rise; samples of two stations' interleaved windows): insertion,
-/// one comparison per item already in place, where the library's sorts spent ~100
-/// instructions per item on such lists. A list farther from order than that goes to the
-/// library's stable sort, which gives the same order (insertion keeps equal items in turn).
-pub(crate) fn sort_nearly_sorted_by<T>(v: &mut [T], less: impl Fn(&T, &T) -> bool) {
-    let budget = 8 * v.len() + 64;
-    let mut moved = 0;
-    for i in 1..v.len() {
-        let mut j = i;
-        while j > 0 && less(&v[j], &v[j - 1]) {
-            v.swap(j, j - 1);
-            j -= 1;
-        }
-        if j < i {
-            moved += i - j;
-            if moved > budget {
-                v.sort_by(|a, b| {
-                    if less(a, b) {
-                        std::cmp::Ordering::Less
-                    } else if less(b, a) {
-                        std::cmp::Ordering::Greater
-                    } else {
-                        std::cmp::Ordering::Equal
-                    }
-                });
-                return;
-            }
-        }
-    }
-}
-
 /// [`median`] of values already sorted by `total_cmp`.
 pub(crate) fn median_of_sorted(s: &[f64]) -> f64 {
     let n = s.len();
@@ -277,26 +245,6 @@ mod tests {
             let by_sort = median(&v);
             let by_selection = median_by_selection(&mut v.clone());
             proptest::prop_assert_eq!(by_sort.to_bits(), by_selection.to_bits());
-        }
-
-        /// Nearly sorted (items displaced a few places) and far from it (the fallback), with
-        /// equal keys whose order must stay as given.
-        #[test]
-        fn nearly_sorted_lists_sort_as_the_stable_sort_does(
-            keys in proptest::collection::vec(0u32..400, 0..300),
-            displaced in proptest::bool::ANY,
-        ) {
-            let mut v: Vec<(u32, usize)> = if displaced {
-                let mut k = keys.clone();
-                k.sort_unstable();
-                k.iter().enumerate().map(|(i, &x)| (x + (i as u32 * 7919 % 13), i)).collect()
-            } else {
-                keys.iter().copied().enumerate().map(|(i, x)| (x, i)).collect()
-            };
-            let mut expected = v.clone();
-            expected.sort_by_key(|x| x.0);
-            sort_nearly_sorted_by(&mut v, |a, b| a.0 < b.0);
-            proptest::prop_assert_eq!(v, expected);
         }
     }
 

@@ -149,7 +149,7 @@ pub fn classify(p: &Pulses, flashes: &[Flash], windows: &[Window]) -> (Vec<Hit>,
         }
     }
     // Queued at their falls, the hits are in time order but for neighbours.
-    crate::flashes::sort_nearly_sorted_by(&mut hits, |a, b| {
+    crate::order::sort_nearly_sorted_by(&mut hits, |a, b| {
         a.time.total_cmp(&b.time).then(a.channel.cmp(&b.channel)).is_lt()
     });
     (hits, rejected)

@@ -4,7 +4,8 @@
 //! Each stage is a function of the previous one's output, so each can be tested alone; read the
 //! modules in this order:
 //!
-//! * [`pulses`]: wire events with 64-bit ticks, the time origin and the link's health;
+//! * [`pulses`]: wire events with 64-bit ticks, the time origin and the link's health (sorted,
+//!   where a stage needs time order, by `order`: the streams come nearly in order);
 //! * [`flashes`]: sync pulses of all sensors grouped by overlap into flashes, each with the code
 //!   of its longest pulse and the time of its earliest rise;
 //! * [`slots`]: one base station or two, and which one each flash came from;
@@ -26,6 +27,7 @@
 pub mod flashes;
 pub mod hits;
 pub mod live;
+mod order;
 pub mod period;
 pub mod pulses;
 pub mod samples;

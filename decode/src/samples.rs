@@ -181,7 +181,7 @@ pub fn samples(hits: &[Hit], pairing: Pairing) -> Vec<Sample> {
         }
     }
     // Stations' windows interleave: nearly in order already.
-    crate::flashes::sort_nearly_sorted_by(&mut out, |a, b| a.time.total_cmp(&b.time).is_lt());
+    crate::order::sort_nearly_sorted_by(&mut out, |a, b| a.time.total_cmp(&b.time).is_lt());
     out
 }
 

@@ -139,7 +139,7 @@ impl Fcal {
     /// form makes 10, and the tilts' tangents once. Newton converges quadratically, so once a
     /// step is below [`NEWTON_DONE`] the next would be below rounding and is not taken.
     pub fn correct(&self, measured: [f64; 2]) -> [f64; 2] {
-        self.correct_from(measured, self.newton_start(measured))
+        self.corrector().correct(measured)
     }
 
     /// Where [`Fcal::correct`]'s Newton starts: `measured` shifted back by the phases.
