@@ -20,7 +20,9 @@ peak resident memory of both.
    configuration with its plots, the others without), one more pair validates without the
    triplet estimate (`--no-triplets`, what the baseline's validation computes: one pose per
    sample, measured positions only, where ours also does the design positions), and the
-   baseline runs with `--validate` (OpenCV's SQPnP per sample).
+   baseline runs with `--validate` (OpenCV's SQPnP per sample); and `lighthouse calibrate
+   --validate`, both jobs in one process from one decode of each recording (as the baseline's
+   `--validate` run does them), by default and with the baseline's method.
 3. Prints medians and min–max, the ratio baseline / ours for each configuration (CPU time, the
    figure that survives a shared machine, and wall time), how far the baseline's sensor
    positions are from ours and both from the simulator's truth; with --validate also the
@@ -124,6 +126,11 @@ def main():
              configs[1][1] + [val(OUT / "cal-noplots", "--no-triplets")]),
             ("calibrate --sequential --no-bundle --no-plots + validate (the baseline's method)",
              configs[2][1] + [val(OUT / "cal-same")]),
+            # One process, each recording decoded once, as the baseline's own --validate run.
+            ("calibrate --validate (one process; plots, bundle adjustment)",
+             [cal(OUT / "cal-together", "--validate")]),
+            ("calibrate --validate --sequential --no-bundle --no-plots (one process, the baseline's method)",
+             [cal(OUT / "cal-together-same", "--validate", "--sequential", "--no-bundle", "--no-plots")]),
         ]
     base_json = OUT / "baseline-result.json"
     base_cmd = [sys.executable, BASELINE, "--frame", paper / "frame.toml", *swivel, "--json", base_json,
@@ -183,7 +190,7 @@ def main():
     if a.validate:
         # Where our time goes: calibrate and validate apart (median CPU s over the repeats).
         for name, runs in results.items():
-            if name == "baseline":
+            if name == "baseline" or len(runs[0]["parts"]) < 2:
                 continue
             parts = [sorted(r["parts"][k]["cpu_s"] for r in runs)[len(runs) // 2] for k in range(2)]
             split[name] = {"calibrate_cpu_s": parts[0], "validate_cpu_s": parts[1]}

@@ -13,6 +13,7 @@ pub mod homography;
 pub mod ippe;
 pub mod lm;
 pub mod p3p;
+pub mod sequence;
 mod spd;
 pub mod triplets;
 

@@ -10,9 +10,10 @@
 
 use crate::frames::{Point, B, C};
 use crate::image::ImagePoint;
+use crate::pose::sequence::PoseSequence;
+pub use crate::pose::sequence::WARM_MAX_GAP;
 use crate::pose::triplets::TripletSet;
-use crate::pose::{self, BToC, PoseSolution, SensorSet};
-use nalgebra::Matrix3;
+use crate::pose::{self, PoseSolution};
 
 /// One sample: the image point `(tan θ, tan φ)` of every sensor seen in it.
 #[derive(Debug, Clone, PartialEq)]
@@ -61,7 +62,7 @@ pub struct PathOptions {
     /// Also compute the triplet trimmed mean per sample.
     pub triplets: bool,
     /// Start each all-sensor pose from the one predicted by the samples before it
-    /// ([`SensorSet::solve_warm`]), solving from scratch only where that is refused; off, every
+    /// ([`crate::pose::SensorSet::solve_warm`]), solving from scratch only where that is refused; off, every
     /// pose is solved from scratch (the same least-squares minima, the previous bits).
     pub warm_start: bool,
 }
@@ -75,11 +76,6 @@ impl Default for PathOptions {
         }
     }
 }
-
-/// Longest time (s) from one sample to the next for the next to start from a pose predicted by
-/// the one before: a few sample periods (the lighthouse's 60 Hz), so that a short gap in the
-/// recording still starts warm and a long one, after which the frame may be anywhere, does not.
-pub const WARM_MAX_GAP: f64 = 0.1;
 
 /// The reconstructed swivel point per usable sample.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -121,13 +117,11 @@ pub fn swivel_path(
     opts: &PathOptions,
 ) -> SwivelPath {
     let mut out = SwivelPath::default();
-    let mut previous: Option<BToC> = None;
-    // The poses of the last two samples, when they gave one: (sample index, time, pose).
-    let mut track: [Option<(usize, f64, BToC)>; 2] = [None, None];
+    let mut poses = PoseSequence::new(opts.warm_start);
     let mut object = Vec::with_capacity(sensors.len());
     let mut image = Vec::with_capacity(sensors.len());
-    // The sensors seen change rarely within a run: what depends on them alone is kept.
-    let mut set: Option<(SensorSet, TripletSet)> = None;
+    // The sensors seen change rarely within a run: their triplets are kept.
+    let mut triplets: Option<TripletSet> = None;
     for (index, sample) in samples.iter().enumerate() {
         object.clear();
         image.clear();
@@ -139,39 +133,24 @@ pub fn swivel_path(
                 }
             }
         }
-        if object.len() > 3 && set.as_ref().is_none_or(|(s, _)| s.object() != &object[..]) {
-            set = Some((SensorSet::new(&object), TripletSet::new(&object)));
+        if object.len() > 3 && triplets.as_ref().is_none_or(|t| t.object() != &object[..]) {
+            triplets = Some(TripletSet::new(&object));
         }
-        let solved: Option<PoseSolution> = match (object.len(), previous) {
+        let solved: Option<PoseSolution> = match (object.len(), poses.last()) {
             (0..=2, _) => None,
             (3, Some(prev)) => pose::solve_near(&object, &image, &prev).ok(),
             (3, None) => None,
-            _ => {
-                let (sensor_set, _) = set.as_ref().expect("kept for four or more sensors");
-                let warm = opts
-                    .warm_start
-                    .then(|| predict(&track, index, sample.time))
-                    .flatten()
-                    .and_then(|start| sensor_set.solve_warm(&image, &start))
-                    .filter(|s| s.rms <= opts.max_rms);
-                warm.or_else(|| {
-                    out.cold += 1;
-                    sensor_set.solve(&image).ok()
-                })
-            }
+            _ => poses.solve(index, sample.time, &object, &image, opts.max_rms),
         };
         let Some(sol) = solved.filter(|s| s.rms <= opts.max_rms) else {
             out.skipped += 1;
             continue;
         };
-        previous = Some(sol.pose);
-        track = [track[1], Some((index, sample.time, sol.pose))];
+        poses.take(index, sample.time, sol.pose);
         let point = sol.pose.transform(leg);
         if opts.triplets {
-            let t = match &mut set {
-                Some((_, triplets)) if object.len() > 3 => {
-                    triplets.point(&image, &sol.pose, leg).unwrap_or(point)
-                }
+            let t = match &mut triplets {
+                Some(t) if object.len() > 3 => t.point(&image, &sol.pose, leg).unwrap_or(point),
                 _ => point,
             };
             out.triplet_points.push(t);
@@ -180,40 +159,15 @@ pub fn swivel_path(
         out.points.push(point);
         out.rms.push(sol.rms);
     }
+    out.cold = poses.cold;
     out
-}
-
-/// The start for sample `index` at `time` from the poses of the samples before it (`track`,
-/// oldest first): `None` unless the sample just before gave a pose at most [`WARM_MAX_GAP`]
-/// earlier; that pose moved on at the same rate when the one before it gave a pose too at about
-/// the same interval (the swivel turns smoothly, so the prediction is off by the change of rate
-/// over one sample: on the paper scene LM then needs 2.6 iterations per sample, against 3.5 from
-/// the last pose alone and 3.0 from the cold solve's closed-form start); that pose itself
-/// otherwise.
-fn predict(track: &[Option<(usize, f64, BToC)>; 2], index: usize, time: f64) -> Option<BToC> {
-    let (i1, t1, p1) = track[1]?;
-    let dt = time - t1;
-    if i1 + 1 != index || !(dt > 0.0 && dt <= WARM_MAX_GAP) {
-        return None;
-    }
-    let steady = |&(i0, t0, _): &(usize, f64, BToC)| i0 + 1 == i1 && ((t1 - t0) - dt).abs() <= 0.25 * dt;
-    let Some((_, _, p0)) = track[0].filter(steady) else {
-        return Some(p1);
-    };
-    // The motion from p0 to p1 (in C), applied once more.
-    let step = p1 * p0.inverse();
-    let p = step * p1;
-    // Re-orthonormalised (one Newton step of the polar decomposition), or each prediction would
-    // inherit and grow the rounding of the products it is made of.
-    let r = p.matrix();
-    let r = r * (Matrix3::identity() * 3.0 - r.transpose() * r) * 0.5;
-    Some(BToC::from_matrix_unchecked(r, p.translation))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::pose::testdata::*;
+    use crate::pose::BToC;
     use crate::so3;
     use nalgebra::Vector3;
 

@@ -233,3 +233,61 @@ fn cli_refuses_too_few_legs_and_bad_arguments() {
     let msg = format!("{:#}", e.unwrap_err());
     assert!(msg.contains("the same recording"), "{msg}");
 }
+
+/// `calibrate --validate` samples each recording once for both jobs; its files must be the ones
+/// `calibrate` and then `validate` of the frame it wrote give, byte for byte.
+#[test]
+fn calibrate_with_validate_writes_what_calibrate_then_validate_write() {
+    let v = vectors("swivel-paper");
+    let frame = v.join("frame.toml").display().to_string();
+    let sw: Vec<String> = ["l1", "l2", "l3", "l4"]
+        .iter()
+        .map(|l| format!("{l}={}", v.join(format!("swivel-{l}.lhs")).display()))
+        .collect();
+    let (together, apart) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let calibrate = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec!["calibrate", "--frame", &frame, "--out", out.to_str().unwrap()];
+        for s in &sw {
+            args.extend(["--swivel", s.as_str()]);
+        }
+        args.extend_from_slice(extra);
+        cli(&args).unwrap()
+    };
+    assert_eq!(calibrate(together.path(), &["--validate"]), 0);
+    assert_eq!(calibrate(apart.path(), &[]), 0);
+    let written = apart.path().join("frame.toml").display().to_string();
+    let json = apart.path().join("validation.json").display().to_string();
+    let dir = apart.path().display().to_string();
+    let mut args = vec!["validate", "--frame", &written, "--json", &json, "--plots", &dir];
+    for s in &sw {
+        args.extend(["--swivel", s.as_str()]);
+    }
+    assert_eq!(cli(&args).unwrap(), 0);
+    let names = |d: &std::path::Path| {
+        let mut n: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        n.sort();
+        n
+    };
+    let files = names(together.path());
+    assert_eq!(files, names(apart.path()));
+    for f in ["validation.json", "validation.svg", "frame.toml", "report.json"] {
+        assert!(files.iter().any(|n| n == f), "{f} missing");
+    }
+    for f in &files {
+        let (a, b) = (
+            std::fs::read(together.path().join(f)).unwrap(),
+            std::fs::read(apart.path().join(f)).unwrap(),
+        );
+        assert!(
+            a == b,
+            "{f} differs between calibrate --validate and calibrate + validate"
+        );
+    }
+    let val: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(together.path().join("validation.json")).unwrap())
+            .unwrap();
+    assert_eq!(val["legs"].as_array().unwrap().len(), 4);
+}

@@ -61,6 +61,22 @@ impl State {
     }
 }
 
+/// One run's part of a step's normal equations ([`Problem::run_normal`]).
+struct RunNormal {
+    h: DMatrix<f64>,
+    g: DVector<f64>,
+    /// What eliminating the run's headings subtracts from `h` and `g`.
+    schur: DMatrix<f64>,
+    schur_g: DVector<f64>,
+    /// Per sample: its heading's damped diagonal entry, its column over the reduced unknowns
+    /// (nonzero entries), and its gradient entry.
+    headings: Vec<HeadingColumn>,
+}
+
+/// A heading's damped diagonal entry, its nonzero entries `(row, value)` in the reduced
+/// unknowns' columns, and its gradient entry: what recovers its step after the reduced solve.
+type HeadingColumn = (f64, Vec<(usize, f64)>, f64);
+
 /// A sum of squares and the number of its terms.
 pub(super) type SumCount = (f64, usize);
 
@@ -140,12 +156,11 @@ impl Problem<'_> {
         self.n_shared() + 5 * self.input.runs.len()
     }
 
-    /// Sum of squared image residuals and their count, in total and per run.
+    /// Sum of squared image residuals and their count, in total and per run (the runs on the
+    /// machine's cores, summed in run order: the same bits as one after the other).
     pub(super) fn image_cost(&self, st: &State) -> Option<(f64, usize, Vec<SumCount>)> {
-        let mut total = 0.0;
-        let mut count = 0;
-        let mut per_run = Vec::new();
-        for (j, run) in self.input.runs.iter().enumerate() {
+        let runs: Vec<(usize, &SwivelRun)> = self.input.runs.iter().enumerate().collect();
+        let per_run = crate::parallel::in_parallel(&runs, |&(j, run)| {
             let (mut c, mut m) = (0.0, 0);
             for (n, smp) in run.samples.iter().enumerate() {
                 for o in &smp.observations {
@@ -154,9 +169,15 @@ impl Problem<'_> {
                     m += 2;
                 }
             }
+            Some((c, m))
+        })
+        .into_iter()
+        .collect::<Option<Vec<SumCount>>>()?;
+        let mut total = 0.0;
+        let mut count = 0;
+        for &(c, m) in &per_run {
             total += c;
             count += m;
-            per_run.push((c, m));
         }
         Some((total, count, per_run))
     }
@@ -168,64 +189,115 @@ impl Problem<'_> {
         Some(img * w + pri)
     }
 
-    /// The reduced normal equations (headings eliminated) with damping `lambda`, and the
-    /// pieces to recover the heading steps.
-    #[allow(clippy::type_complexity)]
-    pub(super) fn step(&self, st: &State, lambda: f64) -> Result<(DVector<f64>, Vec<Vec<f64>>), BundleError> {
+    /// Run `j`'s part of the reduced normal equations with damping `lambda`: its image points'
+    /// `JᵀJ` and `Jᵀr` over the reduced unknowns, and the Schur complement of its headings
+    /// (what their elimination subtracts from both, each sample's heading step damped by
+    /// `1 + lambda`), with the pieces to recover those heading steps.
+    fn run_normal(
+        &self,
+        st: &State,
+        j: usize,
+        run: &SwivelRun,
+        lambda: f64,
+    ) -> Result<RunNormal, BundleError> {
         let nr = self.n_reduced();
         let ns = self.n_shared();
         let wi = 1.0 / self.input.sigma_image;
         let mut h = DMatrix::<f64>::zeros(nr, nr);
         let mut g = DVector::<f64>::zeros(nr);
-        // Per sample: (h_ψψ, h_bψ as sparse, g_ψ) for back-substitution.
-        let mut heading_blocks: Vec<Vec<(f64, Vec<(usize, f64)>, f64)>> = Vec::new();
+        let mut schur = DMatrix::<f64>::zeros(nr, nr);
+        let mut schur_g = DVector::<f64>::zeros(nr);
+        let mut headings = Vec::with_capacity(run.samples.len());
         // One observation's row over the reduced unknowns: 3 sensor + 2 leg + ≤ 2 frame + 5 run
         // columns, on the stack (a heap row per observation cost more than filling it).
         let mut row = [(0usize, 0.0f64); 12];
-        for (j, run) in self.input.runs.iter().enumerate() {
-            let mut blocks = Vec::with_capacity(run.samples.len());
-            for (n, smp) in run.samples.iter().enumerate() {
-                // Sparse rows of this sample over the reduced unknowns.
-                let mut hpp = 0.0;
-                let mut gp = 0.0;
-                let mut hbp: Vec<(usize, f64)> = Vec::with_capacity(smp.observations.len() * 2 * row.len());
-                for o in &smp.observations {
-                    let pj = point_jacobian(&st.point(j, run, n, o)).ok_or(BundleError::Behind)?;
-                    for k in 0..2 {
-                        let mut len = 0;
-                        let mut put = |col: usize, v: f64| {
-                            row[len] = (col, v);
-                            len += 1;
-                        };
-                        for c in 0..3 {
-                            put(3 * o.sensor + c, pj.d_sensor[k][c] * wi);
-                        }
-                        let lc = self.leg_col(run.leg);
-                        put(lc, pj.d_leg[k][0] * wi);
-                        put(lc + 1, pj.d_leg[k][1] * wi);
-                        for c in 0..self.n_frame {
-                            put(self.frame_col() + c, pj.d_frame[k][c] * wi);
-                        }
-                        for q in 0..5 {
-                            put(ns + 5 * j + q, pj.d_run[k][q] * wi);
-                        }
-                        let row = &row[..len];
-                        let r = pj.residual[k] * wi;
-                        let jp = pj.d_heading[k] * wi;
-                        for &(a, va) in row {
-                            g[a] += va * r;
-                            for &(b, vb) in row {
-                                h[(a, b)] += va * vb;
-                            }
-                            hbp.push((a, va * jp));
-                        }
-                        hpp += jp * jp;
-                        gp += jp * r;
+        // One sample's merged heading column and its nonzero rows, reused from sample to sample
+        // (only the entries a sample touched are cleared after it).
+        let mut col = DVector::<f64>::zeros(nr);
+        let mut nz: Vec<usize> = Vec::with_capacity(nr);
+        let mut hbp: Vec<(usize, f64)> = Vec::new();
+        for (n, smp) in run.samples.iter().enumerate() {
+            // The sample's rows over the reduced unknowns, and its heading's entries.
+            let mut hpp = 0.0;
+            let mut gp = 0.0;
+            hbp.clear();
+            for o in &smp.observations {
+                let pj = point_jacobian(&st.point(j, run, n, o)).ok_or(BundleError::Behind)?;
+                for k in 0..2 {
+                    let mut len = 0;
+                    let mut put = |col: usize, v: f64| {
+                        row[len] = (col, v);
+                        len += 1;
+                    };
+                    for c in 0..3 {
+                        put(3 * o.sensor + c, pj.d_sensor[k][c] * wi);
                     }
+                    let lc = self.leg_col(run.leg);
+                    put(lc, pj.d_leg[k][0] * wi);
+                    put(lc + 1, pj.d_leg[k][1] * wi);
+                    for c in 0..self.n_frame {
+                        put(self.frame_col() + c, pj.d_frame[k][c] * wi);
+                    }
+                    for q in 0..5 {
+                        put(ns + 5 * j + q, pj.d_run[k][q] * wi);
+                    }
+                    let row = &row[..len];
+                    let r = pj.residual[k] * wi;
+                    let jp = pj.d_heading[k] * wi;
+                    for &(a, va) in row {
+                        g[a] += va * r;
+                        for &(b, vb) in row {
+                            h[(a, b)] += va * vb;
+                        }
+                        hbp.push((a, va * jp));
+                    }
+                    hpp += jp * jp;
+                    gp += jp * r;
                 }
-                blocks.push((hpp, hbp, gp));
             }
-            heading_blocks.push(blocks);
+            // The heading's elimination: a rank-one term over the columns it couples to.
+            let d = hpp * (1.0 + lambda) + 1e-300;
+            for &(a, x) in &hbp {
+                col[a] += x;
+            }
+            nz.clear();
+            nz.extend((0..nr).filter(|&a| col[a] != 0.0));
+            for &a in &nz {
+                schur_g[a] += col[a] * gp / d;
+                for &b in &nz {
+                    schur[(a, b)] += col[a] * col[b] / d;
+                }
+            }
+            headings.push((d, nz.iter().map(|&a| (a, col[a])).collect::<Vec<_>>(), gp));
+            for &(a, _) in &hbp {
+                col[a] = 0.0;
+            }
+        }
+        Ok(RunNormal {
+            h,
+            g,
+            schur,
+            schur_g,
+            headings,
+        })
+    }
+
+    /// The reduced normal equations (headings eliminated) with damping `lambda`, and the
+    /// pieces to recover the heading steps. Each run's part is computed on one of the
+    /// machine's cores ([`Problem::run_normal`]) and the parts are summed in run order, so the
+    /// step does not depend on the number of cores.
+    #[allow(clippy::type_complexity)]
+    pub(super) fn step(&self, st: &State, lambda: f64) -> Result<(DVector<f64>, Vec<Vec<f64>>), BundleError> {
+        let nr = self.n_reduced();
+        let runs: Vec<(usize, &SwivelRun)> = self.input.runs.iter().enumerate().collect();
+        let parts = crate::parallel::in_parallel(&runs, |&(j, run)| self.run_normal(st, j, run, lambda))
+            .into_iter()
+            .collect::<Result<Vec<RunNormal>, BundleError>>()?;
+        let mut h = DMatrix::<f64>::zeros(nr, nr);
+        let mut g = DVector::<f64>::zeros(nr);
+        for p in &parts {
+            h += &p.h;
+            g += &p.g;
         }
         for (r, grad) in self.priors(st) {
             for &(a, va) in &grad {
@@ -241,43 +313,20 @@ impl Problem<'_> {
             let d = h[(i, i)].max(1e-12 * max_diag);
             h[(i, i)] += lambda * d;
         }
-        let mut damped = Vec::with_capacity(heading_blocks.len());
-        // One merged column and its nonzero rows, reused from sample to sample (only the
-        // entries a sample touched are cleared after it).
-        let mut col = DVector::<f64>::zeros(nr);
-        let mut nz: Vec<usize> = Vec::with_capacity(nr);
-        for blocks in &heading_blocks {
-            let mut v = Vec::with_capacity(blocks.len());
-            for (hpp, hbp, gp) in blocks {
-                let d = hpp * (1.0 + lambda) + 1e-300;
-                // Merge the sparse column (entries repeat per observation).
-                for &(a, x) in hbp {
-                    col[a] += x;
-                }
-                nz.clear();
-                nz.extend((0..nr).filter(|&a| col[a] != 0.0));
-                for &a in &nz {
-                    g[a] -= col[a] * gp / d;
-                    for &b in &nz {
-                        h[(a, b)] -= col[a] * col[b] / d;
-                    }
-                }
-                v.push((d, nz.iter().map(|&a| (a, col[a])).collect::<Vec<_>>(), *gp));
-                for &(a, _) in hbp {
-                    col[a] = 0.0;
-                }
-            }
-            damped.push(v);
+        for p in &parts {
+            h -= &p.schur;
+            g -= &p.schur_g;
         }
         let chol = h.cholesky().ok_or(BundleError::Singular)?;
         let db = -chol.solve(&g);
         if !db.iter().all(|x| x.is_finite()) {
             return Err(BundleError::Singular);
         }
-        let dpsi: Vec<Vec<f64>> = damped
+        let dpsi: Vec<Vec<f64>> = parts
             .iter()
-            .map(|v| {
-                v.iter()
+            .map(|p| {
+                p.headings
+                    .iter()
                     .map(|(d, col, gp)| {
                         let coupling: f64 = col.iter().map(|&(a, x)| x * db[a]).sum();
                         -(gp + coupling) / d

@@ -2,7 +2,8 @@
 //!
 //! The adjustment is non-linear in every rotation and must start near its solution. Its start
 //! is the ratio solution's own view of each sample: the pose of the frame from every sample
-//! with enough sensors ([`crate::pose::solve`] on the current sensor positions), each one close
+//! with enough sensors (the all-sensor pose on the current sensor positions, each started from
+//! the two before it along the run where that start holds: [`crate::pose::sequence`]), each one close
 //! but each with its own axis and swivel point; the run's model has a single axis, a single
 //! swivel point and one heading per sample. So [`start_run`] fits that model to the poses in
 //! closed form, with no iteration to fail: the mean axis, the least-squares swivel point, and
@@ -30,7 +31,7 @@
 use super::{BundleError, Observation, SwivelRun, SwivelSample};
 use crate::frames::{BToC, Point, Rotation, Table, B, C};
 use crate::image::ImagePoint;
-use crate::pose;
+use crate::pose::sequence::PoseSequence;
 use crate::so3::{exp, nearest_rotation};
 use nalgebra::{Matrix3, Vector3};
 
@@ -131,8 +132,11 @@ pub fn run_start(
     leg_position: &Point<B>,
     max_samples: usize,
 ) -> Result<SwivelRun, NoStart> {
-    // (index into `samples`, its pose), for every posed sample.
+    // (index into `samples`, its pose), for every posed sample: each warm from the two before
+    // it where that start is taken (the validation's rule, `PoseSequence`), as a swivel run's
+    // samples come in order.
     let mut posed: Vec<(usize, BToC)> = Vec::new();
+    let mut poses = PoseSequence::new(true);
     let (mut object, mut image): (Vec<Point<B>>, Vec<ImagePoint>) = (Vec::new(), Vec::new());
     for (k, smp) in samples.iter().enumerate() {
         if smp.observations.len() < MIN_POSE_SENSORS {
@@ -144,8 +148,9 @@ pub fn run_start(
             object.push(sensors[o.sensor]);
             image.push(o.image);
         }
-        if let Ok(sol) = pose::solve(&object, &image) {
+        if let Some(sol) = poses.solve(k, smp.time, &object, &image, MAX_POSE_RMS) {
             if sol.rms <= MAX_POSE_RMS {
+                poses.take(k, smp.time, sol.pose);
                 posed.push((k, sol.pose));
             }
         }

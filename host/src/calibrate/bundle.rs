@@ -18,7 +18,7 @@ pub(super) fn bundle(
     legs: &mut LegSolution,
     sensors: &mut [SensorResult],
     leg_names: &[String],
-    runs: &[(usize, Vec<Sample>)],
+    runs: &[(usize, &[Sample])],
     opts: &Options,
 ) -> Result<BundleReport, String> {
     let index_of = |ch: u8| frame.sensors.iter().position(|s| s.channel == ch);

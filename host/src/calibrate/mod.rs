@@ -39,7 +39,7 @@ pub use tracks::{ConicResult, Track};
 
 use crate::io::swivel_args::SwivelRecording;
 use anyhow::{bail, Result};
-use lighthouse_decode::{Decoded, Pairing, Sample};
+use lighthouse_decode::{Decoded, Pairing, Sample, SampleOptions, StationSamples};
 use lighthouse_geometry::frames::{Point, B};
 use lighthouse_geometry::legs::{solve_legs, LegSolution, LegSource};
 use lighthouse_geometry::rig::FrameSpec;
@@ -118,6 +118,14 @@ pub enum Stage {
     Sensors,
 }
 
+/// Each run's samples of the base station the pipelines use ([`Decoded::station_samples`],
+/// with the other runs as its session), one run per core: what [`calibrate_stations`] and
+/// `validate::validate_stations` start from, so that a calibration and its validation decode
+/// and correct each recording once.
+pub fn station_samples(runs: &[(&str, &Decoded)], opts: &SampleOptions) -> Vec<StationSamples> {
+    lighthouse_geometry::parallel::in_parallel(runs, |(_, decoded)| decoded.station_samples(opts, runs))
+}
+
 /// Calibrates `frame` from decoded runs `(leg name, recording, file name)`.
 pub fn calibrate_decoded(
     frame: &FrameSpec,
@@ -125,34 +133,61 @@ pub fn calibrate_decoded(
     opts: &Options,
     progress: &mut dyn FnMut(Stage),
 ) -> Result<Calibration> {
+    // A leg the frame lacks is found before the work of sampling every run.
+    index_runs(frame, runs)?;
+    let session: Vec<(&str, &Decoded)> = runs.iter().map(|(l, d, _)| (*l, *d)).collect();
+    let stations = station_samples(&session, &opts.samples);
+    calibrate_stations(frame, runs, &stations, opts, progress)
+}
+
+/// Each run's leg index, or why a run has none (a leg the frame lacks, a leg recorded twice).
+fn index_runs(frame: &FrameSpec, runs: &[(&str, &Decoded, Option<&str>)]) -> Result<Vec<usize>> {
+    let mut indexed: Vec<usize> = Vec::with_capacity(runs.len());
+    for (k, (leg, _, _)) in runs.iter().enumerate() {
+        let Some(li) = frame.leg_index(leg) else {
+            bail!("the frame has no leg \"{leg}\"");
+        };
+        if runs[..k].iter().any(|(l, _, _)| l == leg) {
+            bail!("leg \"{leg}\" has two recordings");
+        }
+        indexed.push(li);
+    }
+    Ok(indexed)
+}
+
+/// [`calibrate_decoded`] from each run's station samples (`stations[k]` of `runs[k]`, from
+/// [`station_samples`]).
+pub fn calibrate_stations(
+    frame: &FrameSpec,
+    runs: &[(&str, &Decoded, Option<&str>)],
+    stations: &[StationSamples],
+    opts: &Options,
+    progress: &mut dyn FnMut(Stage),
+) -> Result<Calibration> {
     frame.validate()?;
+    if stations.len() != runs.len() {
+        bail!("{} runs but station samples of {}", runs.len(), stations.len());
+    }
     progress(Stage::Legs);
     let mut legs = solve_legs(frame)?;
     let leg_names: Vec<String> = frame.legs.iter().map(|l| l.name.clone()).collect();
     let channels: Vec<u8> = frame.sensors.iter().map(|s| s.channel).collect();
-    let session: Vec<(&str, &Decoded)> = runs.iter().map(|(l, d, _)| (*l, *d)).collect();
-
-    let mut indexed = Vec::with_capacity(runs.len());
-    for (leg, decoded, file) in runs {
-        let Some(li) = frame.leg_index(leg) else {
-            bail!("the frame has no leg \"{leg}\"");
-        };
-        if indexed.iter().any(|(_, l, _, _)| l == leg) {
-            bail!("leg \"{leg}\" has two recordings");
-        }
-        indexed.push((li, *leg, *decoded, *file));
-    }
+    let indexed: Vec<(usize, &str, &Decoded, Option<&str>, &StationSamples)> = index_runs(frame, runs)?
+        .into_iter()
+        .zip(runs.iter().zip(stations))
+        .map(|(li, ((leg, decoded, file), station))| (li, *leg, *decoded, *file, station))
+        .collect();
     progress(Stage::Fits);
-    // The runs' samples and conic fits are independent: one run per core.
-    let per_run = lighthouse_geometry::parallel::in_parallel(&indexed, |&(li, leg, decoded, file)| {
-        let station = decoded.station_samples(&opts.samples, &session);
-        let summary = RunSummary::of(leg, file, decoded, &station, &channels);
-        let fitted = tracks::fit_tracks(frame, li, &station.samples, opts);
-        (summary, fitted, (li, station.samples))
-    });
+    // The runs' conic fits are independent: one run per core.
+    let per_run =
+        lighthouse_geometry::parallel::in_parallel(&indexed, |&(li, leg, decoded, file, station)| {
+            let summary = RunSummary::of(leg, file, decoded, station, &channels);
+            let fitted = tracks::fit_tracks(frame, li, &station.samples, opts);
+            (summary, fitted, (li, station.samples.as_slice()))
+        });
     let mut summaries: Vec<RunSummary> = Vec::with_capacity(runs.len());
     let mut tracks = Vec::new();
-    let mut run_samples: Vec<(usize, Vec<Sample>)> = Vec::with_capacity(runs.len());
+    let mut run_samples: Vec<(usize, &[Sample])> = Vec::with_capacity(runs.len());
     for (summary, fitted, samples) in per_run {
         summaries.push(summary);
         tracks.extend(fitted);
@@ -211,10 +246,12 @@ pub fn calibrate_decoded(
     })
 }
 
-/// Calibrates from recordings loaded by `io::swivel_args::load`.
+/// Calibrates from recordings loaded by `io::swivel_args::load`, given their station samples
+/// (`stations[k]` of `recs[k]`, from [`station_samples`]).
 pub fn calibrate_recordings(
     frame: &FrameSpec,
     recs: &[SwivelRecording],
+    stations: &[StationSamples],
     opts: &Options,
     progress: &mut dyn FnMut(Stage),
 ) -> Result<Calibration> {
@@ -224,7 +261,7 @@ pub fn calibrate_recordings(
         .zip(&files)
         .map(|(r, f)| (r.leg.as_str(), &r.decoded, Some(f.as_str())))
         .collect();
-    calibrate_decoded(frame, &runs, opts, progress)
+    calibrate_stations(frame, &runs, stations, opts, progress)
 }
 
 #[cfg(test)]

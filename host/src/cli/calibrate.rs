@@ -2,8 +2,9 @@
 //! (the seed paper, sections 5–6) and write the calibrated frame, a report and the figures.
 
 use super::sample_args::SampleArgs;
-use crate::calibrate::{calibrate_recordings, Options, Stage};
+use crate::calibrate::{self, calibrate_recordings, Options, Stage};
 use crate::io::{atomic, frame_file, swivel_args};
+use crate::validate;
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -50,6 +51,12 @@ pub struct Args {
     /// Do not draw the SVG figures.
     #[arg(long)]
     pub no_plots: bool,
+    /// Also validate the calibrated frame on the same recordings, decoded once: what
+    /// `lighthouse validate --frame DIR/frame.toml --json DIR/validation.json --plots DIR` with
+    /// its defaults (and these sample options) gives, written into DIR with the rest
+    /// (validation.json, and validation.svg unless --no-plots).
+    #[arg(long)]
+    pub validate: bool,
 }
 
 pub fn run(args: Args) -> Result<i32> {
@@ -80,8 +87,9 @@ pub fn run(args: Args) -> Result<i32> {
         }
     }
 
-    // One step per recording decoded, then the legs, every leg's ellipses, the sensors, writing.
-    let bar = ProgressBar::new(parsed.len() as u64 + 4);
+    // One step per recording decoded, then the legs, every leg's ellipses, the sensors, the
+    // validation if asked for, writing.
+    let bar = ProgressBar::new(parsed.len() as u64 + 4 + args.validate as u64);
     bar.set_style(
         ProgressStyle::with_template("{prefix:>10} [{bar:30}] {pos}/{len} {msg}")?.progress_chars("=> "),
     );
@@ -121,7 +129,12 @@ pub fn run(args: Args) -> Result<i32> {
         ..Options::default()
     };
     opts.robust.sigmas = args.sigmas;
-    let cal = calibrate_recordings(&frame, &recs, &opts, &mut |st| {
+    // Each recording is sampled once, for the calibration and for its validation.
+    let session: Vec<(&str, &lighthouse_decode::Decoded)> =
+        recs.iter().map(|r| (r.leg.as_str(), &r.decoded)).collect();
+    bar.set_message("samples of every run");
+    let stations = calibrate::station_samples(&session, &opts.samples);
+    let cal = calibrate_recordings(&frame, &recs, &stations, &opts, &mut |st| {
         match st {
             Stage::Legs => bar.set_message("leg positions"),
             Stage::Fits => bar.set_message("ellipses of every leg"),
@@ -136,22 +149,56 @@ pub fn run(args: Args) -> Result<i32> {
             return Err(e);
         }
     };
-    bar.set_message("writing");
     let header = format!(
         "Calibrated by `lighthouse calibrate` from {}.\nposition: measured; design: the original value.",
         args.frame.display()
     );
+    let frame_text = frame_file::to_toml(&cal.frame, &header)?;
+    // The calibration's figures are drawn on a thread of their own while the validation runs:
+    // neither needs the other.
+    let (plots, validation) = std::thread::scope(|scope| -> Result<_> {
+        let plots = (!args.no_plots).then(|| scope.spawn(|| crate::plot::calibration::render_all(&cal)));
+        let validation = if args.validate {
+            bar.set_message("validation");
+            // The frame as written, read back: the figures are the ones `validate` gives from
+            // the file, to the last bit.
+            let written = frame_file::parse(&frame_text, "frame.toml")?;
+            let runs: Vec<(&str, &lighthouse_decode::StationSamples)> =
+                recs.iter().map(|r| r.leg.as_str()).zip(&stations).collect();
+            let vopts = validate::Options {
+                samples: opts.samples,
+                ..validate::Options::default()
+            };
+            // A validation that fails does not cost the calibration: it is written all the
+            // same, and the error comes after it.
+            let v = validate::validate_stations(&written, &runs, &vopts);
+            bar.inc(1);
+            Some(v)
+        } else {
+            None
+        };
+        let plots = match plots {
+            Some(h) => h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))?,
+            None => Vec::new(),
+        };
+        Ok((plots, validation))
+    })?;
+    bar.set_message("writing");
     // Everything is rendered first and written as one set, and the directory is created only
     // now: a failed calibration leaves neither an output directory nor a lone frame.toml.
     let mut files = vec![
-        (
-            "frame.toml".to_string(),
-            frame_file::to_toml(&cal.frame, &header)?,
-        ),
+        ("frame.toml".to_string(), frame_text),
         ("report.json".to_string(), format!("{:#}\n", cal.to_json())),
     ];
-    if !args.no_plots {
-        files.extend(crate::plot::calibration::render_all(&cal)?);
+    files.extend(plots);
+    if let Some(Ok(v)) = &validation {
+        files.push(("validation.json".to_string(), format!("{:#}\n", v.to_json())));
+        if !args.no_plots {
+            files.push((
+                "validation.svg".to_string(),
+                crate::plot::validation::deviation_svg(v)?,
+            ));
+        }
     }
     atomic::create_dir(&args.out)?;
     let staged: Vec<(PathBuf, &[u8])> = files
@@ -181,6 +228,12 @@ pub fn run(args: Args) -> Result<i32> {
     if lost > 0 {
         println!("Data lost: {lost} bad frames and dropped pulses in total (see the runs table).");
     }
+    if let Some(Ok(v)) = &validation {
+        print!("\n{}", v.table());
+    }
     println!("Wrote {} in {}", written.join(", "), args.out.display());
-    Ok(0)
+    match validation {
+        Some(Err(e)) => Err(e.context("the calibration is written, but its validation failed")),
+        _ => Ok(0),
+    }
 }

@@ -2,13 +2,13 @@
 //! input files — simulate the seed paper's swivel experiment, then legs → calibrate → validate
 //! (design against measured positions, and against the simulator's true positions) → κ map.
 
-use crate::calibrate::{self, calibrate_decoded, Stage};
+use crate::calibrate::{self, calibrate_stations, Stage};
 use crate::io::{atomic, frame_file};
 use crate::kappa_map::{self, Config};
-use crate::validate::{self, validate_decoded};
+use crate::validate::{self, validate_stations};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use lighthouse_decode::{decode_recording, Decoded};
+use lighthouse_decode::{decode_recording, Decoded, StationSamples};
 use lighthouse_geometry::rig::FrameSpec;
 use lighthouse_sim::{recording_name, simulate, Scene, SimOptions, Truth};
 use std::io::IsTerminal;
@@ -100,13 +100,11 @@ pub fn run(args: Args) -> Result<i32> {
         .map(|(l, d, f)| (l.as_str(), d, Some(f.as_str())))
         .collect();
 
-    // 3. Legs and sensors.
-    let cal = calibrate_decoded(
-        &ex.frame,
-        &runs,
-        &calibrate::Options::default(),
-        &mut |_: Stage| {},
-    )?;
+    // 3. Legs and sensors, from each run's samples (made once, for the validations too).
+    let copts = calibrate::Options::default();
+    let session: Vec<(&str, &Decoded)> = decoded.iter().map(|(l, d, _)| (l.as_str(), d)).collect();
+    let stations = calibrate::station_samples(&session, &copts.samples);
+    let cal = calibrate_stations(&ex.frame, &runs, &stations, &copts, &mut |_: Stage| {})?;
     let cal_dir = out.join("calibrated");
     atomic::create_dir(&cal_dir)?;
     frame_file::write(
@@ -120,11 +118,14 @@ pub fn run(args: Args) -> Result<i32> {
     println!("{}", accuracy_table(&cal.frame, &ex.truth));
 
     // 4. Validation: measured vs design positions, and the true positions as the floor.
-    let runs2: Vec<(&str, &Decoded)> = decoded.iter().map(|(l, d, _)| (l.as_str(), d)).collect();
-    let vopts = validate::Options::default();
-    let val = validate_decoded(&cal.frame, &runs2, &vopts)?;
+    let runs2: Vec<(&str, &StationSamples)> = session.iter().map(|(l, _)| *l).zip(&stations).collect();
+    let vopts = validate::Options {
+        samples: copts.samples,
+        ..validate::Options::default()
+    };
+    let val = validate_stations(&cal.frame, &runs2, &vopts)?;
     let truth_frame = true_frame(&ex.frame, &ex.truth);
-    let val_true = validate_decoded(&truth_frame, &runs2, &vopts)?;
+    let val_true = validate_stations(&truth_frame, &runs2, &vopts)?;
     atomic::write_json(&out.join("validation.json"), &val.to_json())?;
     atomic::write_json(&out.join("validation-true-positions.json"), &val_true.to_json())?;
     crate::plot::validation::write(&out.join("deviation.svg"), &val)?;

@@ -175,12 +175,29 @@ pub fn validate_decoded(frame: &FrameSpec, runs: &[(&str, &Decoded)], opts: &Opt
     let legs = lighthouse_geometry::parallel::in_parallel(runs, |(leg, decoded)| {
         let station = decoded.station_samples(&opts.samples, runs);
         validate_leg(frame, leg, &station, &opts.path)
-    })
-    .into_iter()
-    .collect::<Result<Vec<_>>>()?;
+    });
+    collect(legs, opts)
+}
+
+/// [`validate_decoded`] from each leg's station samples (`Decoded::station_samples` with
+/// `opts.samples`, as `calibrate::station_samples` gives them): a calibration's own
+/// validation, without sampling its recordings again.
+pub fn validate_stations(
+    frame: &FrameSpec,
+    runs: &[(&str, &StationSamples)],
+    opts: &Options,
+) -> Result<Validation> {
+    let legs = lighthouse_geometry::parallel::in_parallel(runs, |(leg, station)| {
+        validate_leg(frame, leg, station, &opts.path)
+    });
+    collect(legs, opts)
+}
+
+/// The legs' validations in run order, or the first leg's error.
+fn collect(legs: Vec<Result<LegValidation>>, opts: &Options) -> Result<Validation> {
     Ok(Validation {
         pairing: opts.samples.pairing,
-        legs,
+        legs: legs.into_iter().collect::<Result<Vec<_>>>()?,
     })
 }
 
