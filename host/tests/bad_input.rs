@@ -15,13 +15,15 @@ use std::process::{Command, Output};
 
 mod common;
 
-/// One bad input: the arguments, files it needs beyond the common fixtures, and the words the
-/// one-line message must contain.
+/// One bad input: the arguments, files it needs beyond the common fixtures, the words the
+/// one-line message must contain, and what it may leave behind (nothing, but for a failure
+/// after a result was written: that result must stay).
 struct Case {
     name: &'static str,
     args: Vec<String>,
     files: Vec<(String, Vec<u8>)>,
     expect: Vec<String>,
+    leaves: Vec<PathBuf>,
 }
 
 fn case(name: &'static str, args: &str, expect: &[&str]) -> Case {
@@ -30,12 +32,19 @@ fn case(name: &'static str, args: &str, expect: &[&str]) -> Case {
         args: args.split_whitespace().map(str::to_string).collect(),
         files: vec![],
         expect: expect.iter().map(|s| s.to_string()).collect(),
+        leaves: vec![],
     }
 }
 
 impl Case {
     fn with(mut self, file: &str, contents: impl Into<Vec<u8>>) -> Case {
         self.files.push((file.to_string(), contents.into()));
+        self
+    }
+
+    /// The files (and directories) this failure must leave: what was done before it failed.
+    fn leaving(mut self, paths: &[&str]) -> Case {
+        self.leaves = paths.iter().map(PathBuf::from).collect();
         self
     }
 }
@@ -345,6 +354,14 @@ fn cases() -> Vec<Case> {
         ),
         case("calibrate: --sigmas 0", leak(format!("calibrate --frame good.toml {swivel4} --sigmas 0 --out cal")),
             &["--sigmas must be a positive number, not 0"]),
+        case("calibrate: --max-rms 0", leak(format!("calibrate --frame good.toml {swivel4} --validate --max-rms 0 --out cal")),
+            &["--max-rms must be a positive number, not 0"]),
+        case("calibrate: --no-triplets without --validate", leak(format!("calibrate --frame good.toml {swivel4} --no-triplets --out cal")),
+            &["--validate", "(see --help)"]),
+        case("calibrate --validate: a validation that fails keeps the calibration",
+            leak(format!("calibrate --frame good.toml {swivel4} --no-plots --no-bundle --validate --max-rms 1e-12 --out cal")),
+            &["the calibration is written, but its validation failed: leg l1: none of"])
+            .leaving(&["cal", "cal/frame.toml", "cal/report.json"]),
         case("calibrate: --out is a file", leak(format!("calibrate --frame good.toml {swivel4} --no-plots --no-bundle --out afile")),
             &["cannot create directory afile: a file of that name exists"]),
         case("calibrate: unknown flag", "calibrate --frame good.toml --swivel l1=l1.lhs --out cal --colour",
@@ -1050,9 +1067,10 @@ fn check(c: &Case) -> Result<String, String> {
         }
     }
     let after = listing(dir.path());
-    let new: Vec<_> = after.difference(&before).collect();
-    if !new.is_empty() {
-        problems.push(format!("left behind {new:?}"));
+    let new: BTreeSet<PathBuf> = after.difference(&before).cloned().collect();
+    let kept: BTreeSet<PathBuf> = c.leaves.iter().cloned().collect();
+    if new != kept {
+        problems.push(format!("left behind {new:?}, not {kept:?}"));
     }
     if problems.is_empty() {
         Ok(stderr.trim_end().to_string())

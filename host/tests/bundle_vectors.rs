@@ -6,7 +6,7 @@ use lighthouse::validate::{self, validate_decoded};
 use lighthouse_decode as lh1;
 
 mod common;
-use common::{dist, frame_and_runs, true_frame, vectors};
+use common::{dist, frame_and_runs, swivel_values, true_frame, vectors};
 
 struct Figures {
     /// Per leg: (name, σ calibrated, σ true).
@@ -128,10 +128,7 @@ fn cli(args: &[&str]) -> anyhow::Result<i32> {
 fn cli_reports_the_bundle_adjustment_and_no_bundle_skips_it() {
     let v = vectors("swivel-paper");
     let frame = v.join("frame.toml").display().to_string();
-    let sw: Vec<String> = ["l1", "l2", "l3", "l4"]
-        .iter()
-        .map(|l| format!("{l}={}", v.join(format!("swivel-{l}.lhs")).display()))
-        .collect();
+    let sw = swivel_values(&v);
     for (extra, refined, samples) in [
         (None, true, None),
         (Some("--no-bundle"), false, None),

@@ -6,7 +6,7 @@ use lighthouse::io::frame_file;
 use lighthouse_decode as lh1;
 
 mod common;
-use common::{dist, frame_and_runs, true_frame, vectors};
+use common::{dist, frame_and_runs, swivel_values, true_frame, vectors};
 
 /// Largest error of any sensor-to-leg distance, and of the design frame, in metres.
 fn run(name: &str, opts: &Options) -> (f64, f64) {
@@ -94,10 +94,7 @@ fn cli_writes_frame_report_and_plots() {
     let v = vectors("swivel-paper");
     let out = tempfile::tempdir().unwrap();
     let frame = v.join("frame.toml").display().to_string();
-    let sw: Vec<String> = ["l1", "l2", "l3", "l4"]
-        .iter()
-        .map(|l| format!("{l}={}", v.join(format!("swivel-{l}.lhs")).display()))
-        .collect();
+    let sw = swivel_values(&v);
     let mut args = vec![
         "calibrate",
         "--frame",
@@ -240,10 +237,7 @@ fn cli_refuses_too_few_legs_and_bad_arguments() {
 fn calibrate_with_validate_writes_what_calibrate_then_validate_write() {
     let v = vectors("swivel-paper");
     let frame = v.join("frame.toml").display().to_string();
-    let sw: Vec<String> = ["l1", "l2", "l3", "l4"]
-        .iter()
-        .map(|l| format!("{l}={}", v.join(format!("swivel-{l}.lhs")).display()))
-        .collect();
+    let sw = swivel_values(&v);
     let (together, apart) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let calibrate = |out: &std::path::Path, extra: &[&str]| {
         let mut args = vec!["calibrate", "--frame", &frame, "--out", out.to_str().unwrap()];

@@ -53,10 +53,17 @@ pub struct Args {
     pub no_plots: bool,
     /// Also validate the calibrated frame on the same recordings, decoded once: what
     /// `lighthouse validate --frame DIR/frame.toml --json DIR/validation.json --plots DIR` with
-    /// its defaults (and these sample options) gives, written into DIR with the rest
-    /// (validation.json, and validation.svg unless --no-plots).
+    /// the same sample options, --max-rms and --no-triplets gives, written into DIR with the
+    /// rest (validation.json, and validation.svg unless --no-plots).
     #[arg(long)]
     pub validate: bool,
+    /// With --validate: drop samples whose all-sensor pose leaves an RMS image residual above
+    /// this (tan units), as `validate --max-rms`.
+    #[arg(long, requires = "validate", default_value_t = 0.01)]
+    pub max_rms: f64,
+    /// With --validate: skip the triplet trimmed mean, as `validate --no-triplets`.
+    #[arg(long, requires = "validate")]
+    pub no_triplets: bool,
 }
 
 pub fn run(args: Args) -> Result<i32> {
@@ -78,6 +85,7 @@ pub fn run(args: Args) -> Result<i32> {
         );
     }
     for (name, v) in [
+        ("--max-rms", args.max_rms),
         ("--sigmas", args.sigmas),
         ("--distance-sigma", args.distance_sigma),
         ("--radius-sigma", args.radius_sigma),
@@ -165,10 +173,12 @@ pub fn run(args: Args) -> Result<i32> {
             let written = frame_file::parse(&frame_text, "frame.toml")?;
             let runs: Vec<(&str, &lighthouse_decode::StationSamples)> =
                 recs.iter().map(|r| r.leg.as_str()).zip(&stations).collect();
-            let vopts = validate::Options {
+            let mut vopts = validate::Options {
                 samples: opts.samples,
                 ..validate::Options::default()
             };
+            vopts.path.max_rms = args.max_rms;
+            vopts.path.triplets = !args.no_triplets;
             // A validation that fails does not cost the calibration: it is written all the
             // same, and the error comes after it.
             let v = validate::validate_stations(&written, &runs, &vopts);

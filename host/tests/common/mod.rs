@@ -13,6 +13,14 @@ pub fn vectors(name: &str) -> PathBuf {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../data/vectors")).join(name)
 }
 
+/// The set's `--swivel LEG=FILE` values, legs l1–l4.
+pub fn swivel_values(dir: &Path) -> Vec<String> {
+    ["l1", "l2", "l3", "l4"]
+        .iter()
+        .map(|l| format!("{l}={}", dir.join(format!("swivel-{l}.lhs")).display()))
+        .collect()
+}
+
 /// The set's frame file and each leg's recording, decoded, in the frame's leg order.
 pub fn frame_and_runs(dir: &Path) -> (FrameSpec, Vec<(String, decode::Decoded)>) {
     let frame = frame_file::read(&dir.join("frame.toml")).unwrap();
