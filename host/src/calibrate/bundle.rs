@@ -23,9 +23,9 @@ pub(super) fn bundle(
 ) -> Result<BundleReport, String> {
     let index_of = |ch: u8| frame.sensors.iter().position(|s| s.channel == ch);
     let start_sensors: Vec<Point<B>> = sensors.iter().map(|s| s.position).collect();
-    let image_runs: Vec<(usize, Vec<RunSample>)> = runs
-        .iter()
-        .map(|(li, samples)| {
+    // The runs' image points (a tangent per angle), one run per core.
+    let image_runs: Vec<(usize, Vec<RunSample>)> =
+        lighthouse_geometry::parallel::in_parallel(runs, |(li, samples)| {
             let samples = samples
                 .iter()
                 .map(|smp| RunSample {
@@ -44,8 +44,7 @@ pub(super) fn bundle(
                 })
                 .collect();
             (*li, samples)
-        })
-        .collect();
+        });
     let bundle_runs =
         bundle_math::run_starts(&image_runs, &start_sensors, &legs.positions, opts.bundle_samples)
             .map_err(|e| e.to_string())?;
