@@ -4,7 +4,8 @@
 //! The lighthouse is a pinhole camera with identity intrinsics: a sensor at `s_C = R s_B + T`
 //! images at `(tan θ, tan φ) = (x/z, y/z)`. A closed-form start ([`ippe`] for coplanar sensors,
 //! [`p3p`] otherwise) is refined by Levenberg–Marquardt on SO(3) ([`lm`]). [`triplets`] holds the
-//! paper's per-triplet poses and their trimmed mean (section 7).
+//! paper's per-triplet poses and their trimmed mean (section 7); [`sequence`] poses a run's samples in
+//! time order, each started from the two before it.
 //!
 //! Every solver takes the sensors as [`Point<B>`]s and their images as [`ImagePoint`]s and gives
 //! a [`BToC`] (`crate::frames`): which way the pose maps is in its type.

@@ -330,13 +330,9 @@ mod tests {
     /// bits of the upper triangle computed alone and mirrored.
     #[test]
     fn the_joseph_update_is_exactly_symmetric() {
-        let mut seed = 11u64;
-        let mut rand = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        // The project's generator (the same sequence as written out here before).
+        let mut rng = crate::bench_inputs::Lcg(11);
+        let mut rand = || rng.uniform() - 0.5;
         let a = SMatrix::<f64, 19, 19>::from_fn(|_, _| rand());
         let mut p = a * a.transpose() + SMatrix::<f64, 19, 19>::identity();
         for _ in 0..50 {

@@ -543,13 +543,9 @@ mod tests {
     /// that is not positive definite.
     #[test]
     fn the_leave_one_out_screen_is_the_inverse_form() {
-        let mut seed = 7u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        // The project's generator (the same sequence as written out here before).
+        let mut rng = crate::bench_inputs::Lcg(7);
+        let mut next = || rng.uniform() - 0.5;
         for m in [3usize, 5, 9, 16] {
             let a = DMatrix::from_fn(m, m + 2, |_, _| next());
             let s = &a * a.transpose() + DMatrix::identity(m, m) * 0.1;
