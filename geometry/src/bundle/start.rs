@@ -1,20 +1,22 @@
 //! Start values of the runs: which samples start the adjustment, and from what.
 //!
 //! The adjustment is non-linear in every rotation and must start near its solution. Its start
-//! is the ratio solution's own view of each sample: the pose of the frame from every sample
-//! with enough sensors (the all-sensor pose on the current sensor positions, each started from
-//! the two before it along the run where that start holds: [`crate::pose::sequence`]), each one close
-//! but each with its own axis and swivel point; the run's model has a single axis, a single
-//! swivel point and one heading per sample. So [`start_run`] fits that model to the poses in
-//! closed form, with no iteration to fail: the mean axis, the least-squares swivel point, and
-//! the heading of each pose about that axis — unwrapped along the samples, since a run can turn
-//! the frame through more than one branch of `atan2`.
+//! is the ratio solution's own view of each sample it takes: the pose of the frame (the
+//! all-sensor pose on the current sensor positions), each one close but each with its own axis
+//! and swivel point; the run's model has a single axis, a single swivel point and one heading
+//! per sample. So [`start_run`] fits that model to the poses in closed form, with no iteration
+//! to fail: the mean axis, the least-squares swivel point, and the heading of each pose about
+//! that axis — unwrapped along the samples, since a run can turn the frame through more than one
+//! branch of `atan2`. Only the samples the adjustment takes are posed, with their neighbours
+//! for the turning rate (each started from the two before it where that start holds:
+//! [`crate::pose::sequence`]): a run has ~10,000 samples, the adjustment a few hundred.
 //!
 //! The rules around it live here too, so that every caller starts the same adjustment from the
 //! same image points ([`run_start`] for one run, [`run_starts`] for a calibration):
 //!
-//! * a sample is posed with [`MIN_POSE_SENSORS`] or more sensors, and its pose counts when its
-//!   RMS image residual is at most [`MAX_POSE_RMS`] (a worse one is a bad sample, not a start);
+//! * at most `max_samples` of the samples with [`MIN_POSE_SENSORS`] or more sensors go in,
+//!   evenly spaced among them, first and last included; one whose pose has an RMS image
+//!   residual above [`MAX_POSE_RMS`] (a bad sample, not a start) is left out;
 //! * a run needs [`MIN_POSED_SAMPLES`] posed samples whose headings span [`MIN_HEADING_SPAN`]:
 //!   poses that all sit at about one heading (on a saturated link only the rest before the
 //!   first turn kept all four sensors) leave the run's swivel axis and point free — such a run
@@ -22,8 +24,8 @@
 //!   57,600 baud with a 256-deep FIFO, so it stays out;
 //! * the turning rate of a sample, which the adjustment holds fixed (the sensors of one sample
 //!   are struck up to ~0.6 ms apart), is the central difference of the start headings of its
-//!   posed neighbours, unless they are more than [`MAX_RATE_GAP`] away (a gap in the recording);
-//! * at most `max_samples` posed samples per run go in, evenly spaced, first and last included.
+//!   neighbours (the samples with enough sensors before and after it), one-sided where a
+//!   neighbour has no pose or is more than [`MAX_RATE_GAP`] away (a gap in the recording).
 //!
 //! The caller turns its decoded samples into [`RunSample`]s (image points by sensor index) and
 //! applies the result; nothing here knows about channels or decoders.
@@ -103,23 +105,38 @@ pub fn start_run(poses: &[BToC], leg: &Point<B>) -> Result<RunStart, BundleError
         None => Matrix3::identity(),
     };
     let tilt = nearest_rotation(&(turn * r0));
-    let mut headings = Vec::with_capacity(poses.len());
-    let mut prev: Option<f64> = None;
-    for q in poses {
-        let m = tilt.transpose() * q.matrix();
-        let mut psi = (m[(1, 0)] - m[(0, 1)]).atan2(m[(0, 0)] + m[(1, 1)]);
-        if let Some(q) = prev {
-            psi += ((q - psi) / std::f64::consts::TAU).round() * std::f64::consts::TAU;
-        }
-        prev = Some(psi);
-        headings.push(psi);
-    }
+    let headings = unwrapped_headings(&tilt, poses);
     Ok(RunStart {
         // The nearest rotation of a matrix: a rotation.
         tilt: Rotation::from_matrix_unchecked(tilt),
         anchor: Point::from_coords(anchor),
         headings,
     })
+}
+
+/// The heading of each pose about the axis of `tilt` (`A^T R_n` is a turn about z), unwrapped
+/// along the poses: each within π of the one before.
+fn unwrapped_headings(tilt: &Matrix3<f64>, poses: &[BToC]) -> Vec<f64> {
+    let mut headings = Vec::with_capacity(poses.len());
+    let mut prev: Option<f64> = None;
+    for q in poses {
+        let psi = heading(tilt, q);
+        let psi = prev.map_or(psi, |p| unwrapped(psi, p));
+        prev = Some(psi);
+        headings.push(psi);
+    }
+    headings
+}
+
+/// The heading of `pose` about the axis of `tilt`, in (−π, π].
+fn heading(tilt: &Matrix3<f64>, pose: &BToC) -> f64 {
+    let m = tilt.transpose() * pose.matrix();
+    (m[(1, 0)] - m[(0, 1)]).atan2(m[(0, 0)] + m[(1, 1)])
+}
+
+/// `psi` moved by whole turns to within π of `near`.
+fn unwrapped(psi: f64, near: f64) -> f64 {
+    psi + ((near - psi) / std::f64::consts::TAU).round() * std::f64::consts::TAU
 }
 
 /// Run `leg`'s start values and the samples chosen for the adjustment, from its `samples` and
@@ -132,16 +149,39 @@ pub fn run_start(
     leg_position: &Point<B>,
     max_samples: usize,
 ) -> Result<SwivelRun, NoStart> {
-    // (index into `samples`, its pose), for every posed sample: each warm from the two before
-    // it where that start is taken (the validation's rule, `PoseSequence`), as a swivel run's
-    // samples come in order.
-    let mut posed: Vec<(usize, BToC)> = Vec::new();
+    // The samples with enough sensors for a pose, and of them the ones the adjustment takes:
+    // evenly spaced, first and last included (positions in `candidates`).
+    let candidates: Vec<usize> = (0..samples.len())
+        .filter(|&k| samples[k].observations.len() >= MIN_POSE_SENSORS)
+        .collect();
+    let take = max_samples.max(1).min(candidates.len());
+    let chosen: Vec<usize> = (0..take)
+        .map(|m| {
+            if take == 1 {
+                0
+            } else {
+                m * (candidates.len() - 1) / (take - 1)
+            }
+        })
+        .collect();
+    // Posed: each chosen candidate and its two neighbours among the candidates (its turning
+    // rate), in sample order, each warm from the two before it where that start is taken (the
+    // validation's rule, `PoseSequence`): a neighbour follows its chosen sample by one sample
+    // period. Nothing else is posed: the adjustment takes a few hundred samples of a run's
+    // ~10,000, and posing them all cost more than the adjustment itself.
+    let mut wanted: Vec<usize> = chosen
+        .iter()
+        .flat_map(|&c| [c.wrapping_sub(1), c, c + 1])
+        .filter(|&c| c < candidates.len())
+        .collect();
+    wanted.dedup(); // ascending already: `chosen` is, and its neighbourhoods overlap only by
+                    // adjacency
+    let mut pose_of: Vec<Option<BToC>> = vec![None; candidates.len()];
     let mut poses = PoseSequence::new(true);
     let (mut object, mut image): (Vec<Point<B>>, Vec<ImagePoint>) = (Vec::new(), Vec::new());
-    for (k, smp) in samples.iter().enumerate() {
-        if smp.observations.len() < MIN_POSE_SENSORS {
-            continue;
-        }
+    for &c in &wanted {
+        let k = candidates[c];
+        let smp = &samples[k];
         object.clear();
         image.clear();
         for o in &smp.observations {
@@ -151,19 +191,21 @@ pub fn run_start(
         if let Some(sol) = poses.solve(k, smp.time, &object, &image, MAX_POSE_RMS) {
             if sol.rms <= MAX_POSE_RMS {
                 poses.take(k, smp.time, sol.pose);
-                posed.push((k, sol.pose));
+                pose_of[c] = Some(sol.pose);
             }
         }
     }
+    // A chosen sample without a pose is left out.
+    let posed: Vec<usize> = chosen.into_iter().filter(|&c| pose_of[c].is_some()).collect();
     if posed.len() < MIN_POSED_SAMPLES {
         return Err(NoStart::TooFewPoses(posed.len()));
     }
-    let poses: Vec<BToC> = posed.iter().map(|(_, p)| *p).collect();
+    let chosen_poses: Vec<BToC> = posed.iter().filter_map(|&c| pose_of[c]).collect();
     let RunStart {
         tilt,
         anchor,
         headings,
-    } = start_run(&poses, leg_position).map_err(NoStart::Start)?;
+    } = start_run(&chosen_poses, leg_position).map_err(NoStart::Start)?;
     let (lo, hi) = headings
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &h| {
@@ -173,37 +215,32 @@ pub fn run_start(
     if span.is_nan() || span < MIN_HEADING_SPAN {
         return Err(NoStart::NarrowTurn(span));
     }
-    let time = |n: usize| samples[posed[n].0].time;
-    let rate = |n: usize| -> f64 {
-        let lo = if n > 0 && time(n) - time(n - 1) < MAX_RATE_GAP {
-            n - 1
-        } else {
-            n
-        };
-        let hi = if n + 1 < posed.len() && time(n + 1) - time(n) < MAX_RATE_GAP {
-            n + 1
-        } else {
-            n
-        };
-        if hi == lo {
-            0.0
-        } else {
-            (headings[hi] - headings[lo]) / (time(hi) - time(lo))
-        }
-    };
-    let take = max_samples.max(1).min(posed.len());
-    let chosen = (0..take)
-        .map(|m| {
-            // Evenly spaced, first and last included.
-            let n = if take == 1 {
-                0
+    let time = |c: usize| samples[candidates[c]].time;
+    let chosen = posed
+        .iter()
+        .zip(&headings)
+        .map(|(&c, &heading)| {
+            // The neighbours that have a pose within MAX_RATE_GAP, the sample itself otherwise;
+            // their headings unwrapped from this one's.
+            let near = |n: Option<usize>| {
+                n.filter(|&n| n < candidates.len() && (time(n) - time(c)).abs() < MAX_RATE_GAP)
+                    .and_then(|n| pose_of[n].map(|p| (n, p)))
+            };
+            let at = |n: Option<(usize, BToC)>| {
+                n.map_or((c, heading), |(n, p)| {
+                    (n, unwrapped(self::heading(tilt.matrix(), &p), heading))
+                })
+            };
+            let (lo, hi) = (at(near(c.checked_sub(1))), at(near(Some(c + 1))));
+            let rate = if lo.0 == hi.0 {
+                0.0
             } else {
-                m * (posed.len() - 1) / (take - 1)
+                (hi.1 - lo.1) / (time(hi.0) - time(lo.0))
             };
             SwivelSample {
-                observations: samples[posed[n].0].observations.clone(),
-                heading: headings[n],
-                rate: rate(n),
+                observations: samples[candidates[c]].observations.clone(),
+                heading,
+                rate,
             }
         })
         .collect();

@@ -467,9 +467,9 @@ fn start_values_come_from_per_sample_poses() {
     assert_eq!(start_run(&poses[..1], &w.legs[0]), Err(BundleError::TooFewPoses));
 }
 
-/// The start rules on a simulated run: posed samples, even thinning with first and last kept,
-/// the turning rate from the posed neighbours (one-sided across a gap), and the runs left out
-/// for too few poses or too little turn.
+/// The start rules on a simulated run: even thinning with first and last kept, only the chosen
+/// samples and their neighbours posed, the turning rate from the neighbours (one-sided across a
+/// gap), and the runs left out for too few poses or too little turn.
 #[test]
 fn run_starts_follow_the_start_rules() {
     let mut rng = Lcg(29);
@@ -508,6 +508,27 @@ fn run_starts_follow_the_start_rules() {
             run.samples[n].rate
         );
     }
+    // Only the chosen samples and their neighbours are posed: a sample that is neither
+    // (6: the chosen are 0, 4, 8, …) may hold anything; a chosen one without a pose (8) is
+    // left out, and its neighbours' rates are unchanged.
+    let spoilt = |mut s: RunSample| {
+        for (i, o) in s.observations.iter_mut().enumerate() {
+            o.image = ImagePoint::new(0.5 * i as f64, -0.3 * i as f64);
+        }
+        s
+    };
+    let mut odd = samples.clone();
+    odd[6] = spoilt(odd[6].clone());
+    assert_eq!(
+        run_start(run.leg, &odd, &w.sensors, &w.legs[run.leg], 50),
+        Ok(start.clone())
+    );
+    odd[8] = spoilt(odd[8].clone());
+    let without = run_start(run.leg, &odd, &w.sensors, &w.legs[run.leg], 50).unwrap();
+    assert_eq!(without.samples.len(), 49);
+    assert_eq!(without.samples[2].observations, samples[12].observations);
+    // (The tilt, fitted to 49 poses instead of 50, moves it by ~3e-10 rad/s.)
+    assert!((without.samples[2].rate - start.samples[3].rate).abs() < 1e-8);
     // A gap of a second after sample 99: the rates on either side are one-sided.
     let mut gapped = samples.clone();
     for s in &mut gapped[100..] {

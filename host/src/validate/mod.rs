@@ -101,6 +101,95 @@ fn figures(path: &validation::SwivelPath) -> Option<Figures> {
     })
 }
 
+/// A set of positions: the sensors (channel, frame-B position) and the leg.
+type Positions = (Vec<(u8, Point<B>)>, Point<B>);
+
+/// One leg's validation before its paths: the image points and the two sets of positions.
+struct LegInput<'a> {
+    name: &'a str,
+    images: Vec<ImageSample>,
+    station: Slot,
+    fcal: Option<FcalApplied>,
+    measured: Positions,
+    /// `None` when the frame's design values are its positions.
+    design: Option<Positions>,
+}
+
+fn leg_input<'a>(frame: &FrameSpec, leg: &'a str, station: &StationSamples) -> Result<LegInput<'a>> {
+    let Some(li) = frame.leg_index(leg) else {
+        bail!("the frame has no leg \"{leg}\"");
+    };
+    let images = image_samples(&station.samples);
+    if images.is_empty() {
+        bail!("leg {leg}: the recording holds no samples (no θ window followed by a φ window was decoded)");
+    }
+    let measured: Vec<(u8, Point<B>)> = frame.sensors.iter().map(|s| (s.channel, s.position)).collect();
+    let design: Vec<(u8, Point<B>)> = frame
+        .sensors
+        .iter()
+        .map(|s| (s.channel, frame.sensor_design(s)))
+        .collect();
+    let leg_spec = &frame.legs[li];
+    let leg_design = leg_spec.design.unwrap_or(leg_spec.position);
+    let has_design = measured != design || leg_spec.position != leg_design;
+    Ok(LegInput {
+        name: leg,
+        images,
+        station: station.slot,
+        fcal: station.fcal.clone(),
+        measured: (measured, leg_spec.position),
+        design: has_design.then_some((design, leg_design)),
+    })
+}
+
+/// A leg's figures from its two paths (`design` `None`: the frame has no design values).
+fn leg_result(
+    input: LegInput,
+    path_m: validation::SwivelPath,
+    path_d: Option<validation::SwivelPath>,
+) -> Result<LegValidation> {
+    let (leg, station) = (input.name, input.station);
+    let Some(fm) = figures(&path_m) else {
+        bail!(
+            "leg {leg}: none of {} samples (station {station}) gave a pose: each needs three or more sensors of the frame",
+            input.images.len()
+        );
+    };
+    let has_design = path_d.is_some();
+    let (path_d, fd) = match path_d {
+        Some(p) => {
+            // No pose with the design positions: every figure undefined (JSON null), none
+            // borrowed.
+            let nan = Point::new(f64::NAN, f64::NAN, f64::NAN);
+            let f = figures(&p).unwrap_or(Figures {
+                anchor: nan,
+                distance: f64::NAN,
+                sigma: f64::NAN,
+                relative: f64::NAN,
+                anchor_triplets: nan,
+                sigma_triplets: f64::NAN,
+                relative_triplets: f64::NAN,
+                samples: 0,
+                skipped: p.skipped,
+            });
+            (p, f)
+        }
+        None => (path_m.clone(), fm),
+    };
+    Ok(LegValidation {
+        name: leg.to_string(),
+        measured: fm,
+        design: fd,
+        has_design,
+        station,
+        fcal: input.fcal,
+        deviations: validation::SwivelPath::deviations(&path_m.points),
+        times: path_m.times,
+        design_deviations: validation::SwivelPath::deviations(&path_d.points),
+        design_times: path_d.times,
+    })
+}
+
 /// Validates one leg from one base station's samples (paired and, if wanted, fcal-corrected:
 /// [`Decoded::station_samples`]).
 pub fn validate_leg(
@@ -109,87 +198,72 @@ pub fn validate_leg(
     station: &StationSamples,
     opts: &PathOptions,
 ) -> Result<LegValidation> {
-    let Some(li) = frame.leg_index(leg) else {
-        bail!("the frame has no leg \"{leg}\"");
-    };
-    let images = image_samples(&station.samples);
-    let (fcal, station) = (station.fcal.clone(), station.slot);
-    let measured: Vec<(u8, Point<B>)> = frame.sensors.iter().map(|s| (s.channel, s.position)).collect();
-    let design: Vec<(u8, Point<B>)> = frame
-        .sensors
-        .iter()
-        .map(|s| (s.channel, frame.sensor_design(s)))
-        .collect();
-    let leg_spec = &frame.legs[li];
-    let leg_measured = leg_spec.position;
-    let leg_design = leg_spec.design.unwrap_or(leg_spec.position);
-    let has_design = measured != design || leg_measured != leg_design;
-
-    if images.is_empty() {
-        bail!("leg {leg}: the recording holds no samples (no θ window followed by a φ window was decoded)");
-    }
-    let path_m = validation::swivel_path(&measured, &leg_measured, &images, opts);
-    let Some(fm) = figures(&path_m) else {
-        bail!(
-            "leg {leg}: none of {} samples (station {station}) gave a pose: each needs three or more sensors of the frame",
-            images.len()
-        );
-    };
-    let (path_d, fd) = if has_design {
-        let p = validation::swivel_path(&design, &leg_design, &images, opts);
-        // No pose with the design positions: every figure undefined (JSON null), none borrowed.
-        let nan = Point::new(f64::NAN, f64::NAN, f64::NAN);
-        let f = figures(&p).unwrap_or(Figures {
-            anchor: nan,
-            distance: f64::NAN,
-            sigma: f64::NAN,
-            relative: f64::NAN,
-            anchor_triplets: nan,
-            sigma_triplets: f64::NAN,
-            relative_triplets: f64::NAN,
-            samples: 0,
-            skipped: p.skipped,
-        });
-        (p, f)
-    } else {
-        (path_m.clone(), fm)
-    };
-    Ok(LegValidation {
-        name: leg.to_string(),
-        measured: fm,
-        design: fd,
-        has_design,
-        station,
-        fcal,
-        deviations: validation::SwivelPath::deviations(&path_m.points),
-        times: path_m.times.clone(),
-        design_deviations: validation::SwivelPath::deviations(&path_d.points),
-        design_times: path_d.times,
-    })
+    let input = leg_input(frame, leg, station)?;
+    let path = |(sensors, leg): &Positions| validation::swivel_path(sensors, leg, &input.images, opts);
+    let path_m = path(&input.measured);
+    let path_d = input.design.as_ref().map(path);
+    leg_result(input, path_m, path_d)
 }
 
 /// Validates decoded runs `(leg name, decoded recording)`: the function behind
 /// `lighthouse validate`, for tests that hold recordings in memory.
 pub fn validate_decoded(frame: &FrameSpec, runs: &[(&str, &Decoded)], opts: &Options) -> Result<Validation> {
     // The legs are independent: one per core.
-    let legs = lighthouse_geometry::parallel::in_parallel(runs, |(leg, decoded)| {
-        let station = decoded.station_samples(&opts.samples, runs);
-        validate_leg(frame, leg, &station, &opts.path)
+    let stations = lighthouse_geometry::parallel::in_parallel(runs, |(_, decoded)| {
+        decoded.station_samples(&opts.samples, runs)
     });
-    collect(legs, opts)
+    let runs: Vec<(&str, &StationSamples)> = runs.iter().map(|(leg, _)| *leg).zip(&stations).collect();
+    validate_stations(frame, &runs, opts)
 }
 
 /// [`validate_decoded`] from each leg's station samples (`Decoded::station_samples` with
 /// `opts.samples`, as `calibrate::station_samples` gives them): a calibration's own
 /// validation, without sampling its recordings again.
+///
+/// Every path (a leg with its measured positions, a leg with its design positions) is a task of
+/// its own, the longest first: with one task per leg, three legs on two cores left one core
+/// idle for a third of the time, and four legs let the last one run alone.
 pub fn validate_stations(
     frame: &FrameSpec,
     runs: &[(&str, &StationSamples)],
     opts: &Options,
 ) -> Result<Validation> {
-    let legs = lighthouse_geometry::parallel::in_parallel(runs, |(leg, station)| {
-        validate_leg(frame, leg, station, &opts.path)
-    });
+    let inputs =
+        lighthouse_geometry::parallel::in_parallel(runs, |(leg, station)| leg_input(frame, leg, station));
+    // (leg, design?) of the legs with inputs; design paths first (their triplets cost more).
+    let mut tasks: Vec<(usize, bool)> = Vec::new();
+    for design in [true, false] {
+        for (k, input) in inputs.iter().enumerate() {
+            if let Ok(input) = input {
+                if !design || input.design.is_some() {
+                    tasks.push((k, design));
+                }
+            }
+        }
+    }
+    let mut paths = lighthouse_geometry::parallel::in_parallel(&tasks, |&(k, design)| {
+        let input = inputs[k].as_ref().expect("a task has an input");
+        let (sensors, leg) = if design {
+            input.design.as_ref().expect("a design task has design positions")
+        } else {
+            &input.measured
+        };
+        validation::swivel_path(sensors, leg, &input.images, &opts.path)
+    })
+    .into_iter()
+    .zip(&tasks)
+    .map(|(path, &(k, design))| ((k, design), path))
+    .collect::<std::collections::HashMap<_, _>>();
+    let legs = inputs
+        .into_iter()
+        .enumerate()
+        .map(|(k, input)| {
+            let input = input?;
+            let path_m = paths.remove(&(k, false)).expect("a measured path per leg");
+            let path_d = paths.remove(&(k, true));
+            leg_result(input, path_m, path_d)
+        })
+        .collect();
     collect(legs, opts)
 }
 
@@ -363,6 +437,41 @@ mod tests {
             .collect();
         let e = validate_leg(&f, "l1", &one_station(few.clone()), &PathOptions::default()).unwrap_err();
         assert!(e.to_string().contains("three or more"), "{e}");
+    }
+
+    /// The pass over all legs, one task per path, gives each leg what it gives alone, in run
+    /// order, with or without design values; the first failing leg in run order is the error.
+    #[test]
+    fn every_leg_of_a_pass_is_what_it_is_alone() {
+        let truth = frame(0.0);
+        let mut cal = truth.clone();
+        cal.sensors[2].design = Some(Point::new(0.2705, 0.2725, 0.035));
+        let stations: Vec<StationSamples> = (0..3).map(|l| one_station(swivel(&truth, l, 200))).collect();
+        let names = ["l1", "l2", "l3"];
+        let runs: Vec<(&str, &StationSamples)> = names.iter().copied().zip(&stations).collect();
+        for f in [&truth, &cal] {
+            let v = validate_stations(f, &runs, &Options::default()).unwrap();
+            assert_eq!(v.legs.len(), 3);
+            for (leg, (name, station)) in v.legs.iter().zip(&runs) {
+                assert_eq!(
+                    leg,
+                    &validate_leg(f, name, station, &PathOptions::default()).unwrap()
+                );
+            }
+        }
+        let few = one_station(
+            stations[0]
+                .samples
+                .iter()
+                .map(|s| Sample {
+                    sensors: s.sensors[..2].to_vec(),
+                    ..s.clone()
+                })
+                .collect(),
+        );
+        let bad = [("l1", &stations[0]), ("l2", &few), ("l9", &stations[2])];
+        let e = validate_stations(&cal, &bad, &Options::default()).unwrap_err();
+        assert!(e.to_string().starts_with("leg l2: "), "{e}");
     }
 
     /// The independent vectors, decoded for real: with the true sensor and leg positions the
