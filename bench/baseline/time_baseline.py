@@ -195,7 +195,8 @@ def main():
             parts = [sorted(r["parts"][k]["cpu_s"] for r in runs)[len(runs) // 2] for k in range(2)]
             split[name] = {"calibrate_cpu_s": parts[0], "validate_cpu_s": parts[1]}
             print(f"{name}: calibrate {parts[0]:.3f} s, validate {parts[1]:.3f} s CPU (medians)")
-        ours = json.loads((OUT / "cal-noplots" / "validation.json").read_text())
+        # (cal-noplots/validation.json is the --no-triplets run's, written last.)
+        ours = json.loads((OUT / "cal-default" / "validation.json").read_text())
         print("σ per leg (all-sensor poses, measured positions), µm: "
               + ", ".join(f"{l['name']} ours {l['sigma'] * 1e6:.2f} (triplets {l['sigma_triplets'] * 1e6:.2f})"
                           f" baseline {bres['validation_sigma'][l['name']][0] * 1e6:.2f}"

@@ -142,13 +142,31 @@ pub fn run(args: Args) -> Result<i32> {
         recs.iter().map(|r| (r.leg.as_str(), &r.decoded)).collect();
     bar.set_message("samples of every run");
     let stations = calibrate::station_samples(&session, &opts.samples);
-    let cal = calibrate_recordings(&frame, &recs, &stations, &opts, &mut |st| {
-        match st {
-            Stage::Legs => bar.set_message("leg positions"),
-            Stage::Fits => bar.set_message("ellipses of every leg"),
-            Stage::Sensors => bar.set_message("sensor positions"),
-        }
-        bar.inc(1);
+    let runs: Vec<(&str, &lighthouse_decode::StationSamples)> =
+        recs.iter().map(|r| r.leg.as_str()).zip(&stations).collect();
+    let mut vopts = validate::Options {
+        samples: opts.samples,
+        ..validate::Options::default()
+    };
+    vopts.path.max_rms = args.max_rms;
+    vopts.path.triplets = !args.no_triplets;
+    // The validation's design half needs only the frame file's design positions, which the
+    // calibration keeps: it runs on a thread of its own beside the calibration, whose stages
+    // leave a core idle part of the time.
+    let (cal, design) = std::thread::scope(|scope| {
+        let design = args
+            .validate
+            .then(|| scope.spawn(|| validate::design_paths(&frame, &runs, &vopts)));
+        let cal = calibrate_recordings(&frame, &recs, &stations, &opts, &mut |st| {
+            match st {
+                Stage::Legs => bar.set_message("leg positions"),
+                Stage::Fits => bar.set_message("ellipses of every leg"),
+                Stage::Sensors => bar.set_message("sensor positions"),
+            }
+            bar.inc(1);
+        });
+        let design = design.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+        (cal, design.unwrap_or_default())
     });
     let cal = match cal {
         Ok(c) => c,
@@ -171,17 +189,9 @@ pub fn run(args: Args) -> Result<i32> {
             // The frame as written, read back: the figures are the ones `validate` gives from
             // the file, to the last bit.
             let written = frame_file::parse(&frame_text, "frame.toml")?;
-            let runs: Vec<(&str, &lighthouse_decode::StationSamples)> =
-                recs.iter().map(|r| r.leg.as_str()).zip(&stations).collect();
-            let mut vopts = validate::Options {
-                samples: opts.samples,
-                ..validate::Options::default()
-            };
-            vopts.path.max_rms = args.max_rms;
-            vopts.path.triplets = !args.no_triplets;
             // A validation that fails does not cost the calibration: it is written all the
             // same, and the error comes after it.
-            let v = validate::validate_stations(&written, &runs, &vopts);
+            let v = validate::validate_stations_with(&written, &runs, &vopts, design);
             bar.inc(1);
             Some(v)
         } else {

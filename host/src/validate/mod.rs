@@ -228,20 +228,79 @@ pub fn validate_stations(
     runs: &[(&str, &StationSamples)],
     opts: &Options,
 ) -> Result<Validation> {
+    validate_stations_with(frame, runs, opts, DesignPaths::default())
+}
+
+/// The paths of the legs with their design positions, computed before the frame they validate
+/// exists: a calibration keeps its input's design values (`FrameSpec::with_measured`), and its
+/// validation's design half does not depend on what it measures, so `calibrate --validate`
+/// computes it while the calibration runs ([`design_paths`], [`validate_stations_with`]).
+#[derive(Debug, Default)]
+pub struct DesignPaths {
+    /// The runs' legs and the options the paths were computed for.
+    legs: Vec<String>,
+    opts: PathOptions,
+    /// Per run: the positions and their path (`None`: the run gave no input).
+    paths: Vec<Option<(Positions, validation::SwivelPath)>>,
+}
+
+/// The design positions' path of each run `(leg, samples)` of `frame`, as
+/// [`validate_stations`] computes it (whether or not `frame` has design values of its own).
+pub fn design_paths(frame: &FrameSpec, runs: &[(&str, &StationSamples)], opts: &Options) -> DesignPaths {
+    let paths = lighthouse_geometry::parallel::in_parallel(runs, |(leg, station)| {
+        let input = leg_input(frame, leg, station).ok()?;
+        let positions = input.design.unwrap_or(input.measured);
+        let path = validation::swivel_path(&positions.0, &positions.1, &input.images, &opts.path);
+        Some((positions, path))
+    });
+    DesignPaths {
+        legs: runs.iter().map(|(leg, _)| leg.to_string()).collect(),
+        opts: opts.path,
+        paths,
+    }
+}
+
+/// [`validate_stations`], taking the design paths from `ahead` where they were computed for the
+/// same legs, options and design positions (checked; any other is computed here). The runs'
+/// samples must be the ones `ahead` was computed from.
+pub fn validate_stations_with(
+    frame: &FrameSpec,
+    runs: &[(&str, &StationSamples)],
+    opts: &Options,
+    mut ahead: DesignPaths,
+) -> Result<Validation> {
     let inputs =
         lighthouse_geometry::parallel::in_parallel(runs, |(leg, station)| leg_input(frame, leg, station));
-    // (leg, design?) of the legs with inputs; design paths first (their triplets cost more).
+    let mut paths = std::collections::HashMap::new();
+    let same_runs = ahead.legs.len() == runs.len() && ahead.legs.iter().zip(runs).all(|(a, (b, _))| a == b);
+    if same_runs && ahead.opts == opts.path {
+        for (k, (input, done)) in inputs.iter().zip(&mut ahead.paths).enumerate() {
+            if let (
+                Ok(LegInput {
+                    design: Some(want), ..
+                }),
+                Some((positions, _)),
+            ) = (input, &done)
+            {
+                if positions == want {
+                    paths.insert((k, true), done.take().expect("just matched").1);
+                }
+            }
+        }
+    }
+    // (leg, design?) of the legs with inputs and no path yet; design paths first (their
+    // triplets cost more).
     let mut tasks: Vec<(usize, bool)> = Vec::new();
     for design in [true, false] {
         for (k, input) in inputs.iter().enumerate() {
             if let Ok(input) = input {
-                if !design || input.design.is_some() {
+                if (!design || input.design.is_some()) && !paths.contains_key(&(k, design)) {
                     tasks.push((k, design));
                 }
             }
         }
     }
-    let mut paths = lighthouse_geometry::parallel::in_parallel(&tasks, |&(k, design)| {
+    let computed = lighthouse_geometry::parallel::in_parallel(&tasks, |&(k, design)| {
         let input = inputs[k].as_ref().expect("a task has an input");
         let (sensors, leg) = if design {
             input.design.as_ref().expect("a design task has design positions")
@@ -249,11 +308,8 @@ pub fn validate_stations(
             &input.measured
         };
         validation::swivel_path(sensors, leg, &input.images, &opts.path)
-    })
-    .into_iter()
-    .zip(&tasks)
-    .map(|(path, &(k, design))| ((k, design), path))
-    .collect::<std::collections::HashMap<_, _>>();
+    });
+    paths.extend(tasks.into_iter().zip(computed));
     let legs = inputs
         .into_iter()
         .enumerate()
@@ -472,6 +528,48 @@ mod tests {
         let bad = [("l1", &stations[0]), ("l2", &few), ("l9", &stations[2])];
         let e = validate_stations(&cal, &bad, &Options::default()).unwrap_err();
         assert!(e.to_string().starts_with("leg l2: "), "{e}");
+    }
+
+    /// Design paths computed ahead are taken when legs, options and design positions match (to
+    /// show it, they come from other samples here: the design figures are theirs), and
+    /// computed anew when the positions or the options differ.
+    #[test]
+    fn design_paths_ahead_are_taken_only_for_the_same_positions() {
+        let truth = frame(0.0);
+        let cal = truth.with_measured(&[None, None, Some(Point::new(0.2705, 0.2725, 0.035)), None], &[]);
+        let one: Vec<StationSamples> = (0..2).map(|l| one_station(swivel(&truth, l, 150))).collect();
+        let other: Vec<StationSamples> = (0..2).map(|l| one_station(swivel(&truth, l, 90))).collect();
+        fn runs(st: &[StationSamples]) -> Vec<(&'static str, &StationSamples)> {
+            ["l1", "l2"].into_iter().zip(st).collect()
+        }
+        let opts = Options::default();
+        let plain = validate_stations(&cal, &runs(&one), &opts).unwrap();
+        // The design positions of `cal` are `truth`'s positions.
+        let ahead = design_paths(&truth, &runs(&other), &opts);
+        let v = validate_stations_with(&cal, &runs(&one), &opts, ahead).unwrap();
+        let from_other = validate_stations(&cal, &runs(&other), &opts).unwrap();
+        for k in 0..2 {
+            assert_eq!(v.legs[k].measured, plain.legs[k].measured);
+            assert_eq!(v.legs[k].design, from_other.legs[k].design);
+            assert_eq!(v.legs[k].design.samples, 90);
+        }
+        // Other design positions, or other options: computed here.
+        let mut moved = truth.clone();
+        moved.sensors[0].position = Point::new(0.0425, 0.0415, 0.035);
+        let no_triplets = Options {
+            path: PathOptions {
+                triplets: false,
+                ..opts.path
+            },
+            ..opts
+        };
+        for (f, o) in [(&moved, opts), (&truth, no_triplets)] {
+            let ahead = design_paths(f, &runs(&other), &o);
+            let v = validate_stations_with(&cal, &runs(&one), &opts, ahead).unwrap();
+            for k in 0..2 {
+                assert_eq!(v.legs[k].design, plain.legs[k].design);
+            }
+        }
     }
 
     /// The independent vectors, decoded for real: with the true sensor and leg positions the
