@@ -3,7 +3,8 @@
 //! stimulus under Verilator (when installed) for the ratios, all in one run.
 //!
 //! The stimulus keeps the design busy (a pulse on some channel every 2,000 ticks, so the
-//! UART never idles); the jumps are then only those between UART bit boundaries.
+//! UART never idles); the jumps then run within each byte, between the edges that the pulses
+//! and the framer's next byte force to be stepped.
 
 use std::process::Command;
 use std::time::Instant;

@@ -261,6 +261,9 @@ trait Watch {
     fn settled(&mut self, top: &dyn Block, half: u64);
     /// A further condition on a jump over quiet time.
     fn may_jump(&self, top: &dyn Block) -> bool;
+    /// Whether a jump may run across the UART's bit boundaries within a byte (the harness then
+    /// shifts the transmitter's registers itself, so they change during the jump).
+    fn crosses_bits(&self) -> bool;
 }
 
 /// The untraced run: nothing to watch, so the loop compiles to what it was without a tracer.
@@ -273,6 +276,10 @@ impl Watch for Unwatched {
     fn may_jump(&self, _top: &dyn Block) -> bool {
         true
     }
+    #[inline(always)]
+    fn crosses_bits(&self) -> bool {
+        true
+    }
 }
 
 impl<W: std::io::Write> Watch for Trace<W> {
@@ -283,6 +290,10 @@ impl<W: std::io::Write> Watch for Trace<W> {
     /// may be about to change.
     fn may_jump(&self, top: &dyn Block) -> bool {
         crate::waves::registers_hold(top)
+    }
+    /// A bit boundary changes the shift register: the file would show it at the jump's end.
+    fn crosses_bits(&self) -> bool {
+        false
     }
 }
 
@@ -326,20 +337,26 @@ fn run_top<const F: usize, const FP1: usize, O: Watch>(
                 raw,
                 next_change,
                 sample,
-                k,
-                until,
+                watch.crosses_bits(),
+                k..=until,
             )
         };
         match target {
             // A FIFO write takes two cycles to show as not-empty: trust the idle state only
             // after it held for QUIET_TICKS ticks in a row.
             Ok(Some(to)) if quiet >= QUIET_TICKS && watch.may_jump(&top) => {
-                // Only the tick counter and the UART's baud counter move until `to`.
+                // Only the tick counter and the UART's transmitter move until `to` (within a
+                // bit, its baud counter alone); the receiver samples the line as it goes.
                 let moved = to - k;
                 let counter = &mut top.ticker.counter.q;
                 counter.next = ((counter.val().to_u64() + moved) & 0xFFFF_FFFF).into();
                 if top.uart.busy.q.val() {
-                    top.uart.baud.q.next = (top.uart.baud.q.val().to_u64() + moved).into();
+                    let mut tx = TxRegisters::of(&top.uart);
+                    for cycle in k..to {
+                        tx.edge();
+                        rx.sample(cycle, !tx.line_low);
+                    }
+                    tx.store(&mut top.uart);
                 }
                 assert!(simulate(&mut top, MAX_SETTLE), "design did not settle");
                 // The state of cycle `to - 1`, as if its edge had been stepped.
@@ -370,22 +387,25 @@ const SKIP_MARGIN: u64 = 2;
 /// and the STATUS request raised in cycle 0).
 const QUIET_TICKS: u32 = 4;
 
-/// Where the stepping loop may jump to from tick `k` (the next edge to simulate) without
+/// Where the stepping loop may jump to from tick `k` (the next edge to simulate, `ticks` running
+/// from it to the run's last) without
 /// changing what the design does, if anywhere. The design is quiet when every channel's
 /// input, synchroniser and filter agree and its slot is empty, and the framer either waits in
 /// Idle with nothing to send or waits in Emit for the busy UART. Then only the tick counter and
-/// the UART's baud counter move, until the next pin change, the next 2^21-tick milestone (LED
-/// period; STATUS rollovers are multiples of it), the UART's next bit boundary, the receiver's
-/// next bit sample, or (for a lit channel not yet saturated) the next 2^16-tick epoch.
+/// the UART's transmitter move, until the next pin change, the next 2^21-tick milestone (LED
+/// period; STATUS rollovers are multiples of it), the end of the byte being sent (with
+/// `cross_bits`; else the UART's next bit boundary and the receiver's next bit sample), or
+/// (for a lit channel not yet saturated) the next 2^16-tick epoch.
 fn skip_target<const F: usize, const FP1: usize>(
     top: &Top<F, FP1>,
     glitch_ticks: usize,
     raw: u64,
     next_change: Option<u64>,
     next_sample: Option<u64>,
-    k: u64,
-    until: u64,
+    cross_bits: bool,
+    ticks: std::ops::RangeInclusive<u64>,
 ) -> Result<Option<u64>, NotQuiet> {
+    let (k, until) = (*ticks.start(), *ticks.end());
     use crate::blocks::framer::FramerState;
     let led_period = 1u64 << ticker::LED_PERIOD_BITS;
     // A milestone in the cycle whose counter reads m latches at the edge after it, which must
@@ -395,19 +415,23 @@ fn skip_target<const F: usize, const FP1: usize>(
     let edge_after = |period: u64| k + (now.div_ceil(period) * period - now);
     let milestone = edge_after(led_period);
     let mut horizon = next_change.unwrap_or(u64::MAX).min(milestone).min(until + 1);
-    if let Some(s) = next_sample {
+    let busy = top.uart.busy.q.val();
+    // While the transmitter sends, the jump replays the receiver's samples (see run_top).
+    if let Some(s) = next_sample.filter(|_| !(busy && cross_bits)) {
         horizon = horizon.min(s);
     }
-    let busy = top.uart.busy.q.val();
     if busy {
-        // Cycle k - 1 shows baud count b; the bit ends in cycle k - 1 + (D - 1 - b).
-        let left = top
-            .uart
-            .divisor_last
-            .val()
-            .to_u64()
-            .checked_sub(top.uart.baud.q.val().to_u64());
-        horizon = horizon.min(k + left.ok_or(NotQuiet)?);
+        // Cycle k - 1 shows baud count b; the bit ends in cycle k - 1 + (D - 1 - b). Across
+        // bit boundaries, the byte's stop bit ends (9 - i) bits later, bit i being sent: there
+        // the transmitter is ready and the framer moves.
+        let divisor_last = top.uart.divisor_last.val().to_u64();
+        let left = divisor_last.checked_sub(top.uart.baud.q.val().to_u64());
+        let mut left = left.ok_or(NotQuiet)?;
+        if cross_bits {
+            let bits_after = 9u64.checked_sub(top.uart.bit_index.q.val().to_u64());
+            left += bits_after.ok_or(NotQuiet)? * (divisor_last + 1);
+        }
+        horizon = horizon.min(k + left);
     }
     let framer_waits = match top.framer.state.q.val() {
         FramerState::Idle => {
@@ -438,6 +462,51 @@ fn skip_target<const F: usize, const FP1: usize>(
     match horizon.checked_sub(SKIP_MARGIN) {
         Some(to) if to > k + SKIP_MARGIN => Ok(Some(to)),
         _ => Ok(None),
+    }
+}
+
+/// The UART transmitter's registers during a jump, advanced edge by edge as
+/// [`UartTx`](crate::blocks::uart::UartTx) advances them while it sends a byte with `start`
+/// and `rst` low (the jump ends before the stop bit's last cycle, where it becomes ready):
+/// plain integers, so a jump across a byte's bits costs nanoseconds a cycle, not a settle pass.
+/// The equality tests (jumps against every tick stepped) hold it to the block.
+struct TxRegisters {
+    divisor_last: u64,
+    line_low: bool,
+    shift: u64,
+    baud: u64,
+    bit_index: u64,
+}
+
+impl TxRegisters {
+    fn of(u: &crate::blocks::uart::UartTx) -> Self {
+        Self {
+            divisor_last: u.divisor_last.val().to_u64(),
+            line_low: u.line_low.q.val(),
+            shift: u.shift.q.val().to_u64(),
+            baud: u.baud.q.val().to_u64(),
+            bit_index: u.bit_index.q.val().to_u64(),
+        }
+    }
+
+    /// One rising edge while busy.
+    fn edge(&mut self) {
+        if self.baud == self.divisor_last {
+            debug_assert!(self.bit_index < 9, "a jump ran into the byte's end");
+            self.baud = 0;
+            self.bit_index += 1;
+            self.line_low = self.shift & 1 == 0;
+            self.shift >>= 1;
+        } else {
+            self.baud += 1;
+        }
+    }
+
+    fn store(&self, u: &mut crate::blocks::uart::UartTx) {
+        u.line_low.q.next = self.line_low;
+        u.shift.q.next = self.shift.into();
+        u.baud.q.next = self.baud.into();
+        u.bit_index.q.next = self.bit_index.into();
     }
 }
 

@@ -58,3 +58,33 @@ fn jumps_over_quiet_time_change_nothing() {
     assert_eq!(frames(&jumped).len(), 5);
     assert!(jumped == simulate_top_stepped(&p, &pulses, until));
 }
+
+/// A UART that never idles (a pulse every 2,000 ticks, more than the link carries, so the FIFO
+/// stays full and drops): the jumps run across the bits of each byte, the harness shifting the
+/// transmitter's registers and replaying the receiver's samples itself, with edges landing
+/// mid-byte on every channel in turn, at the default 1 Mbaud and at an odd divisor.
+#[test]
+fn jumps_across_a_byte_s_bits_change_nothing() {
+    let pulses: Vec<PinPulse> = (0..20u64)
+        .map(|n| PinPulse {
+            channel: (n % 4) as u8,
+            start: 500 + 2_000 * n + 37 * (n % 3),
+            end: 800 + 2_000 * n,
+        })
+        .collect();
+    for baud in [1_000_000, 1_470_588] {
+        let p = GatewareParams {
+            baud,
+            ..GatewareParams::with_sensors(4)
+        };
+        let until = 40_000;
+        let jumped = simulate_top(&p, &pulses, until);
+        // The run ends mid-frame (the link is never idle): that frame is cut, no other is bad.
+        let (f, stats) = decode_all(&jumped);
+        assert!(
+            f.len() >= 6 && stats.bad_frames() == stats.truncated,
+            "baud {baud}: {stats:?}"
+        );
+        assert!(jumped == simulate_top_stepped(&p, &pulses, until), "baud {baud}");
+    }
+}

@@ -22,11 +22,11 @@ pub struct UartTx {
     pub(crate) divisor_last: Constant<Bits<16>>,
     pub(crate) busy: DFF<Bit>,
     /// Low while the line is driven low; registered so `tx` has no glitches.
-    line_low: DFF<Bit>,
+    pub(crate) line_low: DFF<Bit>,
     /// Remaining data bits, then the stop bit, LSB first.
-    shift: DFF<Bits<9>>,
+    pub(crate) shift: DFF<Bits<9>>,
     pub(crate) baud: DFF<Bits<16>>,
-    bit_index: DFF<Bits<4>>,
+    pub(crate) bit_index: DFF<Bits<4>>,
     last_tick: Signal<Local, Bit>,
 }
 
