@@ -405,8 +405,8 @@ fn skip_target<const F: usize, const FP1: usize>(
     cross_bits: bool,
     ticks: std::ops::RangeInclusive<u64>,
 ) -> Result<Option<u64>, NotQuiet> {
-    let (k, until) = (*ticks.start(), *ticks.end());
     use crate::blocks::framer::FramerState;
+    let (k, until) = (*ticks.start(), *ticks.end());
     let led_period = 1u64 << ticker::LED_PERIOD_BITS;
     // A milestone in the cycle whose counter reads m latches at the edge after it, which must
     // be stepped; the state at hand is that of cycle k - 1, whose counter reads `now` (k - 1

@@ -139,6 +139,20 @@ fn unwrapped(psi: f64, near: f64) -> f64 {
     psi + ((near - psi) / std::f64::consts::TAU).round() * std::f64::consts::TAU
 }
 
+/// The positions `chosen` (ascending, below `n`) and their neighbours, ascending and each once:
+/// the order the pose sequence needs, also where the chosen lie next to each other (a short run,
+/// or as many samples asked for as the run has), so that no sample is posed twice or backwards.
+fn with_neighbours(chosen: &[usize], n: usize) -> Vec<usize> {
+    let mut wanted: Vec<usize> = chosen
+        .iter()
+        .flat_map(|&c| [c.wrapping_sub(1), c, c + 1])
+        .filter(|&c| c < n)
+        .collect();
+    wanted.sort_unstable();
+    wanted.dedup();
+    wanted
+}
+
 /// Run `leg`'s start values and the samples chosen for the adjustment, from its `samples` and
 /// the current sensor positions (indexed by [`Observation::sensor`]) and leg position, by the
 /// rules of the module notes; or why the run gives none.
@@ -169,13 +183,7 @@ pub fn run_start(
     // validation's rule, `PoseSequence`): a neighbour follows its chosen sample by one sample
     // period. Nothing else is posed: the adjustment takes a few hundred samples of a run's
     // ~10,000, and posing them all cost more than the adjustment itself.
-    let mut wanted: Vec<usize> = chosen
-        .iter()
-        .flat_map(|&c| [c.wrapping_sub(1), c, c + 1])
-        .filter(|&c| c < candidates.len())
-        .collect();
-    wanted.dedup(); // ascending already: `chosen` is, and its neighbourhoods overlap only by
-                    // adjacency
+    let wanted = with_neighbours(&chosen, candidates.len());
     let mut pose_of: Vec<Option<BToC>> = vec![None; candidates.len()];
     let mut poses = PoseSequence::new(true);
     let (mut object, mut image): (Vec<Point<B>>, Vec<ImagePoint>) = (Vec::new(), Vec::new());
@@ -277,4 +285,20 @@ pub fn run_starts(
         return Err(BundleError::NoStart);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::with_neighbours;
+
+    /// Spread out, next to each other, at both ends: each position once, in order.
+    #[test]
+    fn the_posed_samples_are_the_chosen_and_their_neighbours_in_order() {
+        assert_eq!(with_neighbours(&[0, 4, 9], 10), [0, 1, 3, 4, 5, 8, 9]);
+        assert_eq!(with_neighbours(&[0, 2, 4], 5), [0, 1, 2, 3, 4]);
+        assert_eq!(with_neighbours(&[0, 1, 2, 3], 4), [0, 1, 2, 3]);
+        assert_eq!(with_neighbours(&[0, 1, 3, 4], 5), [0, 1, 2, 3, 4]);
+        assert_eq!(with_neighbours(&[0], 1), [0]);
+        assert!(with_neighbours(&[], 0).is_empty());
+    }
 }
