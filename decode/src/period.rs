@@ -106,17 +106,11 @@ pub fn fit(points: &[(u64, f64)], hz: f64) -> Option<f64> {
 /// Two passes: flashes more than [`OUTLIER_S`] off the line of their range are left out of the
 /// second (a damaged pulse that passed for a sync pulse would otherwise tilt ~4 s of lines).
 pub fn centred(points: &[(u64, f64)], hz: f64) -> Vec<f64> {
-    let ranges = |prefix: &[Sums]| -> Vec<Sums> {
-        (0..points.len())
-            .map(|k| {
-                let lo = k.saturating_sub(HALF_SPAN);
-                let hi = (k + HALF_SPAN + 1).min(points.len());
-                prefix[hi].minus(&prefix[lo])
-            })
-            .collect()
-    };
-    let prefix_of = |keep: &dyn Fn(usize) -> bool| -> Vec<Sums> {
-        let mut prefix = Vec::with_capacity(points.len() + 1);
+    // Prefix sums of the kept points: the sums over flashes `lo..hi` are `prefix[hi] − prefix[lo]`
+    // (one buffer for both passes, each window's sums made where they are used).
+    let mut prefix: Vec<Sums> = Vec::with_capacity(points.len() + 1);
+    let fill = |prefix: &mut Vec<Sums>, keep: &dyn Fn(usize) -> bool| {
+        prefix.clear();
         let mut s = Sums::default();
         prefix.push(s);
         for (k, &(n, t)) in points.iter().enumerate() {
@@ -125,17 +119,23 @@ pub fn centred(points: &[(u64, f64)], hz: f64) -> Vec<f64> {
             }
             prefix.push(s);
         }
-        prefix
     };
-    let first = ranges(&prefix_of(&|_| true));
+    let range = |prefix: &[Sums], k: usize| {
+        let lo = k.saturating_sub(HALF_SPAN);
+        let hi = (k + HALF_SPAN + 1).min(points.len());
+        prefix[hi].minus(&prefix[lo])
+    };
+    fill(&mut prefix, &|_| true);
     let tol = OUTLIER_S * hz;
     let inlier: Vec<bool> = points
         .iter()
-        .zip(&first)
-        .map(|(&(n, t), s)| s.residual(n, t).is_none_or(|r| r.abs() <= tol))
+        .enumerate()
+        .map(|(k, &(n, t))| range(&prefix, k).residual(n, t).is_none_or(|r| r.abs() <= tol))
         .collect();
-    let second = ranges(&prefix_of(&|k| inlier[k]));
-    second.iter().map(|s| s.period(hz).unwrap_or(WINDOW_S)).collect()
+    fill(&mut prefix, &|k| inlier[k]);
+    (0..points.len())
+        .map(|k| range(&prefix, k).period(hz).unwrap_or(WINDOW_S))
+        .collect()
 }
 
 /// Windows on each side of a flash over which its rotor's curve is fitted (±0.1 s): long

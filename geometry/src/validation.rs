@@ -116,7 +116,15 @@ pub fn swivel_path(
     samples: &[ImageSample],
     opts: &PathOptions,
 ) -> SwivelPath {
-    let mut out = SwivelPath::default();
+    // Sized for every sample at once: growing them by doubling copied and touched each page
+    // again (a tenth of a validation's page faults).
+    let mut out = SwivelPath {
+        times: Vec::with_capacity(samples.len()),
+        points: Vec::with_capacity(samples.len()),
+        triplet_points: Vec::with_capacity(if opts.triplets { samples.len() } else { 0 }),
+        rms: Vec::with_capacity(samples.len()),
+        ..SwivelPath::default()
+    };
     let mut poses = PoseSequence::new(opts.warm_start);
     let mut object = Vec::with_capacity(sensors.len());
     let mut image = Vec::with_capacity(sensors.len());

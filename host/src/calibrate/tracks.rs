@@ -26,6 +26,9 @@ pub struct Track {
     pub times: Vec<f64>,
     pub theta: Vec<f64>,
     pub phi: Vec<f64>,
+    /// `(tan θ, tan φ)` of each sample, what the conic was fitted to: kept so that the figures
+    /// draw the fitted points without a tangent per angle again.
+    pub points: Vec<ImagePoint>,
     pub conic: Result<ConicResult, String>,
 }
 
@@ -53,6 +56,7 @@ pub fn fit_tracks(frame: &FrameSpec, leg: usize, samples: &[Sample], opts: &Opti
                 times,
                 theta,
                 phi,
+                points,
                 conic,
             }
         })

@@ -74,13 +74,9 @@ pub fn ellipses_svg(cal: &Calibration) -> Result<String> {
         let panels = root.split_evenly((rows, cols));
         for (panel, &leg) in panels.iter().zip(&legs) {
             let tracks: Vec<&Track> = cal.tracks.iter().filter(|t| t.leg == leg).collect();
-            let all = || {
-                tracks
-                    .iter()
-                    .flat_map(|t| t.theta.iter().zip(&t.phi).map(|(a, b)| (a.tan(), b.tan())))
-            };
-            let (x0, x1) = bounds(all().map(|p| p.0));
-            let (y0, y1) = bounds(all().map(|p| p.1));
+            let all = || tracks.iter().flat_map(|t| &t.points);
+            let (x0, x1) = bounds(all().map(|p| p.x));
+            let (y0, y1) = bounds(all().map(|p| p.y));
             let mut chart = ChartBuilder::on(panel)
                 .caption(
                     format!("swivel about leg {}", cal.leg_names[leg]),
@@ -100,14 +96,13 @@ pub fn ellipses_svg(cal: &Calibration) -> Result<String> {
                 .map_err(err)?;
             for t in &tracks {
                 let c = colour(sensor_index(cal, t.channel));
-                let k = step(t.theta.len());
+                let k = step(t.points.len());
                 chart
                     .draw_series(
-                        t.theta
+                        t.points
                             .iter()
-                            .zip(&t.phi)
                             .step_by(k)
-                            .map(|(a, b)| Circle::new((a.tan(), b.tan()), 1, c.mix(0.6).filled())),
+                            .map(|p| Circle::new((p.x, p.y), 1, c.mix(0.6).filled())),
                     )
                     .map_err(err)?
                     .label(sensor_name(cal, t.channel))

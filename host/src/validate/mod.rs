@@ -116,10 +116,22 @@ struct LegInput<'a> {
 }
 
 fn leg_input<'a>(frame: &FrameSpec, leg: &'a str, station: &StationSamples) -> Result<LegInput<'a>> {
+    if frame.leg_index(leg).is_none() {
+        bail!("the frame has no leg \"{leg}\"");
+    }
+    leg_input_with(frame, leg, station, image_samples(&station.samples))
+}
+
+/// [`leg_input`] with the image points of `station`'s samples already made.
+fn leg_input_with<'a>(
+    frame: &FrameSpec,
+    leg: &'a str,
+    station: &StationSamples,
+    images: Vec<ImageSample>,
+) -> Result<LegInput<'a>> {
     let Some(li) = frame.leg_index(leg) else {
         bail!("the frame has no leg \"{leg}\"");
     };
-    let images = image_samples(&station.samples);
     if images.is_empty() {
         bail!("leg {leg}: the recording holds no samples (no θ window followed by a φ window was decoded)");
     }
@@ -240,8 +252,18 @@ pub struct DesignPaths {
     /// The runs' legs and the options the paths were computed for.
     legs: Vec<String>,
     opts: PathOptions,
-    /// Per run: the positions and their path (`None`: the run gave no input).
-    paths: Vec<Option<(Positions, validation::SwivelPath)>>,
+    /// Per run: what was computed ahead (`None`: the run gave no input).
+    paths: Vec<Option<DesignPath>>,
+}
+
+/// One run's design half, computed ahead.
+#[derive(Debug)]
+struct DesignPath {
+    /// The run's image points: the validation's measured half takes them too, rather than a
+    /// tangent per angle again.
+    images: Vec<ImageSample>,
+    positions: Positions,
+    path: validation::SwivelPath,
 }
 
 /// The design positions' path of each run `(leg, samples)` of `frame`, as
@@ -251,7 +273,11 @@ pub fn design_paths(frame: &FrameSpec, runs: &[(&str, &StationSamples)], opts: &
         let input = leg_input(frame, leg, station).ok()?;
         let positions = input.design.unwrap_or(input.measured);
         let path = validation::swivel_path(&positions.0, &positions.1, &input.images, &opts.path);
-        Some((positions, path))
+        Some(DesignPath {
+            images: input.images,
+            positions,
+            path,
+        })
     });
     DesignPaths {
         legs: runs.iter().map(|(leg, _)| leg.to_string()).collect(),
@@ -260,33 +286,60 @@ pub fn design_paths(frame: &FrameSpec, runs: &[(&str, &StationSamples)], opts: &
     }
 }
 
-/// [`validate_stations`], taking the design paths from `ahead` where they were computed for the
-/// same legs, options and design positions (checked; any other is computed here). The runs'
-/// samples must be the ones `ahead` was computed from.
+/// Whether `images` are the image points of `samples`: one per sample, at the same times.
+fn images_of(images: &[ImageSample], samples: &[Sample]) -> bool {
+    images.len() == samples.len() && images.iter().zip(samples).all(|(i, s)| i.time == s.time)
+}
+
+/// [`validate_stations`], taking from `ahead` what was computed for the same legs, options and
+/// samples (the samples' times are compared): every run's image points, and its design path
+/// where the design positions are the same too. Anything else is computed here.
 pub fn validate_stations_with(
     frame: &FrameSpec,
     runs: &[(&str, &StationSamples)],
     opts: &Options,
-    mut ahead: DesignPaths,
+    ahead: DesignPaths,
 ) -> Result<Validation> {
-    let inputs =
-        lighthouse_geometry::parallel::in_parallel(runs, |(leg, station)| leg_input(frame, leg, station));
-    let mut paths = std::collections::HashMap::new();
     let same_runs = ahead.legs.len() == runs.len() && ahead.legs.iter().zip(runs).all(|(a, (b, _))| a == b);
-    if same_runs && ahead.opts == opts.path {
-        for (k, (input, done)) in inputs.iter().zip(&mut ahead.paths).enumerate() {
-            if let (
-                Ok(LegInput {
-                    design: Some(want), ..
-                }),
-                Some((positions, _)),
-            ) = (input, &done)
-            {
-                if positions == want {
-                    paths.insert((k, true), done.take().expect("just matched").1);
-                }
-            }
+    let mut ahead: Vec<Option<DesignPath>> = if same_runs && ahead.opts == opts.path {
+        ahead.paths
+    } else {
+        runs.iter().map(|_| None).collect()
+    };
+    for (done, (_, station)) in ahead.iter_mut().zip(runs) {
+        if done
+            .as_ref()
+            .is_some_and(|d| !images_of(&d.images, &station.samples))
+        {
+            *done = None;
         }
+    }
+    // The runs without image points yet make them, one per core.
+    let built = lighthouse_geometry::parallel::in_parallel(&(0..runs.len()).collect::<Vec<_>>(), |&k| {
+        let (leg, station) = runs[k];
+        ahead[k].is_none().then(|| leg_input(frame, leg, station))
+    });
+    let mut paths = std::collections::HashMap::new();
+    let mut inputs = Vec::with_capacity(runs.len());
+    for (k, (built, done)) in built.into_iter().zip(ahead).enumerate() {
+        let (leg, station) = runs[k];
+        let input = match (built, done) {
+            (Some(input), _) => input,
+            (None, Some(done)) => {
+                let input = leg_input_with(frame, leg, station, done.images);
+                if let Ok(LegInput {
+                    design: Some(want), ..
+                }) = &input
+                {
+                    if *want == done.positions {
+                        paths.insert((k, true), done.path);
+                    }
+                }
+                input
+            }
+            (None, None) => unreachable!("a run without images ahead builds them"),
+        };
+        inputs.push(input);
     }
     // (leg, design?) of the legs with inputs and no path yet; design paths first (their
     // triplets cost more).
@@ -530,11 +583,12 @@ mod tests {
         assert!(e.to_string().starts_with("leg l2: "), "{e}");
     }
 
-    /// Design paths computed ahead are taken when legs, options and design positions match (to
-    /// show it, they come from other samples here: the design figures are theirs), and
-    /// computed anew when the positions or the options differ.
+    /// What was computed ahead is taken when legs, options and samples match (to show it, a
+    /// design path ahead is marked here: the figures are then its own), the design path only
+    /// for the same design positions; for other samples, options or positions everything is
+    /// computed anew.
     #[test]
-    fn design_paths_ahead_are_taken_only_for_the_same_positions() {
+    fn design_paths_ahead_are_taken_only_for_the_same_samples_and_positions() {
         let truth = frame(0.0);
         let cal = truth.with_measured(&[None, None, Some(Point::new(0.2705, 0.2725, 0.035)), None], &[]);
         let one: Vec<StationSamples> = (0..2).map(|l| one_station(swivel(&truth, l, 150))).collect();
@@ -544,16 +598,21 @@ mod tests {
         }
         let opts = Options::default();
         let plain = validate_stations(&cal, &runs(&one), &opts).unwrap();
-        // The design positions of `cal` are `truth`'s positions.
-        let ahead = design_paths(&truth, &runs(&other), &opts);
-        let v = validate_stations_with(&cal, &runs(&one), &opts, ahead).unwrap();
-        let from_other = validate_stations(&cal, &runs(&other), &opts).unwrap();
+        let marked = |f: &FrameSpec, o: &Options| {
+            let mut ahead = design_paths(f, &runs(&one), o);
+            for p in ahead.paths.iter_mut().flatten() {
+                p.path.skipped = 12345;
+            }
+            ahead
+        };
+        // The design positions of `cal` are `truth`'s positions: its paths are taken.
+        let v = validate_stations_with(&cal, &runs(&one), &opts, marked(&truth, &opts)).unwrap();
         for k in 0..2 {
             assert_eq!(v.legs[k].measured, plain.legs[k].measured);
-            assert_eq!(v.legs[k].design, from_other.legs[k].design);
-            assert_eq!(v.legs[k].design.samples, 90);
+            assert_eq!(v.legs[k].design.skipped, 12345);
+            assert_eq!(v.legs[k].design.sigma, plain.legs[k].design.sigma);
         }
-        // Other design positions, or other options: computed here.
+        // Other samples, other design positions, or other options: computed here.
         let mut moved = truth.clone();
         moved.sensors[0].position = Point::new(0.0425, 0.0415, 0.035);
         let no_triplets = Options {
@@ -563,10 +622,14 @@ mod tests {
             },
             ..opts
         };
-        for (f, o) in [(&moved, opts), (&truth, no_triplets)] {
-            let ahead = design_paths(f, &runs(&other), &o);
+        let mut from_other = design_paths(&truth, &runs(&other), &opts);
+        for p in from_other.paths.iter_mut().flatten() {
+            p.path.skipped = 12345;
+        }
+        for ahead in [from_other, marked(&moved, &opts), marked(&truth, &no_triplets)] {
             let v = validate_stations_with(&cal, &runs(&one), &opts, ahead).unwrap();
             for k in 0..2 {
+                assert_eq!(v.legs[k].measured, plain.legs[k].measured);
                 assert_eq!(v.legs[k].design, plain.legs[k].design);
             }
         }
