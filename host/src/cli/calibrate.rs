@@ -180,10 +180,25 @@ pub fn run(args: Args) -> Result<i32> {
         args.frame.display()
     );
     let frame_text = frame_file::to_toml(&cal.frame, &header)?;
-    // The calibration's figures are drawn on a thread of their own while the validation runs:
-    // neither needs the other.
-    let (plots, validation) = std::thread::scope(|scope| -> Result<_> {
-        let plots = (!args.no_plots).then(|| scope.spawn(|| crate::plot::calibration::render_all(&cal)));
+    // The calibration's files (its figures drawn first) are written and synced to their
+    // temporary names on a thread of their own while the validation runs: neither needs the
+    // other. The directory is created only now, after a calibration that worked: a failed one
+    // leaves neither an output directory nor a lone frame.toml.
+    let stage_calibration = || -> Result<(atomic::Staged, Vec<String>)> {
+        let mut files = vec![
+            ("frame.toml".to_string(), frame_text.clone()),
+            ("report.json".to_string(), format!("{:#}\n", cal.to_json())),
+        ];
+        if !args.no_plots {
+            files.extend(crate::plot::calibration::render_all(&cal)?);
+        }
+        atomic::create_dir(&args.out)?;
+        let mut staged = atomic::Staged::default();
+        stage(&mut staged, &args.out, &files)?;
+        Ok((staged, files.into_iter().map(|(n, _)| n).collect()))
+    };
+    let (staged, validation) = std::thread::scope(|scope| -> Result<_> {
+        let staging = scope.spawn(stage_calibration);
         let validation = if args.validate {
             bar.set_message("validation");
             // The frame as written, read back: the figures are the ones `validate` gives from
@@ -197,36 +212,24 @@ pub fn run(args: Args) -> Result<i32> {
         } else {
             None
         };
-        let plots = match plots {
-            Some(h) => h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))?,
-            None => Vec::new(),
-        };
-        Ok((plots, validation))
+        let staged = staging.join().unwrap_or_else(|e| std::panic::resume_unwind(e))?;
+        Ok((staged, validation))
     })?;
     bar.set_message("writing");
-    // Everything is rendered first and written as one set, and the directory is created only
-    // now: a failed calibration leaves neither an output directory nor a lone frame.toml.
-    let mut files = vec![
-        ("frame.toml".to_string(), frame_text),
-        ("report.json".to_string(), format!("{:#}\n", cal.to_json())),
-    ];
-    files.extend(plots);
+    let (mut staged, mut written) = staged;
     if let Some(Ok(v)) = &validation {
-        files.push(("validation.json".to_string(), format!("{:#}\n", v.to_json())));
+        let mut files = vec![("validation.json".to_string(), format!("{:#}\n", v.to_json()))];
         if !args.no_plots {
             files.push((
                 "validation.svg".to_string(),
                 crate::plot::validation::deviation_svg(v)?,
             ));
         }
+        stage(&mut staged, &args.out, &files)?;
+        written.extend(files.into_iter().map(|(n, _)| n));
     }
-    atomic::create_dir(&args.out)?;
-    let staged: Vec<(PathBuf, &[u8])> = files
-        .iter()
-        .map(|(n, text)| (args.out.join(n), text.as_bytes()))
-        .collect();
-    atomic::write_set(&staged)?;
-    let written: Vec<String> = files.into_iter().map(|(n, _)| n).collect();
+    // Every file appears at once, or none does.
+    staged.commit()?;
     bar.inc(1);
     bar.finish_and_clear();
 
@@ -256,4 +259,13 @@ pub fn run(args: Args) -> Result<i32> {
         Some(Err(e)) => Err(e.context("the calibration is written, but its validation failed")),
         _ => Ok(0),
     }
+}
+
+/// Stages `files` (name, contents) in directory `out`.
+fn stage(staged: &mut atomic::Staged, out: &std::path::Path, files: &[(String, String)]) -> Result<()> {
+    let paths: Vec<(PathBuf, &[u8])> = files
+        .iter()
+        .map(|(n, text)| (out.join(n), text.as_bytes()))
+        .collect();
+    staged.stage(&paths)
 }

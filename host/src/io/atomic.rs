@@ -24,34 +24,62 @@ pub fn write(path: &Path, contents: &[u8]) -> Result<()> {
 /// fail): every file is written to its temporary name first, and only when all are on disk are
 /// they renamed over their targets. On failure the temporary files are removed.
 pub fn write_set<P: AsRef<Path>>(files: &[(P, &[u8])]) -> Result<()> {
-    let mut staged: Vec<(PathBuf, &Path)> = Vec::with_capacity(files.len());
-    let cleanup = |staged: &[(PathBuf, &Path)]| {
-        for (tmp, _) in staged {
+    let mut set = Staged::default();
+    set.stage(files)?;
+    set.commit()
+}
+
+/// [`write_set`] in two halves: files written to their temporary names and synced, renamed over
+/// their targets only by [`Staged::commit`]. A command stages what it has while it computes the
+/// rest (the calibration's files while its validation runs), so that the syncs are off its
+/// critical path and the set still appears whole or not at all. Dropped without a commit, it
+/// removes its temporary files.
+#[derive(Debug, Default)]
+pub struct Staged {
+    /// (temporary name, target) of every file staged, in staging order.
+    files: Vec<(PathBuf, PathBuf)>,
+}
+
+impl Staged {
+    /// Writes and syncs `files` to their temporary names. On failure the one that failed is
+    /// removed, and the others go when `self` is dropped.
+    pub fn stage<P: AsRef<Path>>(&mut self, files: &[(P, &[u8])]) -> Result<()> {
+        for (path, contents) in files {
+            let path = path.as_ref();
+            let tmp = temp_name(path);
+            let result = (|| -> std::io::Result<()> {
+                let mut f = std::fs::File::create(&tmp)?;
+                f.write_all(contents)?;
+                f.sync_all()
+            })();
+            if let Err(e) = result {
+                let _ = std::fs::remove_file(&tmp);
+                return Err(e).with_context(|| format!("cannot write {}", path.display()));
+            }
+            self.files.push((tmp, path.to_path_buf()));
+        }
+        Ok(())
+    }
+
+    /// Renames every staged file over its target, in staging order.
+    pub fn commit(mut self) -> Result<()> {
+        let files = std::mem::take(&mut self.files);
+        for (i, (tmp, path)) in files.iter().enumerate() {
+            if let Err(e) = std::fs::rename(tmp, path) {
+                self.files = files[i..].to_vec();
+                return Err(e).with_context(|| format!("cannot write {}", path.display()));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        for (tmp, _) in &self.files {
             let _ = std::fs::remove_file(tmp);
         }
-    };
-    for (path, contents) in files {
-        let path = path.as_ref();
-        let tmp = temp_name(path);
-        let result = (|| -> std::io::Result<()> {
-            let mut f = std::fs::File::create(&tmp)?;
-            f.write_all(contents)?;
-            f.sync_all()
-        })();
-        if let Err(e) = result {
-            let _ = std::fs::remove_file(&tmp);
-            cleanup(&staged);
-            return Err(e).with_context(|| format!("cannot write {}", path.display()));
-        }
-        staged.push((tmp, path));
     }
-    for (i, (tmp, path)) in staged.iter().enumerate() {
-        if let Err(e) = std::fs::rename(tmp, path) {
-            cleanup(&staged[i..]);
-            return Err(e).with_context(|| format!("cannot write {}", path.display()));
-        }
-    }
-    Ok(())
 }
 
 /// Creates the output directory `path` (and its parents), saying plainly when a file of that
@@ -111,6 +139,37 @@ mod tests {
             .collect();
         names.sort();
         assert_eq!(names, ["a.json", "b.svg"]);
+    }
+
+    /// Staged files appear only on commit, all of them; a set dropped uncommitted leaves
+    /// nothing, not even its temporary files.
+    #[test]
+    fn staged_files_appear_on_commit_and_vanish_without_one() {
+        let dir = tempfile::tempdir().unwrap();
+        let names = |d: &Path| {
+            let mut v: Vec<String> = std::fs::read_dir(d)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            v.sort();
+            v
+        };
+        let (a, b) = (dir.path().join("a.toml"), dir.path().join("b.svg"));
+        let mut set = Staged::default();
+        set.stage(&[(&a, b"x = 1\n".as_slice())]).unwrap();
+        set.stage(&[(&b, b"<svg/>".as_slice())]).unwrap();
+        assert_eq!(names(dir.path()), [".a.toml.partial", ".b.svg.partial"]);
+        set.commit().unwrap();
+        assert_eq!(names(dir.path()), ["a.toml", "b.svg"]);
+        assert_eq!(std::fs::read(&a).unwrap(), b"x = 1\n");
+
+        let c = dir.path().join("c.json");
+        let mut set = Staged::default();
+        set.stage(&[(&c, b"{}".as_slice())]).unwrap();
+        let missing = dir.path().join("missing").join("d.svg");
+        assert!(set.stage(&[(&missing, b"2".as_slice())]).is_err());
+        drop(set);
+        assert_eq!(names(dir.path()), ["a.toml", "b.svg"]);
     }
 
     #[test]
