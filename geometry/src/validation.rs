@@ -116,8 +116,8 @@ pub fn swivel_path(
     samples: &[ImageSample],
     opts: &PathOptions,
 ) -> SwivelPath {
-    // Sized for every sample at once: growing them by doubling copied and touched each page
-    // again (a tenth of a validation's page faults).
+    // Sized for every sample at once: grown by doubling, each path was copied into fresh pages
+    // several times over.
     let mut out = SwivelPath {
         times: Vec::with_capacity(samples.len()),
         points: Vec::with_capacity(samples.len()),

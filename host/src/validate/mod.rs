@@ -116,9 +116,6 @@ struct LegInput<'a> {
 }
 
 fn leg_input<'a>(frame: &FrameSpec, leg: &'a str, station: &StationSamples) -> Result<LegInput<'a>> {
-    if frame.leg_index(leg).is_none() {
-        bail!("the frame has no leg \"{leg}\"");
-    }
     leg_input_with(frame, leg, station, image_samples(&station.samples))
 }
 
@@ -598,15 +595,15 @@ mod tests {
         }
         let opts = Options::default();
         let plain = validate_stations(&cal, &runs(&one), &opts).unwrap();
-        let marked = |f: &FrameSpec, o: &Options| {
-            let mut ahead = design_paths(f, &runs(&one), o);
+        let marked = |f: &FrameSpec, samples: &[StationSamples], o: &Options| {
+            let mut ahead = design_paths(f, &runs(samples), o);
             for p in ahead.paths.iter_mut().flatten() {
                 p.path.skipped = 12345;
             }
             ahead
         };
         // The design positions of `cal` are `truth`'s positions: its paths are taken.
-        let v = validate_stations_with(&cal, &runs(&one), &opts, marked(&truth, &opts)).unwrap();
+        let v = validate_stations_with(&cal, &runs(&one), &opts, marked(&truth, &one, &opts)).unwrap();
         for k in 0..2 {
             assert_eq!(v.legs[k].measured, plain.legs[k].measured);
             assert_eq!(v.legs[k].design.skipped, 12345);
@@ -622,11 +619,11 @@ mod tests {
             },
             ..opts
         };
-        let mut from_other = design_paths(&truth, &runs(&other), &opts);
-        for p in from_other.paths.iter_mut().flatten() {
-            p.path.skipped = 12345;
-        }
-        for ahead in [from_other, marked(&moved, &opts), marked(&truth, &no_triplets)] {
+        for ahead in [
+            marked(&truth, &other, &opts),
+            marked(&moved, &one, &opts),
+            marked(&truth, &one, &no_triplets),
+        ] {
             let v = validate_stations_with(&cal, &runs(&one), &opts, ahead).unwrap();
             for k in 0..2 {
                 assert_eq!(v.legs[k].measured, plain.legs[k].measured);
